@@ -1,0 +1,175 @@
+"""Batched kinematics: forward kinematics, the geometric Jacobian, inverse kinematics.
+
+Shapes: ``q`` is (..., n) rad (m for prismatic joints); positions (..., 3) m;
+rotations (..., 3, 3); Jacobians (..., 6, n) with rows 0-2 the linear velocity of
+the end-effector origin and rows 3-5 the angular velocity, both in world axes
+(Pinocchio's ``LOCAL_WORLD_ALIGNED``).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.spatial.transform import Rotation
+
+from motorcap.dynamics import _kernels as K
+from motorcap.dynamics.rigid_body import as_states
+from motorcap.exceptions import InvalidParameterError, UnreachableTargetError
+
+if TYPE_CHECKING:
+    from motorcap.robots.model import Robot
+
+FloatArray = NDArray[np.float64]
+
+
+class Pose(NamedTuple):
+    """A batch of poses: ``position`` (..., 3) m and ``rotation`` (..., 3, 3)."""
+
+    position: FloatArray
+    rotation: FloatArray
+
+
+def joint_frames(robot: Robot, q: ArrayLike) -> Pose:
+    """World pose of every joint frame after its motion: (..., n, 3) and (..., n, 3, 3)."""
+    c = robot.chain
+    batch, (Q,) = as_states(robot, q, names=("q",))
+    Rw = np.empty((Q.shape[0], c.n, 3, 3))
+    ow = np.empty((Q.shape[0], c.n, 3))
+    K.frames_batch(c.kind, c.place_R, c.place_p, c.axis, c.base_R, c.base_p, Q, Rw, ow)
+    return Pose(ow.reshape(*batch, c.n, 3), Rw.reshape(*batch, c.n, 3, 3))
+
+
+def _ee_pose(robot: Robot, frames: Pose) -> Pose:
+    c = robot.chain
+    if c.ee_link < 0:
+        shape = frames.position.shape[:-2]
+        p = np.broadcast_to(c.base_R @ c.ee_p + c.base_p, (*shape, 3)).copy()
+        return Pose(p, np.broadcast_to(c.base_R @ c.ee_R, (*shape, 3, 3)).copy())
+    R = frames.rotation[..., c.ee_link, :, :]
+    o = frames.position[..., c.ee_link, :]
+    return Pose(o + R @ c.ee_p, R @ c.ee_R)
+
+
+def forward_kinematics(robot: Robot, q: ArrayLike) -> Pose:
+    """End-effector pose in the world for ``q`` (..., n)."""
+    return _ee_pose(robot, joint_frames(robot, q))
+
+
+def jacobian(robot: Robot, q: ArrayLike) -> FloatArray:
+    """Geometric Jacobian of the end-effector, (..., 6, n), world axes, at the end-effector origin."""
+    c = robot.chain
+    frames = joint_frames(robot, q)
+    p_ee = _ee_pose(robot, frames).position
+    z = np.einsum("...kij,kj->...ki", frames.rotation, c.axis)  # joint axes in the world, (..., n, 3)
+    revolute = (c.kind == 0)[:, None]
+    lin = np.where(revolute, np.cross(z, p_ee[..., None, :] - frames.position), z)
+    ang = np.where(revolute, z, 0.0)
+    J = np.concatenate([lin, ang], axis=-1)  # (..., n, 6)
+    J[..., np.arange(c.n) > c.ee_link, :] = 0.0
+    return np.swapaxes(J, -1, -2)
+
+
+class IKResult(NamedTuple):
+    """Outcome of :func:`solve_ik` for a batch ``...`` of targets.
+
+    ``q`` (..., n); ``position_error_m`` and ``rotation_error_rad`` (...) the residual
+    norms; ``converged`` (...) bool; ``at_limit`` (..., n) joints pinned on a limit.
+    """
+
+    q: FloatArray
+    position_error_m: FloatArray
+    rotation_error_rad: FloatArray
+    converged: NDArray[np.bool_]
+    at_limit: NDArray[np.bool_]
+
+
+def _residual(robot: Robot, q: FloatArray, p_t: FloatArray, R_t: FloatArray | None) -> FloatArray:
+    pose = forward_kinematics(robot, q)
+    e = p_t - pose.position
+    if R_t is None:
+        return e
+    rot = Rotation.from_matrix((R_t @ np.swapaxes(pose.rotation, -1, -2)).reshape(-1, 3, 3))
+    er = rot.as_rotvec().reshape(e.shape)
+    return np.concatenate([e, er], axis=-1)
+
+
+def solve_ik(robot: Robot, position: ArrayLike, rotation: ArrayLike | None = None, *,
+             q0: ArrayLike | None = None, tol_m: float = 1e-10, tol_rad: float = 1e-10,
+             max_iter: int = 300) -> IKResult:
+    """Damped least squares inverse kinematics, batched, respecting joint limits.
+
+    ``position`` (..., 3) m and optional ``rotation`` (..., 3, 3) are the targets of the
+    end-effector; ``q0`` (..., n) the start (default: the middle of finite limits).
+    Steps are clipped to the limits; the damping adapts per target (Levenberg-
+    Marquardt), ending with undamped steps that polish the solution to round-off.
+    Never raises for an unreachable target: see ``converged``.
+    """
+    n = robot.dof
+    p_t = np.asarray(position, dtype=np.float64)
+    if p_t.shape[-1:] != (3,) or not np.all(np.isfinite(p_t)):
+        raise InvalidParameterError("position", p_t, "must be finite, shape (..., 3) m")
+    R_t = None
+    if rotation is not None:
+        R_t = np.asarray(rotation, dtype=np.float64)
+        if R_t.shape[-2:] != (3, 3) or not np.all(np.isfinite(R_t)):
+            raise InvalidParameterError("rotation", R_t, "must be finite, shape (..., 3, 3)")
+    lo, hi = robot.lower_limits, robot.upper_limits
+    if q0 is None:
+        mid = np.where(np.isfinite(lo) & np.isfinite(hi), 0.5 * (lo + hi), 0.0)
+        q0 = mid
+    batch = np.broadcast_shapes(p_t.shape[:-1], () if R_t is None else R_t.shape[:-2],
+                                np.shape(q0)[:-1])
+    p_t = np.broadcast_to(p_t, (*batch, 3)).reshape(-1, 3)
+    if R_t is not None:
+        R_t = np.broadcast_to(R_t, (*batch, 3, 3)).reshape(-1, 3, 3)
+    q = np.clip(np.broadcast_to(np.asarray(q0, dtype=np.float64), (*batch, n)).reshape(-1, n), lo, hi)
+    rows = slice(0, 3) if R_t is None else slice(0, 6)
+    lam = np.full(q.shape[0], 1e-2)
+    err = _residual(robot, q, p_t, R_t)
+    cost = np.einsum("bi,bi->b", err, err)
+    stall = np.zeros(q.shape[0], dtype=np.int64)
+    for _ in range(max_iter):
+        J = jacobian(robot, q)[:, rows, :]
+        JJt = J @ np.swapaxes(J, -1, -2)
+        m = JJt.shape[-1]
+        damp = (lam**2)[:, None, None] * np.eye(m)
+        dq = np.einsum("bij,bi->bj", J, np.linalg.solve(JJt + damp, err[..., None])[..., 0])
+        q_new = np.clip(q + dq, lo, hi)
+        err_new = _residual(robot, q_new, p_t, R_t)
+        cost_new = np.einsum("bi,bi->b", err_new, err_new)
+        better = cost_new < cost
+        q = np.where(better[:, None], q_new, q)
+        err = np.where(better[:, None], err_new, err)
+        stall = np.where(better, 0, stall + 1)
+        cost = np.where(better, cost_new, cost)
+        lam = np.where(better, np.maximum(lam * 0.3, 1e-9), np.minimum(lam * 10.0, 1e3))
+        if np.all(stall >= 4):
+            break
+    pos_err = np.linalg.norm(err[:, :3], axis=-1)
+    rot_err = np.linalg.norm(err[:, 3:], axis=-1) if R_t is not None else np.zeros_like(pos_err)
+    converged = (pos_err <= tol_m) & (rot_err <= tol_rad)
+    span = np.maximum(hi - lo, 1.0)
+    at_limit = (np.abs(q - lo) < 1e-9 * span) | (np.abs(q - hi) < 1e-9 * span)
+    return IKResult(q.reshape(*batch, n), pos_err.reshape(batch), rot_err.reshape(batch),
+                    converged.reshape(batch), at_limit.reshape(*batch, n))
+
+
+def inverse_kinematics(robot: Robot, position: ArrayLike, rotation: ArrayLike | None = None, *,
+                       q0: ArrayLike | None = None, tol_m: float = 1e-10, tol_rad: float = 1e-10) -> FloatArray:
+    """Like :func:`solve_ik` but returns ``q`` (..., n) and raises
+    :class:`UnreachableTargetError` naming the first target that was not reached."""
+    res = solve_ik(robot, position, rotation, q0=q0, tol_m=tol_m, tol_rad=tol_rad)
+    bad = np.argwhere(~np.atleast_1d(res.converged))
+    if bad.size:
+        i = int(bad[0, 0])
+        flat_lim = np.atleast_2d(res.at_limit.reshape(-1, robot.dof))[i]
+        target = np.atleast_2d(np.asarray(position, dtype=np.float64).reshape(-1, 3))
+        target_i = target[min(i, target.shape[0] - 1)]
+        pinned = [robot.joints[j].name for j in np.flatnonzero(flat_lim)]
+        reason = (f"joint limit of {', '.join(pinned)} blocks it" if pinned
+                  else "outside the workspace or at a singularity")
+        raise UnreachableTargetError(target_i, float(np.ravel(res.position_error_m)[i]),
+                                     float(np.ravel(res.rotation_error_rad)[i]), reason)
+    return res.q

@@ -1,0 +1,121 @@
+"""Batched rigid-body dynamics of a :class:`~motorcap.robots.model.Robot`.
+
+Every function takes arrays of shape ``(..., n)`` (broadcast against each other)
+and returns ``(..., n)`` or ``(..., n, n)``.  SI units: rad, rad/s, rad/s², N·m.
+The work is done by the numba kernels in :mod:`motorcap.dynamics._kernels`.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from motorcap.dynamics import _kernels as K
+from motorcap.exceptions import InvalidParameterError
+
+if TYPE_CHECKING:
+    from motorcap.robots.model import Robot
+
+FloatArray = NDArray[np.float64]
+
+
+def as_states(robot: Robot, *arrays: ArrayLike, names: tuple[str, ...]) -> tuple[tuple[int, ...], list[FloatArray]]:
+    """Broadcast joint arrays to a common ``(..., n)`` and flatten them to ``(B, n)``.
+
+    Returns the batch shape ``...`` and the C-contiguous float64 ``(B, n)`` arrays.
+    Raises :class:`InvalidParameterError` for a wrong last dimension or non-finite values.
+    """
+    n = robot.dof
+    arrs = []
+    for name, a in zip(names, arrays, strict=True):
+        arr = np.asarray(a, dtype=np.float64)
+        if arr.ndim == 0 or arr.shape[-1] != n:
+            raise InvalidParameterError(name, arr.shape, f"last dimension must be the {n} joints of {robot.name}")
+        if not np.all(np.isfinite(arr)):
+            raise InvalidParameterError(name, arr, "must be finite (no NaN or inf)")
+        arrs.append(arr)
+    try:
+        full = np.broadcast_arrays(*arrs)
+    except ValueError as exc:
+        raise InvalidParameterError(",".join(names), [a.shape for a in arrs], "shapes do not broadcast") from exc
+    batch = full[0].shape[:-1]
+    return batch, [np.ascontiguousarray(a.reshape(-1, n)) for a in full]
+
+
+def _rnea(robot: Robot, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, gravity: bool,
+          motor_inertia: bool, friction: bool) -> FloatArray:
+    c = robot.chain
+    batch, (Q, QD, QDD) = as_states(robot, q, qd, qdd, names=("q", "qd", "qdd"))
+    zeros = np.zeros(c.n)
+    a0 = -(c.base_R.T @ c.gravity) if gravity else np.zeros(3)
+    tau = np.empty_like(Q)
+    K.rnea_batch(c.kind, c.place_R, c.place_p, c.axis, c.mass, c.com, c.inertia, a0,
+                 c.armature if motor_inertia else zeros,
+                 c.viscous if friction else zeros,
+                 c.coulomb_pos if friction else zeros,
+                 c.coulomb_neg if friction else zeros,
+                 Q, QD, QDD, tau)
+    return tau.reshape(*batch, c.n)
+
+
+def inverse_dynamics(robot: Robot, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, *, gravity: bool = True,
+                     motor_inertia: bool = True, friction: bool = True) -> FloatArray:
+    """Recursive Newton-Euler: ``tau = M(q) qdd + h(q, qd) + g(q) + F(qd)``, shape (..., n) N·m.
+
+    ``gravity``, ``motor_inertia`` (the ``G² Jm qdd`` term) and ``friction`` switch
+    their terms on or off.
+    """
+    return _rnea(robot, q, qd, qdd, gravity, motor_inertia, friction)
+
+
+def gravity_torques(robot: Robot, q: ArrayLike) -> FloatArray:
+    """Gravity torques ``g(q)``, (..., n) N·m."""
+    qa = np.asarray(q, dtype=np.float64)
+    zero = np.zeros_like(qa)
+    return _rnea(robot, qa, zero, zero, True, False, False)
+
+
+def velocity_product_torques(robot: Robot, q: ArrayLike, qd: ArrayLike) -> FloatArray:
+    """Coriolis and centrifugal torques ``h(q, qd)`` (no gravity, no friction), (..., n) N·m."""
+    qa = np.asarray(q, dtype=np.float64)
+    return _rnea(robot, qa, qd, np.zeros(qa.shape[-1:]), False, False, False)
+
+
+def friction_torques(robot: Robot, qd: ArrayLike) -> FloatArray:
+    """Joint friction ``F(qd) = viscous qd + coulomb(sign qd)``, (..., n) N·m (zero Coulomb at rest)."""
+    c = robot.chain
+    batch, (QD,) = as_states(robot, qd, names=("qd",))
+    coul = np.where(QD > 0, c.coulomb_pos, np.where(QD < 0, c.coulomb_neg, 0.0))
+    return (c.viscous * QD + coul).reshape(*batch, c.n)
+
+
+def mass_matrix(robot: Robot, q: ArrayLike, *, motor_inertia: bool = True) -> FloatArray:
+    """Joint-space inertia matrix ``M(q)``, (..., n, n) kg·m², with reflected motor inertia if asked."""
+    c = robot.chain
+    batch, (Q,) = as_states(robot, q, names=("q",))
+    M = np.empty((Q.shape[0], c.n, c.n))
+    K.mass_matrix_batch(c.kind, c.place_R, c.place_p, c.axis, c.mass, c.com, c.inertia,
+                        c.armature if motor_inertia else np.zeros(c.n), c.base_R, c.base_p, Q, M)
+    return M.reshape(*batch, c.n, c.n)
+
+
+def forward_dynamics(robot: Robot, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, *, gravity: bool = True,
+                     motor_inertia: bool = True, friction: bool = True) -> FloatArray:
+    """Joint accelerations ``qdd = M⁻¹ (tau - h - g - F)``, (..., n) rad/s²."""
+    c = robot.chain
+    batch, (Q, QD, TAU) = as_states(robot, q, qd, tau, names=("q", "qd", "tau"))
+    zeros = np.zeros(c.n)
+    a0 = -(c.base_R.T @ c.gravity) if gravity else np.zeros(3)
+    qdd = np.empty_like(Q)
+    bad = K.forward_dynamics_batch(c.kind, c.place_R, c.place_p, c.axis, c.mass, c.com, c.inertia, a0,
+                                   c.armature if motor_inertia else zeros,
+                                   c.viscous if friction else zeros,
+                                   c.coulomb_pos if friction else zeros,
+                                   c.coulomb_neg if friction else zeros,
+                                   c.base_R, c.base_p, Q, QD, TAU, qdd)
+    if bad:
+        raise InvalidParameterError("mass matrix", int(bad), "not positive definite at some states "
+                                    "(a massless chain end without motor inertia?)")
+    return qdd.reshape(*batch, c.n)

@@ -1,0 +1,97 @@
+"""motorcap's exceptions: one root, specific subclasses carrying the failing values.
+
+Every message says what was wrong and what would be valid; the CLI prints it as
+one line and exits with status 2.  (A *model error* in motorcap's vocabulary is a
+physical discrepancy between a robot and its model; these are *exceptions*.)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+
+class MotorcapError(Exception):
+    """Root of every exception motorcap raises on purpose."""
+
+
+class InvalidParameterError(MotorcapError, ValueError):
+    """A parameter has an impossible value (NaN, out of range, wrong shape...)."""
+
+    def __init__(self, name: str, value: object, reason: str) -> None:
+        self.name = name
+        self.value = value
+        self.reason = reason
+        super().__init__(f"{name} = {_short(value)}: {reason}")
+
+
+class RobotFileError(MotorcapError):
+    """A robot description file (URDF, DH TOML, sidecar) is missing or malformed."""
+
+    def __init__(self, path: str | Path, reason: str) -> None:
+        self.path = str(path)
+        self.reason = reason
+        super().__init__(f"{self.path}: {reason}")
+
+
+class UnknownNameError(MotorcapError, KeyError):
+    """A name (built-in robot, configuration, frame, dataset) is not known."""
+
+    def __init__(self, kind: str, name: str, valid: Sequence[str]) -> None:
+        self.kind = kind
+        self.name = name
+        self.valid = tuple(valid)
+        listing = ", ".join(self.valid) if self.valid else "(none)"
+        super().__init__(f"unknown {kind} {name!r}; valid: {listing}")
+
+    def __str__(self) -> str:  # KeyError would quote the message
+        return str(self.args[0])
+
+
+class UnreachableTargetError(MotorcapError):
+    """Inverse kinematics could not reach a target within tolerance."""
+
+    def __init__(self, target: object, residual_m: float, residual_rad: float, reason: str) -> None:
+        self.target = target
+        self.residual_m = residual_m
+        self.residual_rad = residual_rad
+        super().__init__(
+            f"target {_short(target)} unreachable: {reason} "
+            f"(best residual {residual_m:.3g} m, {residual_rad:.3g} rad)"
+        )
+
+
+class SingularConfigurationError(MotorcapError):
+    """A configuration is (numerically) singular for what was asked."""
+
+    def __init__(self, q: object, condition_number: float, limit: float, hint: str = "") -> None:
+        self.q = q
+        self.condition_number = condition_number
+        self.limit = limit
+        msg = (
+            f"configuration {_short(q)} is singular: position Jacobian condition number "
+            f"{condition_number:.3g} exceeds {limit:.3g}"
+        )
+        super().__init__(msg + (f"; {hint}" if hint else ""))
+
+
+class TableError(MotorcapError):
+    """A trials or human-data table is malformed (missing columns, NaN, mixed units...)."""
+
+    def __init__(self, source: str, reason: str) -> None:
+        self.source = source
+        self.reason = reason
+        super().__init__(f"{source}: {reason}")
+
+
+def _short(value: object) -> str:
+    """A compact, one-line rendering of a value for messages."""
+    try:
+        import numpy as np
+
+        if isinstance(value, np.ndarray):
+            return np.array2string(value, precision=4, separator=",", threshold=12).replace("\n", "")
+    except ImportError:  # pragma: no cover
+        pass
+    text = repr(value)
+    return text if len(text) <= 80 else text[:77] + "..."

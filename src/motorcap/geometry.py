@@ -1,0 +1,55 @@
+"""Homogeneous transforms (4, 4) used to describe robots. Angles in rad, lengths in m."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+FloatArray = NDArray[np.float64]
+
+
+def transform(R: ArrayLike | None = None, p: ArrayLike | None = None) -> FloatArray:
+    """The (4, 4) transform with rotation ``R`` (3, 3) and translation ``p`` (3,)."""
+    T = np.eye(4)
+    if R is not None:
+        T[:3, :3] = R
+    if p is not None:
+        T[:3, 3] = p
+    return T
+
+
+def rot_x(angle: float) -> FloatArray:
+    c, s = np.cos(angle), np.sin(angle)
+    return transform(np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]]))
+
+
+def rot_z(angle: float) -> FloatArray:
+    c, s = np.cos(angle), np.sin(angle)
+    return transform(np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]))
+
+
+def trans(x: float = 0.0, y: float = 0.0, z: float = 0.0) -> FloatArray:
+    return transform(p=[x, y, z])
+
+
+def rpy_matrix(rpy: ArrayLike) -> FloatArray:
+    """URDF roll-pitch-yaw (fixed axes x, y, z): ``Rz(yaw) Ry(pitch) Rx(roll)``, (3, 3)."""
+    r, p, y = np.asarray(rpy, dtype=np.float64)
+    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    return np.array([
+        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+        [-sp, cp * sr, cp * cr],
+    ])
+
+
+def xyz_rpy(xyz: ArrayLike, rpy: ArrayLike) -> FloatArray:
+    """The transform of a URDF ``<origin xyz rpy>``."""
+    return transform(rpy_matrix(rpy), xyz)
+
+
+def small_motion(dp: ArrayLike, drot: ArrayLike) -> FloatArray:
+    """A rigid perturbation: translation ``dp`` (3,) m and rotation vector ``drot`` (3,) rad."""
+    from scipy.spatial.transform import Rotation
+
+    return transform(Rotation.from_rotvec(np.asarray(drot, dtype=np.float64)).as_matrix(), dp)

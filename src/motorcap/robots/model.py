@@ -1,0 +1,383 @@
+"""The robot model: immutable values describing a serial chain and its drives.
+
+A :class:`Robot` is a chain of :class:`Joint` s, each carrying one :class:`Link`
+(rigid body).  Joint ``i`` is placed in the frame of link ``i - 1`` (the base for
+``i = 0``) by a homogeneous transform, then rotates about (revolute) or slides
+along (prismatic) its unit ``axis``; link ``i``'s inertial data are expressed in
+joint ``i``'s frame after that motion.  Units are SI throughout: m, rad, kg,
+kg·m², N·m (N for prismatic joints), s.
+
+Drive data follow DESIGN §2: the reflected motor inertia (armature) is
+``gear_ratio**2 * motor_inertia`` and friction is held on the joint side,
+``viscous * qd + coulomb_pos`` (``qd > 0``) or ``+ coulomb_neg`` (``qd < 0``).
+
+Values are frozen and their arrays read-only; every change (a model error, a new
+end-effector) returns a new :class:`Robot`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from functools import cached_property
+from types import MappingProxyType
+from typing import TYPE_CHECKING, Literal
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from motorcap.exceptions import InvalidParameterError, UnknownNameError
+
+if TYPE_CHECKING:
+    from motorcap.dynamics.chain import Chain
+    from motorcap.dynamics.kinematics import Pose
+    from motorcap.robots.dh import DHTable
+
+FloatArray = NDArray[np.float64]
+JointKind = Literal["revolute", "prismatic"]
+
+
+def frozen_array(value: ArrayLike, shape: tuple[int, ...], name: str) -> FloatArray:
+    """A read-only float64 copy of ``value`` with the given shape; finite values only."""
+    arr = np.array(value, dtype=np.float64)
+    if arr.shape != shape:
+        raise InvalidParameterError(name, value, f"expected shape {shape}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise InvalidParameterError(name, value, "must be finite (no NaN or inf)")
+    arr.setflags(write=False)
+    return arr
+
+
+def _check_transform(T: FloatArray, name: str) -> None:
+    R = T[:3, :3]
+    if not (np.allclose(R @ R.T, np.eye(3), atol=1e-9) and np.linalg.det(R) > 0):
+        raise InvalidParameterError(name, T, "rotation part is not a proper rotation matrix")
+    if not np.allclose(T[3], [0.0, 0.0, 0.0, 1.0]):
+        raise InvalidParameterError(name, T, "last row of a homogeneous transform must be [0, 0, 0, 1]")
+
+
+@dataclass(frozen=True)
+class Link:
+    """A rigid body: ``mass`` (kg), ``com`` (3,) m and ``inertia`` (3, 3) kg·m² about the COM.
+
+    ``com`` and ``inertia`` are expressed in the frame of the joint that carries the link.
+    """
+
+    name: str
+    mass: float
+    com: FloatArray
+    inertia: FloatArray
+
+    def __post_init__(self) -> None:
+        m = float(self.mass)
+        if not math.isfinite(m) or m < 0.0:
+            raise InvalidParameterError(f"link {self.name!r} mass", self.mass, "must be finite and >= 0 kg")
+        object.__setattr__(self, "mass", m)
+        object.__setattr__(self, "com", frozen_array(self.com, (3,), f"link {self.name!r} com"))
+        inertia = frozen_array(self.inertia, (3, 3), f"link {self.name!r} inertia")
+        scale = max(1.0, float(np.abs(inertia).max()))
+        if not np.allclose(inertia, inertia.T, atol=1e-12 * scale):
+            raise InvalidParameterError(f"link {self.name!r} inertia", inertia, "must be symmetric")
+        eig = np.linalg.eigvalsh(inertia)
+        if eig.min() < -1e-12 * scale:
+            raise InvalidParameterError(
+                f"link {self.name!r} inertia",
+                inertia,
+                f"must be positive semi-definite (smallest eigenvalue {eig.min():.3g} kg·m²)",
+            )
+        object.__setattr__(self, "inertia", inertia)
+
+    def scaled(self, factor: float) -> Link:
+        """This link with mass and inertia tensor multiplied by ``factor`` (COM unchanged)."""
+        return dataclasses.replace(self, mass=self.mass * factor, inertia=self.inertia * factor)
+
+    def moved(self, T: FloatArray) -> Link:
+        """This link re-expressed after the rigid transform ``T`` (4, 4) of its frame."""
+        R = T[:3, :3]
+        return dataclasses.replace(self, com=R @ self.com + T[:3, 3], inertia=R @ self.inertia @ R.T)
+
+
+@dataclass(frozen=True)
+class Joint:
+    """One joint and its drive.
+
+    Attributes:
+        placement: (4, 4) transform of the joint frame (before motion) in the parent link frame.
+        axis: (3,) unit axis in the joint frame.
+        lower, upper: position limits (rad or m); ``±inf`` when unlimited.
+        velocity_limit: rad/s (m/s); ``inf`` when unknown.
+        torque_limit: N·m (N), joint side; ``inf`` when unknown.
+        gear_ratio: motor turns per joint turn (sign kept, informational beyond the armature).
+        motor_inertia: kg·m², motor side; reflected (armature) is ``gear_ratio**2 * motor_inertia``.
+        viscous: joint-side viscous friction, N·m·s/rad.
+        coulomb_pos, coulomb_neg: joint-side Coulomb friction (N·m) for ``qd > 0`` (>= 0)
+            and ``qd < 0`` (<= 0).
+    """
+
+    name: str
+    kind: JointKind
+    placement: FloatArray
+    axis: FloatArray
+    lower: float = -math.inf
+    upper: float = math.inf
+    velocity_limit: float = math.inf
+    torque_limit: float = math.inf
+    gear_ratio: float = 1.0
+    motor_inertia: float = 0.0
+    viscous: float = 0.0
+    coulomb_pos: float = 0.0
+    coulomb_neg: float = 0.0
+
+    def __post_init__(self) -> None:
+        who = f"joint {self.name!r}"
+        if self.kind not in ("revolute", "prismatic"):
+            raise InvalidParameterError(f"{who} kind", self.kind, "must be 'revolute' or 'prismatic'")
+        T = frozen_array(self.placement, (4, 4), f"{who} placement")
+        _check_transform(T, f"{who} placement")
+        object.__setattr__(self, "placement", T)
+        axis = np.array(self.axis, dtype=np.float64)
+        norm = float(np.linalg.norm(axis)) if axis.shape == (3,) else float("nan")
+        if not (math.isfinite(norm) and norm > 1e-12):
+            raise InvalidParameterError(f"{who} axis", self.axis, "must be a non-zero finite 3-vector")
+        object.__setattr__(self, "axis", frozen_array(axis / norm, (3,), f"{who} axis"))
+        for attr in ("lower", "upper", "velocity_limit", "torque_limit", "gear_ratio", "motor_inertia",
+                     "viscous", "coulomb_pos", "coulomb_neg"):
+            value = float(getattr(self, attr))
+            if math.isnan(value):
+                raise InvalidParameterError(f"{who} {attr}", value, "must not be NaN")
+            object.__setattr__(self, attr, value)
+        if not self.lower <= self.upper:
+            raise InvalidParameterError(f"{who} limits", (self.lower, self.upper), "lower must be <= upper")
+        checks = {
+            "velocity_limit": self.velocity_limit > 0,
+            "torque_limit": self.torque_limit > 0,
+            "gear_ratio": math.isfinite(self.gear_ratio) and self.gear_ratio != 0,
+            "motor_inertia": math.isfinite(self.motor_inertia) and self.motor_inertia >= 0,
+            "viscous": math.isfinite(self.viscous) and self.viscous >= 0,
+            "coulomb_pos": math.isfinite(self.coulomb_pos) and self.coulomb_pos >= 0,
+            "coulomb_neg": math.isfinite(self.coulomb_neg) and self.coulomb_neg <= 0,
+        }
+        for attr, ok in checks.items():
+            if not ok:
+                valid = {"velocity_limit": "> 0", "torque_limit": "> 0", "gear_ratio": "finite and non-zero",
+                         "coulomb_neg": "<= 0 (it opposes negative velocity)"}.get(attr, "finite and >= 0")
+                raise InvalidParameterError(f"{who} {attr}", getattr(self, attr), f"must be {valid}")
+
+    @property
+    def armature(self) -> float:
+        """Reflected motor inertia ``gear_ratio**2 * motor_inertia`` (kg·m²), joint side."""
+        return self.gear_ratio**2 * self.motor_inertia
+
+
+@dataclass(frozen=True)
+class Frame:
+    """A named frame rigidly attached to link ``link`` (``-1`` = the base) at ``offset`` (4, 4)."""
+
+    name: str
+    link: int
+    offset: FloatArray
+
+    def __post_init__(self) -> None:
+        T = frozen_array(self.offset, (4, 4), f"frame {self.name!r} offset")
+        _check_transform(T, f"frame {self.name!r} offset")
+        object.__setattr__(self, "offset", T)
+
+
+def _freeze_configs(configs: Mapping[str, ArrayLike], n: int) -> Mapping[str, FloatArray]:
+    return MappingProxyType({k: frozen_array(v, (n,), f"configuration {k!r}") for k, v in configs.items()})
+
+
+@dataclass(frozen=True)
+class Robot:
+    """A serial-chain robot: kinematics, link inertias and drives, immutable.
+
+    Attributes:
+        name: short identifier.
+        joints, links: one link per joint, in chain order.
+        base: (4, 4) pose of the base frame in the world.
+        gravity: (3,) gravitational acceleration in the world, m/s².
+        end_effector: the frame whose position the task controls.
+        frames: named frames that can become the end-effector.
+        configurations: named joint vectors (n,), e.g. ``qz``, ``qn``.
+        source: where the parameters come from.
+        notes: facts a user should know (locked joints, missing data...).
+        dh: the DH table the kinematics came from, if any (enables DH errors).
+    """
+
+    name: str
+    joints: tuple[Joint, ...]
+    links: tuple[Link, ...]
+    base: FloatArray = field(default_factory=lambda: np.eye(4))
+    gravity: FloatArray = field(default_factory=lambda: np.array([0.0, 0.0, -9.81]))
+    end_effector: Frame | None = None
+    frames: Mapping[str, Frame] = field(default_factory=dict)
+    configurations: Mapping[str, FloatArray] = field(default_factory=dict)
+    source: str = ""
+    notes: tuple[str, ...] = ()
+    dh: DHTable | None = None
+
+    def __post_init__(self) -> None:
+        n = len(self.joints)
+        if n == 0:
+            raise InvalidParameterError("joints", self.joints, "a robot needs at least one moving joint")
+        if len(self.links) != n:
+            raise InvalidParameterError("links", len(self.links), f"need one link per joint ({n})")
+        object.__setattr__(self, "joints", tuple(self.joints))
+        object.__setattr__(self, "links", tuple(self.links))
+        base = frozen_array(self.base, (4, 4), "base")
+        _check_transform(base, "base")
+        object.__setattr__(self, "base", base)
+        object.__setattr__(self, "gravity", frozen_array(self.gravity, (3,), "gravity"))
+        ee = self.end_effector or Frame(self.links[-1].name, n - 1, np.eye(4))
+        if not -1 <= ee.link < n:
+            raise InvalidParameterError("end_effector.link", ee.link, f"must be in [-1, {n - 1}]")
+        object.__setattr__(self, "end_effector", ee)
+        frames = dict(self.frames)
+        frames.setdefault(ee.name, ee)
+        object.__setattr__(self, "frames", MappingProxyType(frames))
+        object.__setattr__(self, "configurations", _freeze_configs(self.configurations, n))
+        object.__setattr__(self, "notes", tuple(self.notes))
+
+    # --- description -------------------------------------------------------------------
+    @property
+    def dof(self) -> int:
+        """Number of moving joints ``n``."""
+        return len(self.joints)
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        return tuple(j.name for j in self.joints)
+
+    def _joint_array(self, attr: str) -> FloatArray:
+        arr = np.array([getattr(j, attr) for j in self.joints], dtype=np.float64)
+        arr.setflags(write=False)
+        return arr
+
+    @property
+    def lower_limits(self) -> FloatArray:
+        """(n,) lower position limits, rad (m)."""
+        return self._joint_array("lower")
+
+    @property
+    def upper_limits(self) -> FloatArray:
+        """(n,) upper position limits, rad (m)."""
+        return self._joint_array("upper")
+
+    @property
+    def velocity_limits(self) -> FloatArray:
+        """(n,) joint velocity limits, rad/s (m/s); inf where unknown."""
+        return self._joint_array("velocity_limit")
+
+    @property
+    def torque_limits(self) -> FloatArray:
+        """(n,) joint-side torque limits, N·m (N); inf where unknown."""
+        return self._joint_array("torque_limit")
+
+    @property
+    def armature(self) -> FloatArray:
+        """(n,) reflected motor inertias, kg·m²."""
+        return self._joint_array("armature")
+
+    @property
+    def masses(self) -> FloatArray:
+        """(n,) link masses, kg."""
+        arr = np.array([link.mass for link in self.links])
+        arr.setflags(write=False)
+        return arr
+
+    def configuration(self, name: str) -> FloatArray:
+        """The named configuration (n,) rad, or :class:`UnknownNameError` listing the valid ones."""
+        try:
+            return self.configurations[name]
+        except KeyError:
+            raise UnknownNameError("configuration", name, sorted(self.configurations)) from None
+
+    @cached_property
+    def chain(self) -> Chain:
+        """The flat arrays the dynamics kernels read (derived, read-only)."""
+        from motorcap.dynamics.chain import Chain
+
+        return Chain.from_robot(self)
+
+    # --- changes return new robots ---------------------------------------------------------
+    def replace(self, **changes: object) -> Robot:
+        """A copy with fields replaced (validated again)."""
+        return dataclasses.replace(self, **changes)  # type: ignore[arg-type]
+
+    def with_end_effector(self, name: str, tool: ArrayLike | None = None) -> Robot:
+        """This robot with end-effector the named frame, optionally followed by ``tool`` (4, 4)."""
+        try:
+            frame = self.frames[name]
+        except KeyError:
+            raise UnknownNameError("frame", name, sorted(self.frames)) from None
+        if tool is not None:
+            T = frozen_array(tool, (4, 4), "tool")
+            frame = Frame(f"{name}+tool", frame.link, frame.offset @ T)
+        return self.replace(end_effector=frame)
+
+    def with_mass_error(self, delta: float) -> Robot:
+        """The *actual* robot for mass error ``delta`` (DESIGN §3); see :func:`motorcap.uncertainty.with_mass_error`."""
+        from motorcap.uncertainty import with_mass_error
+
+        return with_mass_error(self, delta)
+
+    # --- dynamics and kinematics, batched (..., n) ------------------------------------------
+    def inverse_dynamics(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, *, gravity: bool = True,
+                         motor_inertia: bool = True, friction: bool = True) -> FloatArray:
+        """Joint torques (..., n) N·m for ``q`` rad, ``qd`` rad/s, ``qdd`` rad/s², each (..., n)."""
+        from motorcap.dynamics.rigid_body import inverse_dynamics
+
+        return inverse_dynamics(self, q, qd, qdd, gravity=gravity, motor_inertia=motor_inertia, friction=friction)
+
+    def mass_matrix(self, q: ArrayLike, *, motor_inertia: bool = True) -> FloatArray:
+        """Joint-space inertia (..., n, n) kg·m² at ``q`` (..., n)."""
+        from motorcap.dynamics.rigid_body import mass_matrix
+
+        return mass_matrix(self, q, motor_inertia=motor_inertia)
+
+    def gravity_torques(self, q: ArrayLike) -> FloatArray:
+        """Gravity torques g(q) (..., n) N·m."""
+        from motorcap.dynamics.rigid_body import gravity_torques
+
+        return gravity_torques(self, q)
+
+    def velocity_product_torques(self, q: ArrayLike, qd: ArrayLike) -> FloatArray:
+        """Coriolis/centrifugal torques h(q, qd) (..., n) N·m."""
+        from motorcap.dynamics.rigid_body import velocity_product_torques
+
+        return velocity_product_torques(self, q, qd)
+
+    def friction_torques(self, qd: ArrayLike) -> FloatArray:
+        """Joint friction torques F(qd) (..., n) N·m."""
+        from motorcap.dynamics.rigid_body import friction_torques
+
+        return friction_torques(self, qd)
+
+    def forward_dynamics(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, *, gravity: bool = True,
+                         motor_inertia: bool = True, friction: bool = True) -> FloatArray:
+        """Joint accelerations (..., n) rad/s² under torques ``tau`` (..., n) N·m."""
+        from motorcap.dynamics.rigid_body import forward_dynamics
+
+        return forward_dynamics(self, q, qd, tau, gravity=gravity, motor_inertia=motor_inertia, friction=friction)
+
+    def forward_kinematics(self, q: ArrayLike) -> Pose:
+        """End-effector pose: position (..., 3) m and rotation (..., 3, 3) in the world."""
+        from motorcap.dynamics.kinematics import forward_kinematics
+
+        return forward_kinematics(self, q)
+
+    def jacobian(self, q: ArrayLike) -> FloatArray:
+        """World-aligned geometric Jacobian (..., 6, n): rows 0-2 linear (m/rad), 3-5 angular."""
+        from motorcap.dynamics.kinematics import jacobian
+
+        return jacobian(self, q)
+
+    def inverse_kinematics(self, position: ArrayLike, rotation: ArrayLike | None = None,
+                           q0: ArrayLike | None = None) -> FloatArray:
+        """Joint vector (n,) reaching ``position`` (3,) m [and ``rotation`` (3, 3)]; see
+        :func:`motorcap.dynamics.kinematics.inverse_kinematics`."""
+        from motorcap.dynamics.kinematics import inverse_kinematics
+
+        return inverse_kinematics(self, position, rotation, q0=q0)

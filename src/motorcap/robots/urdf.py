@@ -1,0 +1,326 @@
+"""URDF robots, with an optional TOML sidecar for the drive data URDF lacks.
+
+The URDF is parsed with ``defusedxml``: DTDs are tolerated but entities (internal,
+recursive or external) are refused, so a hostile file cannot expand or fetch
+anything.  The kinematic tree must have one root, every joint's parent and child
+must exist, and every link but the root has exactly one parent joint.
+
+motorcap models the serial chain from the root to the end-effector link (default:
+the leaf with the most moving joints above it).  Links on that chain's fixed
+joints are merged into the moving body they ride on; side branches are merged
+likewise, their moving joints locked at zero (reported in ``Robot.notes``).
+
+Sidecar ``NAME.motorcap.toml`` (or ``NAME.toml``) beside ``NAME.urdf``::
+
+    [robot]         name, source, gravity_m_s2
+    [end_effector]  link, tool_xyz_m, tool_rpy_rad
+    [joints.JOINT]  drive keys of :mod:`motorcap.robots._drive` (override the URDF)
+    [configurations_rad] / [configurations_deg]   name = [q1, ..., qn]
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import defusedxml
+import defusedxml.ElementTree as SafeET
+import numpy as np
+
+from motorcap.exceptions import InvalidParameterError, MotorcapError, RobotFileError
+from motorcap.geometry import xyz_rpy
+from motorcap.robots._drive import drive_fields
+from motorcap.robots._schema import Fields, read_toml
+from motorcap.robots.dh import _configurations, inertia_matrix
+from motorcap.robots.model import FloatArray, Frame, Joint, Link, Robot
+
+_MAX_BYTES = 32 * 1024 * 1024
+_MOVING = ("revolute", "continuous", "prismatic")
+
+
+@dataclass
+class _UJoint:
+    name: str
+    type: str
+    parent: str
+    child: str
+    origin: FloatArray
+    axis: FloatArray
+    attrs: dict[str, Any]
+
+
+def _floats(path: Path, elem: ET.Element, attr: str, n: int, default: str) -> list[float]:
+    text = elem.get(attr, default)
+    try:
+        vals = [float(x) for x in text.split()]
+    except ValueError:
+        vals = []
+    if len(vals) != n or not all(math.isfinite(v) for v in vals):
+        raise RobotFileError(path, f"<{elem.tag} {attr}={text!r}>: expected {n} finite numbers")
+    return vals
+
+
+def _origin(path: Path, parent: ET.Element) -> FloatArray:
+    o = parent.find("origin")
+    if o is None:
+        return np.eye(4)
+    return xyz_rpy(_floats(path, o, "xyz", 3, "0 0 0"), _floats(path, o, "rpy", 3, "0 0 0"))
+
+
+def _number(path: Path, elem: ET.Element, attr: str, default: float | None) -> float:
+    text = elem.get(attr)
+    if text is None:
+        if default is None:
+            raise RobotFileError(path, f"<{elem.tag}> needs attribute {attr!r}")
+        return default
+    try:
+        x = float(text)
+    except ValueError:
+        raise RobotFileError(path, f"<{elem.tag} {attr}={text!r}>: not a number") from None
+    if not math.isfinite(x):
+        raise RobotFileError(path, f"<{elem.tag} {attr}={text!r}>: must be finite")
+    return x
+
+
+def _parse(path: Path) -> ET.Element:
+    try:
+        if path.stat().st_size > _MAX_BYTES:
+            raise RobotFileError(path, f"file larger than {_MAX_BYTES // 2**20} MiB; not a URDF")
+        return SafeET.parse(str(path), forbid_dtd=False, forbid_entities=True, forbid_external=True).getroot()
+    except FileNotFoundError:
+        raise RobotFileError(path, "file not found") from None
+    except IsADirectoryError:
+        raise RobotFileError(path, "is a directory, expected a URDF file") from None
+    except defusedxml.DefusedXmlException as exc:
+        raise RobotFileError(path, f"refused XML entities or external references ({type(exc).__name__}); "
+                                   "URDF files must not declare entities") from None
+    except ET.ParseError as exc:
+        raise RobotFileError(path, f"malformed XML: {exc}") from None
+    except OSError as exc:
+        raise RobotFileError(path, f"cannot read: {exc.strerror}") from None
+
+
+def _links(path: Path, root: ET.Element) -> dict[str, Link]:
+    links: dict[str, Link] = {}
+    for el in root.findall("link"):
+        name = el.get("name")
+        if not name:
+            raise RobotFileError(path, "<link> without a name")
+        if name in links:
+            raise RobotFileError(path, f"link {name!r} defined twice")
+        inertial = el.find("inertial")
+        if inertial is None:
+            links[name] = Link(name, 0.0, np.zeros(3), np.zeros((3, 3)))
+            continue
+        T = _origin(path, inertial)
+        m_el, i_el = inertial.find("mass"), inertial.find("inertia")
+        mass = _number(path, m_el, "value", None) if m_el is not None else 0.0
+        if i_el is None:
+            inertia = np.zeros((3, 3))
+        else:
+            vals = [_number(path, i_el, k, 0.0) for k in ("ixx", "iyy", "izz", "ixy", "iyz", "ixz")]
+            inertia = inertia_matrix(vals)
+        try:
+            link = Link(name, mass, np.zeros(3), inertia)
+        except InvalidParameterError as exc:
+            raise RobotFileError(path, str(exc)) from None
+        links[name] = link.moved(T)
+    if not links:
+        raise RobotFileError(path, "no <link> elements; not a URDF robot")
+    return links
+
+
+def _joints(path: Path, root: ET.Element, links: dict[str, Link]) -> dict[str, _UJoint]:
+    joints: dict[str, _UJoint] = {}
+    for el in root.findall("joint"):
+        name, jtype = el.get("name"), el.get("type")
+        if not name:
+            raise RobotFileError(path, "<joint> without a name")
+        if name in joints:
+            raise RobotFileError(path, f"joint {name!r} defined twice")
+        if jtype not in (*_MOVING, "fixed"):
+            raise RobotFileError(path, f"joint {name!r}: type {jtype!r} not supported "
+                                       "(revolute, continuous, prismatic, fixed)")
+        p_el, c_el = el.find("parent"), el.find("child")
+        parent = p_el.get("link") if p_el is not None else None
+        child = c_el.get("link") if c_el is not None else None
+        for role, link in (("parent", parent), ("child", child)):
+            if link is None or link not in links:
+                raise RobotFileError(path, f"joint {name!r}: {role} link {link!r} does not exist")
+        ax_el = el.find("axis")
+        axis = np.array(_floats(path, ax_el, "xyz", 3, "1 0 0") if ax_el is not None else [1.0, 0.0, 0.0])
+        if jtype in _MOVING and np.linalg.norm(axis) < 1e-12:
+            raise RobotFileError(path, f"joint {name!r}: zero axis")
+        attrs: dict[str, Any] = {}
+        lim = el.find("limit")
+        if jtype in ("revolute", "prismatic"):
+            if lim is None:
+                raise RobotFileError(path, f"joint {name!r}: a {jtype} joint needs <limit lower upper effort velocity>")
+            attrs["lower"] = _number(path, lim, "lower", 0.0)
+            attrs["upper"] = _number(path, lim, "upper", 0.0)
+            if attrs["lower"] > attrs["upper"]:
+                raise RobotFileError(path, f"joint {name!r}: limit lower > upper")
+        if lim is not None and jtype in _MOVING:
+            for attr, key in (("effort", "torque_limit"), ("velocity", "velocity_limit")):
+                x = _number(path, lim, attr, 0.0)
+                if x < 0:
+                    raise RobotFileError(path, f"joint {name!r}: limit {attr} must be >= 0")
+                if x > 0:
+                    attrs[key] = x
+        dyn = el.find("dynamics")
+        if dyn is not None and jtype in _MOVING:
+            damping, friction = _number(path, dyn, "damping", 0.0), _number(path, dyn, "friction", 0.0)
+            if damping < 0 or friction < 0:
+                raise RobotFileError(path, f"joint {name!r}: dynamics damping and friction must be >= 0")
+            attrs.update(viscous=damping, coulomb_pos=friction, coulomb_neg=-friction)
+        joints[name] = _UJoint(name, jtype, parent, child, _origin(path, el), axis, attrs)  # type: ignore[arg-type]
+    return joints
+
+
+def _tree(path: Path, links: dict[str, Link], joints: dict[str, _UJoint]) -> tuple[str, dict[str, _UJoint]]:
+    """The root link and each non-root link's parent joint; rejects loops and forests."""
+    parent_of: dict[str, _UJoint] = {}
+    for j in joints.values():
+        if j.child in parent_of:
+            raise RobotFileError(path, f"link {j.child!r} has two parent joints "
+                                       f"({parent_of[j.child].name!r}, {j.name!r}): kinematic loop, not a tree")
+        parent_of[j.child] = j
+    roots = [name for name in links if name not in parent_of]
+    if len(roots) != 1:
+        what = "no root link (every link has a parent: a loop)" if not roots else f"several root links {roots}"
+        raise RobotFileError(path, f"{what}; a URDF must be a single tree")
+    for name in links:  # walk up: a loop never reaches the root
+        seen = set()
+        cur = name
+        while cur in parent_of:
+            if cur in seen:
+                raise RobotFileError(path, f"kinematic loop through link {cur!r}")
+            seen.add(cur)
+            cur = parent_of[cur].parent
+    return roots[0], parent_of
+
+
+def _path(link: str, parent_of: dict[str, _UJoint]) -> list[_UJoint]:
+    out = []
+    while link in parent_of:
+        out.append(parent_of[link])
+        link = parent_of[link].parent
+    return out[::-1]
+
+
+def _merge(parts: list[tuple[Link, FloatArray]], name: str) -> Link:
+    """One link equivalent to ``parts`` (each re-expressed by its transform)."""
+    moved = [link.moved(T) for link, T in parts]
+    m = sum(link.mass for link in moved)
+    if m == 0.0:
+        inertia = sum((link.inertia for link in moved), np.zeros((3, 3)))
+        return Link(name, 0.0, np.zeros(3), inertia)
+    c = sum(link.mass * link.com for link in moved) / m
+    inertia = np.zeros((3, 3))
+    for link in moved:
+        r = link.com - c
+        inertia = inertia + link.inertia + link.mass * (r @ r * np.eye(3) - np.outer(r, r))
+    return Link(name, m, c, 0.5 * (inertia + inertia.T))
+
+
+def _sidecar(urdf: Path) -> Path | None:
+    for cand in (urdf.with_suffix(".motorcap.toml"), urdf.with_suffix(".toml")):
+        if cand.is_file():
+            return cand
+    return None
+
+
+def load_urdf(path: str | Path, *, end_effector: str | None = None, sidecar: str | Path | None = None) -> Robot:
+    """Load a URDF robot (see the module docstring for the rules and the sidecar)."""
+    path = Path(path)
+    root_el = _parse(path)
+    if root_el.tag != "robot":
+        raise RobotFileError(path, f"root element is <{root_el.tag}>, expected <robot>")
+    links = _links(path, root_el)
+    joints = _joints(path, root_el, links)
+    root, parent_of = _tree(path, links, joints)
+
+    side_path = Path(sidecar) if sidecar is not None else _sidecar(path)
+    side: dict[str, Any] = read_toml(side_path) if side_path is not None else {}
+    sp = side_path or path
+    top = Fields(sp, "", side)
+    rf = Fields(sp, "robot", top.raw("robot", {}))
+    name = rf.string("name", root_el.get("name") or path.stem)
+    gravity = rf.vector("gravity_m_s2", 3, [0.0, 0.0, -9.81])
+    source = rf.string("source", f"URDF {path.name}" + (f" + {side_path.name}" if side_path else ""))
+    rf.done()
+    ef = Fields(sp, "end_effector", top.raw("end_effector", {}))
+    ee_link = end_effector or (ef.string("link") if ef.has("link") else None)
+    tool = xyz_rpy(ef.vector("tool_xyz_m", 3, [0, 0, 0]), ef.vector("tool_rpy_rad", 3, [0, 0, 0]))
+    ef.raw("link")
+    ef.done()
+
+    def depth(link: str) -> int:
+        return sum(j.type in _MOVING for j in _path(link, parent_of))
+
+    leaves = [lk for lk in links if lk not in {j.parent for j in joints.values()}]
+    if ee_link is None:
+        ee_link = max(leaves, key=depth)
+    elif ee_link not in links:
+        raise RobotFileError(path, f"end-effector link {ee_link!r} does not exist; links: {', '.join(links)}")
+    chain = [j for j in _path(ee_link, parent_of) if j.type in _MOVING]
+    if not chain:
+        raise RobotFileError(path, f"no moving joint between root {root!r} and end-effector {ee_link!r}")
+    index = {j.name: i for i, j in enumerate(chain)}
+
+    # each link rides on the last chain joint above it, at a fixed offset (other joints locked at 0)
+    owner: dict[str, tuple[int, FloatArray]] = {}
+    locked = []
+    for lk in links:
+        k, T = -1, np.eye(4)
+        for j in _path(lk, parent_of):
+            if j.name in index:
+                k, T = index[j.name], np.eye(4)
+            else:
+                T = T @ j.origin
+                if j.type in _MOVING and j.name not in locked:
+                    locked.append(j.name)
+        owner[lk] = (k, T)
+
+    jt = Fields(sp, "joints", top.raw("joints", {}))
+    moving_names = {j.name for j in joints.values() if j.type in _MOVING}
+    for key in jt.table:
+        if key not in moving_names:
+            jt.fail(jt.key(key), f"no moving joint of that name in the URDF; moving joints: {', '.join(sorted(moving_names))}")
+        jt.raw(key)
+    out_joints, out_links = [], []
+    try:
+        for i, j in enumerate(chain):
+            k, T_parent = owner[j.parent]
+            assert k == i - 1
+            kw = dict(j.attrs)
+            if j.name in jt.table:
+                f = Fields(sp, f"joints.{j.name}", jt.table[j.name])
+                kw = drive_fields(f, kw)
+                f.done()
+            out_joints.append(Joint(name=j.name, kind="prismatic" if j.type == "prismatic" else "revolute",
+                                    placement=T_parent @ j.origin, axis=j.axis, **kw))
+            parts = [(links[lk], T) for lk, (kk, T) in owner.items() if kk == i]
+            out_links.append(_merge(parts, j.child))
+    except InvalidParameterError as exc:
+        raise RobotFileError(path, str(exc)) from None
+    for key in ("configurations_rad", "configurations_deg"):
+        top.raw(key)
+    top.done()
+    frames = {lk: Frame(lk, k, T) for lk, (k, T) in owner.items()}
+    k, T = owner[ee_link]
+    ee = Frame(ee_link if np.allclose(tool, np.eye(4)) else f"{ee_link}+tool", k, T @ tool)
+    notes = []
+    if locked:
+        notes.append(f"joints off the chain to {ee_link!r} are locked at 0: {', '.join(locked)}")
+    if side_path is None:
+        notes.append("no sidecar: no motor inertia, gear ratio or friction beyond URDF <dynamics>")
+    try:
+        return Robot(name=name, joints=tuple(out_joints), links=tuple(out_links), gravity=np.array(gravity),
+                     end_effector=ee, frames=frames, source=source, notes=tuple(notes),
+                     configurations=_configurations(sp, side, len(chain)))
+    except MotorcapError as exc:
+        raise RobotFileError(path, str(exc)) from None

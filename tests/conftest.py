@@ -1,0 +1,83 @@
+"""Shared fixtures: motorcap robots and *independent* Pinocchio models of them.
+
+The Pinocchio PUMA 560 is built here straight from the numbers in the package's
+TOML file (read with tomllib, not motorcap's loader), following DESIGN §5; the
+URDF robots are loaded by Pinocchio's own URDF parser.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import motorcap
+
+DATA = Path(__file__).parent / "data"
+
+
+@pytest.fixture(scope="session")
+def puma() -> motorcap.Robot:
+    return motorcap.load_robot("puma560")
+
+
+@pytest.fixture(scope="session")
+def arm6() -> motorcap.Robot:
+    return motorcap.load_robot(DATA / "arm6.urdf")
+
+
+def puma_table() -> dict:
+    text = (resources.files("motorcap.robots.data") / "puma560.toml").read_text()
+    return tomllib.loads(text)
+
+
+def pin_puma():
+    """(model, ee_frame_id) of the PUMA 560 in Pinocchio, from the raw DH numbers."""
+    pin = pytest.importorskip("pinocchio")
+    rows = puma_table()["joints"]
+    model = pin.Model()
+    model.gravity.linear = np.array([0.0, 0.0, -9.81])
+
+    def dh(row: dict) -> pin.SE3:
+        al = math.radians(row["alpha_deg"])
+        R = np.array([[1, 0, 0], [0, math.cos(al), -math.sin(al)], [0, math.sin(al), math.cos(al)]])
+        return pin.SE3(R, np.array([row["a_m"], 0.0, row["d_m"]]))  # Tz(d) Tx(a) Rx(alpha)
+
+    parent, placement = 0, pin.SE3.Identity()
+    arm = []
+    for i, row in enumerate(rows):
+        jid = model.addJoint(parent, pin.JointModelRZ(), placement, f"j{i + 1}")
+        ixx, iyy, izz, ixy, iyz, ixz = row["inertia_kgm2"]
+        I = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+        inertia_link = pin.Inertia(row["mass_kg"], np.array(row["com_m"]), I)
+        model.appendBodyToJoint(jid, dh(row).act(inertia_link), pin.SE3.Identity())
+        arm.append(row["gear_ratio"] ** 2 * row["motor_inertia_kgm2"])
+        parent, placement = jid, dh(row)
+    fid = model.addFrame(pin.Frame("ee", parent, 0, placement, pin.FrameType.OP_FRAME))
+    model.armature = np.array(arm)
+    return model, fid
+
+
+def pin_urdf(path: Path, robot: motorcap.Robot):
+    """(model, ee_frame_id) from Pinocchio's URDF parser, armature from the motorcap robot."""
+    pin = pytest.importorskip("pinocchio")
+    model = pin.buildModelFromUrdf(str(path))
+    model.gravity.linear = np.array(robot.gravity)
+    names = [model.names[i] for i in range(1, model.njoints)]
+    assert names == list(robot.joint_names)
+    model.armature = np.array(robot.armature)
+    return model, model.getFrameId(robot.end_effector.name)
+
+
+def random_states(robot: motorcap.Robot, count: int, seed: int = 0):
+    rng = np.random.default_rng(seed)
+    lo = np.where(np.isfinite(robot.lower_limits), robot.lower_limits, -math.pi)
+    hi = np.where(np.isfinite(robot.upper_limits), robot.upper_limits, math.pi)
+    q = rng.uniform(lo, hi, (count, robot.dof))
+    qd = rng.uniform(-2, 2, (count, robot.dof))
+    qdd = rng.uniform(-5, 5, (count, robot.dof))
+    return q, qd, qdd

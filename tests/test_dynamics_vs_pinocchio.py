@@ -1,0 +1,80 @@
+"""Dynamics and kinematics against Pinocchio at 1000 random states, <= 1e-10 relative."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tests.conftest import DATA, pin_puma, pin_urdf, random_states
+
+pin = pytest.importorskip("pinocchio")
+N_STATES = 1000
+RTOL = 1e-10
+
+
+def rel_err(a: np.ndarray, b: np.ndarray) -> float:
+    """Largest error relative to the largest magnitude of the reference, per state."""
+    a, b = np.asarray(a), np.asarray(b)
+    axes = tuple(range(1, a.ndim))
+    scale = np.maximum(np.abs(b).max(axis=axes), 1e-300)
+    return float((np.abs(a - b).max(axis=axes) / scale).max())
+
+
+def pin_reference(model, fid, q, qd, qdd):
+    data = model.createData()
+    out = {k: [] for k in ("tau", "M", "g", "h", "J", "p", "R", "qdd")}
+    for qi, vi, ai in zip(q, qd, qdd, strict=True):
+        out["tau"].append(pin.rnea(model, data, qi, vi, ai).copy())
+        M = pin.crba(model, data, qi)
+        out["M"].append(np.triu(M) + np.triu(M, 1).T)
+        out["g"].append(pin.computeGeneralizedGravity(model, data, qi).copy())
+        out["h"].append(pin.nonLinearEffects(model, data, qi, vi).copy() - out["g"][-1])
+        out["qdd"].append(pin.aba(model, data, qi, vi, out["tau"][-1] * 0.5 + 3.0).copy())
+        pin.computeJointJacobians(model, data, qi)
+        pin.updateFramePlacements(model, data)
+        out["J"].append(pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED).copy())
+        out["p"].append(data.oMf[fid].translation.copy())
+        out["R"].append(data.oMf[fid].rotation.copy())
+    return {k: np.array(v) for k, v in out.items()}
+
+
+@pytest.fixture(scope="module", params=["puma560", "arm6"])
+def case(request, puma, arm6):
+    if request.param == "puma560":
+        robot, (model, fid) = puma, pin_puma()
+    else:
+        robot, (model, fid) = arm6, pin_urdf(DATA / "arm6.urdf", arm6)
+    q, qd, qdd = random_states(robot, N_STATES, seed=1)
+    return robot, q, qd, qdd, pin_reference(model, fid, q, qd, qdd)
+
+
+def test_inverse_dynamics(case):
+    robot, q, qd, qdd, ref = case
+    tau = robot.inverse_dynamics(q, qd, qdd, friction=False)
+    assert tau.shape == (N_STATES, robot.dof)
+    assert rel_err(tau, ref["tau"]) <= RTOL
+
+
+def test_mass_matrix(case):
+    robot, q, _, _, ref = case
+    assert rel_err(robot.mass_matrix(q), ref["M"]) <= RTOL
+
+
+def test_gravity_and_velocity_products(case):
+    robot, q, qd, _, ref = case
+    assert rel_err(robot.gravity_torques(q), ref["g"]) <= RTOL
+    assert rel_err(robot.velocity_product_torques(q, qd), ref["h"]) <= RTOL
+
+
+def test_forward_dynamics(case):
+    robot, q, qd, _, ref = case
+    tau_in = 0.5 * ref["tau"] + 3.0  # what pin.aba was given
+    assert rel_err(robot.forward_dynamics(q, qd, tau_in, friction=False), ref["qdd"]) <= 1e-9
+
+
+def test_kinematics(case):
+    robot, q, _, _, ref = case
+    pose = robot.forward_kinematics(q)
+    assert rel_err(pose.position, ref["p"]) <= RTOL
+    assert np.abs(pose.rotation - ref["R"]).max() <= RTOL
+    assert rel_err(robot.jacobian(q), ref["J"]) <= RTOL
