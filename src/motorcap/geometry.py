@@ -52,4 +52,4 @@ def small_motion(dp: ArrayLike, drot: ArrayLike) -> FloatArray:
     """A rigid perturbation: translation ``dp`` (3,) m and rotation vector ``drot`` (3,) rad."""
     from scipy.spatial.transform import Rotation
 
-    return transform(Rotation.from_rotvec(np.asarray(drot, dtype=np.float64)).as_matrix(), dp)
+    return transform(Rotation.from_rotvec(np.array(drot, dtype=np.float64)).as_matrix(), dp)

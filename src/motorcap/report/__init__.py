@@ -1,0 +1,1 @@
+"""Reports: text, JSON and (later) figures that only read computed results."""
