@@ -18,18 +18,29 @@ import numpy as np
 from numba import njit, prange
 
 _CACHE = True
+_FAST = {"contract"}  # allow fused multiply-add only: no reassociation, NaN/inf semantics kept
 
 
-@njit(cache=_CACHE, inline="always")
+@njit(fastmath=_FAST, error_model="numpy", cache=_CACHE, inline="always")
 def _cross(a0, a1, a2, b0, b1, b2):  # type: ignore[no-untyped-def]
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
-@njit(cache=_CACHE)
+@njit(fastmath=_FAST, error_model="numpy", cache=_CACHE, inline="always")
 def _joint_pose(kind, place_R, place_p, axis, qi, R, p):  # type: ignore[no-untyped-def]
     """Rotation ``R`` (parent <- joint) and origin ``p`` (in parent) of one joint."""
     ux, uy, uz = axis[0], axis[1], axis[2]
-    if kind == 0:
+    if kind == 0 and ux == 0.0 and uy == 0.0:  # about ±z (every DH joint): R = P Rz(±q)
+        c = np.cos(qi)
+        s = np.sin(qi) * uz
+        for a in range(3):
+            pa0 = place_R[a, 0]
+            pa1 = place_R[a, 1]
+            R[a, 0] = pa0 * c + pa1 * s
+            R[a, 1] = pa1 * c - pa0 * s
+            R[a, 2] = place_R[a, 2]
+            p[a] = place_p[a]
+    elif kind == 0:
         c = np.cos(qi)
         s = np.sin(qi)
         t = 1.0 - c
@@ -58,7 +69,7 @@ def _joint_pose(kind, place_R, place_p, axis, qi, R, p):  # type: ignore[no-unty
             p[a] = place_p[a] + (place_R[a, 0] * ux + place_R[a, 1] * uy + place_R[a, 2] * uz) * qi
 
 
-@njit(cache=_CACHE)
+@njit(fastmath=_FAST, error_model="numpy", cache=_CACHE)
 def _world_frames(kind, place_R, place_p, axis, base_R, base_p, q, Rw, ow, R, p):  # type: ignore[no-untyped-def]
     """World rotation ``Rw[i]`` and origin ``ow[i]`` of every joint frame (after motion)."""
     n = kind.shape[0]
@@ -76,7 +87,7 @@ def _world_frames(kind, place_R, place_p, axis, base_R, base_p, q, Rw, ow, R, p)
             ow[i, a] = Pp[a] + PR[a, 0] * p[i, 0] + PR[a, 1] * p[i, 1] + PR[a, 2] * p[i, 2]
 
 
-@njit(cache=_CACHE)
+@njit(fastmath=_FAST, error_model="numpy", cache=_CACHE, inline="always")
 def _rnea_one(kind, place_R, place_p, axis, mass, com, inertia, a0, armature, visc,
               coul_pos, coul_neg, q, qd, qdd, tau, R, p, w, dw, acc, F, N):  # type: ignore[no-untyped-def]
     """Recursive Newton-Euler for one state, in joint frames.
@@ -194,7 +205,7 @@ def _rnea_one(kind, place_R, place_p, axis, mass, com, inertia, a0, armature, vi
         tau[i] = t
 
 
-@njit(cache=_CACHE)
+@njit(fastmath=_FAST, error_model="numpy", cache=_CACHE)
 def _mass_matrix_one(kind, place_R, place_p, axis, mass, com, inertia, armature, base_R,
                      base_p, q, M, R, p, Rw, ow, z, cw, Iw):  # type: ignore[no-untyped-def]
     """Joint-space mass matrix of one state by composite bodies, in world axes.
@@ -261,7 +272,7 @@ def _mass_matrix_one(kind, place_R, place_p, axis, mass, com, inertia, armature,
         M[k, k] += armature[k]
 
 
-@njit(cache=_CACHE)
+@njit(fastmath=_FAST, error_model="numpy", cache=_CACHE)
 def _cholesky_solve(M, b, x, L):  # type: ignore[no-untyped-def]
     """Solve ``M x = b`` for symmetric positive definite ``M``; returns False if not SPD."""
     n = M.shape[0]
@@ -289,7 +300,7 @@ def _cholesky_solve(M, b, x, L):  # type: ignore[no-untyped-def]
     return True
 
 
-@njit(cache=_CACHE, parallel=True)
+@njit(fastmath=_FAST, error_model="numpy", cache=_CACHE, parallel=True)
 def rnea_batch(kind, place_R, place_p, axis, mass, com, inertia, a0, armature, visc,
                coul_pos, coul_neg, q, qd, qdd, tau):  # type: ignore[no-untyped-def]
     """Inverse dynamics for ``q, qd, qdd`` of shape ``(B, n)`` into ``tau (B, n)``."""
@@ -308,7 +319,7 @@ def rnea_batch(kind, place_R, place_p, axis, mass, com, inertia, a0, armature, v
                       coul_pos, coul_neg, q[b], qd[b], qdd[b], tau[b], R, p, w, dw, acc, F, N)
 
 
-@njit(cache=_CACHE, parallel=True)
+@njit(fastmath=_FAST, error_model="numpy", cache=_CACHE, parallel=True)
 def mass_matrix_batch(kind, place_R, place_p, axis, mass, com, inertia, armature, base_R,
                       base_p, q, M):  # type: ignore[no-untyped-def]
     """Mass matrices ``M (B, n, n)`` for ``q (B, n)``."""
@@ -327,7 +338,7 @@ def mass_matrix_batch(kind, place_R, place_p, axis, mass, com, inertia, armature
                              base_R, base_p, q[b], M[b], R, p, Rw, ow, z, cw, Iw)
 
 
-@njit(cache=_CACHE, parallel=True)
+@njit(fastmath=_FAST, error_model="numpy", cache=_CACHE, parallel=True)
 def forward_dynamics_batch(kind, place_R, place_p, axis, mass, com, inertia, a0, armature,
                            visc, coul_pos, coul_neg, base_R, base_p, q, qd, tau, qdd):  # type: ignore[no-untyped-def]
     """Joint accelerations ``qdd (B, n)`` from ``M qdd = tau - rnea(q, qd, 0)``.
@@ -370,7 +381,7 @@ def forward_dynamics_batch(kind, place_R, place_p, axis, mass, com, inertia, a0,
     return bad.sum()
 
 
-@njit(cache=_CACHE, parallel=True)
+@njit(fastmath=_FAST, error_model="numpy", cache=_CACHE, parallel=True)
 def frames_batch(kind, place_R, place_p, axis, base_R, base_p, q, Rw, ow):  # type: ignore[no-untyped-def]
     """World rotations ``Rw (B, n, 3, 3)`` and origins ``ow (B, n, 3)`` of all joint frames."""
     B, n = q.shape

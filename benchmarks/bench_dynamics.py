@@ -1,0 +1,90 @@
+"""Batched inverse dynamics of the PUMA 560: motorcap vs Pinocchio's rnea called per state.
+
+Run:  python benchmarks/bench_dynamics.py
+Prints states/s for batch sizes 1, 100, 10^4, 10^5, the ratio to Pinocchio measured in
+the same run, and the peak memory (RSS growth) of a batch of 10^5 measured in a child.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import resource
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+import motorcap  # noqa: E402
+
+
+def best_time(fn, repeat: int) -> float:
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def states(robot: motorcap.Robot, count: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    rng = np.random.default_rng(0)
+    return tuple(rng.uniform(-1, 1, (count, robot.dof)) for _ in range(3))  # type: ignore[return-value]
+
+
+def pinocchio_rate(count: int = 20000) -> float:
+    import pinocchio as pin
+
+    from tests.conftest import pin_puma
+
+    model, _ = pin_puma()
+    data = model.createData()
+    q, qd, qdd = states(motorcap.load_robot("puma560"), count)
+
+    def run() -> None:
+        for i in range(count):
+            pin.rnea(model, data, q[i], qd[i], qdd[i])
+
+    return count / best_time(run, 3)
+
+
+def peak_memory_child(count: int) -> None:
+    """Peak resident memory of a process that computes one batch of ``count`` states."""
+    robot = motorcap.load_robot("puma560")
+    robot.inverse_dynamics(*states(robot, 10))  # compile / load cache
+    warm = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    robot.inverse_dynamics(*states(robot, count))
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    print(json.dumps({"warm_mb": warm / 1024, "peak_mb": peak / 1024}))
+
+
+def main() -> None:
+    robot = motorcap.load_robot("puma560")
+    robot.inverse_dynamics(*states(robot, 10))  # warm up (numba compile or cache load)
+    pin_rate = pinocchio_rate()
+    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+          f"numba threads {__import__('numba').get_num_threads()}")
+    print(f"pinocchio rnea, one call per state: {pin_rate:,.0f} states/s")
+    print(f"{'batch':>8s} {'motorcap states/s':>18s} {'x pinocchio':>12s}")
+    for batch in (1, 100, 10_000, 100_000):
+        q, qd, qdd = states(robot, batch)
+        repeat = 200 if batch <= 100 else 20 if batch <= 10_000 else 5
+        t = best_time(lambda q=q, qd=qd, qdd=qdd: robot.inverse_dynamics(q, qd, qdd), repeat)
+        rate = batch / t
+        print(f"{batch:>8d} {rate:>18,.0f} {rate / pin_rate:>12.1f}")
+    out = subprocess.run([sys.executable, __file__, "--memory", "100000"], capture_output=True, text=True, check=True)
+    mem = json.loads(out.stdout)
+    print(f"batch 100000: peak RSS of the whole process {mem['peak_mb']:.0f} MB "
+          f"({mem['warm_mb']:.0f} MB after import and warm-up; +{mem['peak_mb'] - mem['warm_mb']:.0f} MB for the batch)")
+
+
+if __name__ == "__main__":
+    if len(sys.argv) == 3 and sys.argv[1] == "--memory":
+        peak_memory_child(int(sys.argv[2]))
+    else:
+        main()
