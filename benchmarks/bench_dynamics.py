@@ -53,14 +53,24 @@ def pinocchio_rate(count: int = 20000) -> float:
     return count / best_time(run, 3)
 
 
+def _peak_rss_mb() -> float:
+    """Peak resident set of this process (VmHWM; unlike ru_maxrss it is not inherited across exec)."""
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
 def peak_memory_child(count: int) -> None:
     """Peak resident memory of a process that computes one batch of ``count`` states."""
     robot = motorcap.load_robot("puma560")
     robot.inverse_dynamics(*states(robot, 10))  # compile / load cache
-    warm = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    warm = _peak_rss_mb()
     robot.inverse_dynamics(*states(robot, count))
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    print(json.dumps({"warm_mb": warm / 1024, "peak_mb": peak / 1024}))
+    print(json.dumps({"warm_mb": warm, "peak_mb": _peak_rss_mb()}))
 
 
 def main() -> None:
