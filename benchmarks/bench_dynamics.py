@@ -20,7 +20,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-import motorcap  # noqa: E402
+import motorcap
 
 
 def best_time(fn, repeat: int) -> float:
@@ -39,7 +39,6 @@ def states(robot: motorcap.Robot, count: int) -> tuple[np.ndarray, np.ndarray, n
 
 def pinocchio_rate(count: int = 20000) -> float:
     import pinocchio as pin
-
     from tests.conftest import pin_puma
 
     model, _ = pin_puma()
@@ -90,7 +89,8 @@ def main() -> None:
     out = subprocess.run([sys.executable, __file__, "--memory", "100000"], capture_output=True, text=True, check=True)
     mem = json.loads(out.stdout)
     print(f"batch 100000: peak RSS of the whole process {mem['peak_mb']:.0f} MB "
-          f"({mem['warm_mb']:.0f} MB after import and warm-up; +{mem['peak_mb'] - mem['warm_mb']:.0f} MB for the batch)")
+          f"({mem['warm_mb']:.0f} MB after import and warm-up; "
+          f"+{mem['peak_mb'] - mem['warm_mb']:.0f} MB for the batch)")
 
 
 if __name__ == "__main__":

@@ -7,7 +7,8 @@ import pytest
 import motorcap
 from motorcap.cli import main
 
-LINK = '<link name="{n}"><inertial><mass value="{m}"/><inertia ixx="{i}" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial></link>'
+LINK = ('<link name="{n}"><inertial><mass value="{m}"/>'
+        '<inertia ixx="{i}" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial></link>')
 JOINT = ('<joint name="{n}" type="revolute"><parent link="{p}"/><child link="{c}"/><axis xyz="0 0 1"/>'
          '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint>')
 
@@ -95,7 +96,7 @@ def test_bad_sidecar_names_the_key(tmp_path):
 
     (tmp_path / "arm6.urdf").write_text((DATA / "arm6.urdf").read_text())
     (tmp_path / "arm6.motorcap.toml").write_text("[joints.j9]\ngear_ratio = 2\n")
-    with pytest.raises(motorcap.RobotFileError, match="joints.j9: no moving joint"):
+    with pytest.raises(motorcap.RobotFileError, match=r"joints\.j9: no moving joint"):
         motorcap.load_robot(tmp_path / "arm6.urdf")
     (tmp_path / "arm6.motorcap.toml").write_text("[joints.j1]\ngear_ratio = 0\n")
     with pytest.raises(motorcap.RobotFileError, match="gear_ratio"):

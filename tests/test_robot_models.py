@@ -114,7 +114,7 @@ def test_mass_error_oracle(puma, delta):
 
 
 def test_other_model_errors(puma, arm6):
-    q, qd, _ = random_states(puma, 10, seed=9)
+    _, qd, _ = random_states(puma, 10, seed=9)
     scaled = motorcap.with_link_mass_scale(puma, [0, 0.1, 0, 0, 0, 0])
     assert scaled.links[1].mass == pytest.approx(17.4 * 1.1) and scaled.links[2].mass == 4.8
     fr = motorcap.with_friction_error(puma, viscous=0.1, coulomb=-0.2)

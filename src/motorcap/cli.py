@@ -71,7 +71,7 @@ def cmd_robots(args: argparse.Namespace) -> None:
 
 
 def cmd_info(args: argparse.Namespace) -> None:
-    from motorcap.report.info import robot_info, format_info
+    from motorcap.report.info import format_info, robot_info
     from motorcap.robots import load_robot
 
     robot = load_robot(args.robot, end_effector=args.ee)

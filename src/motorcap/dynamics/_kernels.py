@@ -22,12 +22,12 @@ _FAST = {"contract"}  # allow fused multiply-add only: no reassociation, NaN/inf
 
 
 @njit(fastmath=_FAST, error_model="numpy", cache=_CACHE, inline="always")
-def _cross(a0, a1, a2, b0, b1, b2):  # type: ignore[no-untyped-def]
+def _cross(a0, a1, a2, b0, b1, b2):
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
 @njit(fastmath=_FAST, error_model="numpy", cache=_CACHE, inline="always")
-def _joint_pose(kind, place_R, place_p, axis, qi, R, p):  # type: ignore[no-untyped-def]
+def _joint_pose(kind, place_R, place_p, axis, qi, R, p):
     """Rotation ``R`` (parent <- joint) and origin ``p`` (in parent) of one joint."""
     ux, uy, uz = axis[0], axis[1], axis[2]
     if kind == 0 and ux == 0.0 and uy == 0.0:  # about ±z (every DH joint): R = P Rz(±q)
@@ -70,7 +70,7 @@ def _joint_pose(kind, place_R, place_p, axis, qi, R, p):  # type: ignore[no-unty
 
 
 @njit(fastmath=_FAST, error_model="numpy", cache=_CACHE)
-def _world_frames(kind, place_R, place_p, axis, base_R, base_p, q, Rw, ow, R, p):  # type: ignore[no-untyped-def]
+def _world_frames(kind, place_R, place_p, axis, base_R, base_p, q, Rw, ow, R, p):
     """World rotation ``Rw[i]`` and origin ``ow[i]`` of every joint frame (after motion)."""
     n = kind.shape[0]
     for i in range(n):
@@ -89,7 +89,7 @@ def _world_frames(kind, place_R, place_p, axis, base_R, base_p, q, Rw, ow, R, p)
 
 @njit(fastmath=_FAST, error_model="numpy", cache=_CACHE, inline="always")
 def _rnea_one(kind, place_R, place_p, axis, mass, com, inertia, a0, armature, visc,
-              coul_pos, coul_neg, q, qd, qdd, tau, R, p, w, dw, acc, F, N):  # type: ignore[no-untyped-def]
+              coul_pos, coul_neg, q, qd, qdd, tau, R, p, w, dw, acc, F, N):
     """Recursive Newton-Euler for one state, in joint frames.
 
     ``a0`` is the base-frame acceleration of the base origin (``-g`` for gravity).
@@ -207,7 +207,7 @@ def _rnea_one(kind, place_R, place_p, axis, mass, com, inertia, a0, armature, vi
 
 @njit(fastmath=_FAST, error_model="numpy", cache=_CACHE)
 def _mass_matrix_one(kind, place_R, place_p, axis, mass, com, inertia, armature, base_R,
-                     base_p, q, M, R, p, Rw, ow, z, cw, Iw):  # type: ignore[no-untyped-def]
+                     base_p, q, M, R, p, Rw, ow, z, cw, Iw):
     """Joint-space mass matrix of one state by composite bodies, in world axes.
 
     Composite ``k`` (bodies ``k..n-1``) keeps its mass, first moment ``h`` and
@@ -273,7 +273,7 @@ def _mass_matrix_one(kind, place_R, place_p, axis, mass, com, inertia, armature,
 
 
 @njit(fastmath=_FAST, error_model="numpy", cache=_CACHE)
-def _cholesky_solve(M, b, x, L):  # type: ignore[no-untyped-def]
+def _cholesky_solve(M, b, x, L):
     """Solve ``M x = b`` for symmetric positive definite ``M``; returns False if not SPD."""
     n = M.shape[0]
     for i in range(n):
@@ -302,7 +302,7 @@ def _cholesky_solve(M, b, x, L):  # type: ignore[no-untyped-def]
 
 @njit(fastmath=_FAST, error_model="numpy", cache=_CACHE, parallel=True)
 def rnea_batch(kind, place_R, place_p, axis, mass, com, inertia, a0, armature, visc,
-               coul_pos, coul_neg, q, qd, qdd, tau):  # type: ignore[no-untyped-def]
+               coul_pos, coul_neg, q, qd, qdd, tau):
     """Inverse dynamics for ``q, qd, qdd`` of shape ``(B, n)`` into ``tau (B, n)``."""
     B, n = q.shape
     nchunk = min(B, 64)
@@ -321,7 +321,7 @@ def rnea_batch(kind, place_R, place_p, axis, mass, com, inertia, a0, armature, v
 
 @njit(fastmath=_FAST, error_model="numpy", cache=_CACHE, parallel=True)
 def mass_matrix_batch(kind, place_R, place_p, axis, mass, com, inertia, armature, base_R,
-                      base_p, q, M):  # type: ignore[no-untyped-def]
+                      base_p, q, M):
     """Mass matrices ``M (B, n, n)`` for ``q (B, n)``."""
     B, n = q.shape
     nchunk = min(B, 64)
@@ -340,7 +340,7 @@ def mass_matrix_batch(kind, place_R, place_p, axis, mass, com, inertia, armature
 
 @njit(fastmath=_FAST, error_model="numpy", cache=_CACHE, parallel=True)
 def forward_dynamics_batch(kind, place_R, place_p, axis, mass, com, inertia, a0, armature,
-                           visc, coul_pos, coul_neg, base_R, base_p, q, qd, tau, qdd):  # type: ignore[no-untyped-def]
+                           visc, coul_pos, coul_neg, base_R, base_p, q, qd, tau, qdd):
     """Joint accelerations ``qdd (B, n)`` from ``M qdd = tau - rnea(q, qd, 0)``.
 
     Returns the number of states whose mass matrix was not positive definite
@@ -382,7 +382,7 @@ def forward_dynamics_batch(kind, place_R, place_p, axis, mass, com, inertia, a0,
 
 
 @njit(fastmath=_FAST, error_model="numpy", cache=_CACHE, parallel=True)
-def frames_batch(kind, place_R, place_p, axis, base_R, base_p, q, Rw, ow):  # type: ignore[no-untyped-def]
+def frames_batch(kind, place_R, place_p, axis, base_R, base_p, q, Rw, ow):
     """World rotations ``Rw (B, n, 3, 3)`` and origins ``ow (B, n, 3)`` of all joint frames."""
     B, n = q.shape
     nchunk = min(B, 64)

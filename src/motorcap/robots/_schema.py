@@ -65,7 +65,7 @@ class Fields:
         value = self.raw(name, default)
         if not isinstance(value, str):
             self.fail(self.key(name), "must be a string" if name in self.table else "is required")
-        return value  # type: ignore[return-value]
+        return str(value)
 
     def number(self, name: str, default: float | None = None, *, minimum: float | None = None,
                positive: bool = False) -> float:

@@ -33,7 +33,7 @@ from motorcap.exceptions import InvalidParameterError, RobotFileError
 from motorcap.geometry import rot_x, rot_z, trans, xyz_rpy
 from motorcap.robots._drive import drive_fields
 from motorcap.robots._schema import Fields, read_toml
-from motorcap.robots.model import Frame, FloatArray, Joint, Link, Robot, frozen_array
+from motorcap.robots.model import FloatArray, Frame, Joint, Link, Robot, frozen_array
 
 Convention = Literal["standard", "modified"]
 
@@ -83,8 +83,11 @@ class DHTable:
     def perturbed(self, d: ArrayLike = 0.0, a: ArrayLike = 0.0, alpha: ArrayLike = 0.0,
                   theta: ArrayLike = 0.0) -> DHTable:
         """This table with the given additive errors (scalars or (n,))."""
-        return dataclasses.replace(self, d=self.d + d, a=self.a + a, alpha=self.alpha + alpha,
-                                   theta=self.theta + theta)
+        def add(base: FloatArray, delta: ArrayLike) -> FloatArray:
+            return np.asarray(base + np.asarray(delta, dtype=np.float64), dtype=np.float64)
+
+        return dataclasses.replace(self, d=add(self.d, d), a=add(self.a, a), alpha=add(self.alpha, alpha),
+                                   theta=add(self.theta, theta))
 
 
 def robot_from_dh(name: str, table: DHTable, joints: list[dict[str, Any]], links: list[Link], *,
@@ -95,7 +98,7 @@ def robot_from_dh(name: str, table: DHTable, joints: list[dict[str, Any]], links
     tool_T = np.eye(4) if tool is None else tool
     js, ls, frames = [], [], {}
     for i, (P, off, link, jd) in enumerate(zip(place, link_off, links, joints, strict=True)):
-        js.append(Joint(placement=P, axis=[0.0, 0.0, 1.0],
+        js.append(Joint(placement=P, axis=np.array([0.0, 0.0, 1.0]),
                         kind="prismatic" if table.prismatic[i] else "revolute", **jd))
         ls.append(link.moved(off))
         frames[link.name] = Frame(link.name, i, off)
@@ -115,7 +118,7 @@ def with_dh_error(robot: Robot, d: ArrayLike = 0.0, a: ArrayLike = 0.0, alpha: A
     if robot.dh is None:
         raise InvalidParameterError("robot", robot.name, "has no DH table; use with_joint_placement_error")
     new = robot.dh.perturbed(d, a, alpha, theta)
-    old_place, old_off, _ = robot.dh.placements()
+    _, old_off, _ = robot.dh.placements()
     new_place, new_off, _ = new.placements()
     joints, links = [], []
     for j, link, P, o0, o1 in zip(robot.joints, robot.links, new_place, old_off, new_off, strict=True):
@@ -197,7 +200,8 @@ def load_dh_toml(path: str | Path) -> Robot:
         links.append(_link(f, f"link{i + 1}" if not f.has("link_name") else f.string("link_name")))
         joints.append({"name": jname, **drive_fields(f)})
         f.done()
-    table = DHTable(convention, np.array(d), np.array(a), np.array(alpha), np.array(theta), tuple(prismatic))
+    table = DHTable("modified" if convention == "modified" else "standard", np.array(d), np.array(a),
+                    np.array(alpha), np.array(theta), tuple(prismatic))
     tool = None
     if "end_effector" in data:
         ef = Fields(path, "end_effector", top.raw("end_effector"))
@@ -223,7 +227,7 @@ def load_dh_toml(path: str | Path) -> Robot:
 def _link(f: Fields, name: str) -> Link:
     f.raw("link_name")
     try:
-        return Link(name, f.number("mass_kg", 0.0), f.vector("com_m", 3, [0, 0, 0]),
+        return Link(name, f.number("mass_kg", 0.0), np.array(f.vector("com_m", 3, [0, 0, 0])),
                     inertia_matrix(f.vector("inertia_kgm2", 6, [0] * 6)))
     except InvalidParameterError as exc:
         raise RobotFileError(f.path, f"{f.where}: {exc}") from None

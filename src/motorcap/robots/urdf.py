@@ -89,7 +89,9 @@ def _parse(path: Path) -> ET.Element:
     try:
         if path.stat().st_size > _MAX_BYTES:
             raise RobotFileError(path, f"file larger than {_MAX_BYTES // 2**20} MiB; not a URDF")
-        return SafeET.parse(str(path), forbid_dtd=False, forbid_entities=True, forbid_external=True).getroot()
+        root: ET.Element = SafeET.parse(str(path), forbid_dtd=False, forbid_entities=True,
+                                         forbid_external=True).getroot()
+        return root
     except FileNotFoundError:
         raise RobotFileError(path, "file not found") from None
     except IsADirectoryError:
@@ -216,9 +218,9 @@ def _merge(parts: list[tuple[Link, FloatArray]], name: str) -> Link:
     moved = [link.moved(T) for link, T in parts]
     m = sum(link.mass for link in moved)
     if m == 0.0:
-        inertia = sum((link.inertia for link in moved), np.zeros((3, 3)))
+        inertia = np.sum([link.inertia for link in moved], axis=0)
         return Link(name, 0.0, np.zeros(3), inertia)
-    c = sum(link.mass * link.com for link in moved) / m
+    c = np.sum([link.mass * link.com for link in moved], axis=0) / m
     inertia = np.zeros((3, 3))
     for link in moved:
         r = link.com - c
@@ -289,7 +291,8 @@ def load_urdf(path: str | Path, *, end_effector: str | None = None, sidecar: str
     moving_names = {j.name for j in joints.values() if j.type in _MOVING}
     for key in jt.table:
         if key not in moving_names:
-            jt.fail(jt.key(key), f"no moving joint of that name in the URDF; moving joints: {', '.join(sorted(moving_names))}")
+            jt.fail(jt.key(key), "no moving joint of that name in the URDF; moving joints: "
+                    + ", ".join(sorted(moving_names)))
         jt.raw(key)
     out_joints, out_links = [], []
     try:
