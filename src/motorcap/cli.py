@@ -82,6 +82,97 @@ def cmd_info(args: argparse.Namespace) -> None:
         print(format_info(info))
 
 
+def _configuration(robot: Any, text: str) -> np.ndarray:
+    """A named configuration (``qn``) or comma-separated radians."""
+    if text and (text[0].isalpha() or text[0] == "_"):
+        return np.asarray(robot.configuration(text), dtype=np.float64)
+    return parse_floats(text, "--q", robot.dof)
+
+
+def _mass_errors(text: str) -> list[float]:
+    values = parse_floats(text, "--mass-errors").tolist()
+    for v in values:
+        if v <= -1:
+            raise InvalidParameterError("--mass-errors", v, "must be > -1 (-100 % would remove the mass)")
+    return values
+
+
+def _controller(args: argparse.Namespace, robot: Any, q_ref: np.ndarray) -> Any:
+    from motorcap.control import controller_with_gains
+
+    kp = parse_floats(args.kp, "--kp", robot.dof) if args.kp else None
+    kv = parse_floats(args.kv, "--kv", robot.dof) if args.kv else None
+    return controller_with_gains(robot, q_ref, args.controller, kp, kv)
+
+
+def cmd_pip(args: argparse.Namespace) -> None:
+    from motorcap.capability.constraint import pseudo_index, unit_direction
+    from motorcap.report.pip import format_pip, pip_summary
+    from motorcap.robots import load_robot
+
+    robot = load_robot(args.robot, end_effector=args.ee)
+    q = _configuration(robot, args.q)
+    qdot0 = parse_floats(args.qdot0, "--qdot0", robot.dof)
+    delta = float(parse_floats(args.mass_error, "--mass-error", 1)[0])
+    actual = robot.with_mass_error(delta)
+    controller = _controller(args, robot, q)
+    direction = unit_direction(_direction_arg(args.direction)) if args.direction else None
+    result = pseudo_index(robot, actual, controller, q, qdot0, allow_singular=args.allow_singular)
+    summary = pip_summary(robot.name, q, qdot0, delta, controller, result, direction)
+    print_json(summary) if args.json else print(format_pip(summary))
+
+
+def _direction_arg(text: str) -> Any:
+    return parse_floats(text, "--direction", 3) if "," in text else text
+
+
+def _speeds_args(args: argparse.Namespace) -> tuple[float, float, float]:
+    parts = args.tmt.split(":")
+    if len(parts) != 3:
+        raise InvalidParameterError("--tmt", args.tmt, "expected START:STOP:STEP in seconds, e.g. 0.18:1.00:0.01")
+    start, stop, step = (float(parse_floats(p, "--tmt", 1)[0]) for p in parts)
+    return start, stop, step
+
+
+def cmd_trials(args: argparse.Namespace) -> None:
+    from motorcap._io import atomic_write_text
+    from motorcap.human.datasets import load_dataset
+    from motorcap.robots import load_robot
+    from motorcap.task import reaching_task, tmt_sweep
+    from motorcap.trials.quasi_static import fitts_grid, quasi_static_trials, speeds_grid
+    from motorcap.units import INCH
+
+    robot = load_robot(args.robot, end_effector=args.ee)
+    q_goal = _configuration(robot, args.q)
+    distances = parse_floats(args.distances_in, "--distances-in") * INCH
+    mass_errors = _mass_errors(args.mass_errors)
+    task = reaching_task(robot, q_goal, distances, _direction_arg(args.direction))
+    if args.fitts_speeds:
+        speeds = fitts_grid(task, load_dataset(args.fitts_speeds))
+    else:
+        speeds = speeds_grid(task, tmt_sweep(*_speeds_args(args)))
+    controller = _controller(args, robot, q_goal)
+    table = quasi_static_trials(robot, task, mass_errors, speeds, controller=controller)
+    atomic_write_text(args.out, table.to_csv(index=False, float_format="%.17g"))
+    summary = {"out": str(args.out), "trials": len(table), "mode": args.mode, "robot": robot.name,
+               "mass_errors": mass_errors, "distances_m": task.distances_m.tolist(),
+               "q_goal": task.q_goal.tolist(), "direction": task.direction.tolist()}
+    if args.json:
+        print_json(summary)
+    else:
+        print(f"wrote {len(table)} {args.mode} trials of {robot.name} to {args.out}")
+
+
+def cmd_fit(args: argparse.Namespace) -> None:
+    from motorcap.capability.fit import fit_speed_accuracy
+    from motorcap.report.fit import fit_summary, format_fit
+    from motorcap.trials.io import read_trials
+
+    table = read_trials(args.file)
+    fit = fit_speed_accuracy(table, linear_term=args.linear_term, source=str(args.file))
+    print_json(fit_summary(fit, str(args.file))) if args.json else print(format_fit(fit))
+
+
 def get_argument_parser() -> argparse.ArgumentParser:
     """The full ``motorcap`` argument parser."""
     from motorcap import __version__
@@ -99,6 +190,47 @@ def get_argument_parser() -> argparse.ArgumentParser:
     s.add_argument("--ee", metavar="FRAME", help="end-effector frame name (default: last frame of the chain)")
     s.add_argument("--json", action="store_true", help="machine-readable output (SI units in key names)")
     s.set_defaults(func=cmd_info)
+
+    def robot_args(s: argparse.ArgumentParser, q_help: str, q_default: str | None) -> None:
+        s.add_argument("robot", help="built-in name or a .urdf / DH .toml path")
+        s.add_argument("--q", required=q_default is None, default=q_default, metavar="Q",
+                       help=f"{q_help}: a named configuration (e.g. qn) or radians, --q=-0.3,1.1,...")
+        s.add_argument("--ee", metavar="FRAME", help="end-effector frame (default: last frame of the chain)")
+        s.add_argument("--controller", choices=["pd-feedforward", "computed-torque"], default="pd-feedforward",
+                       help="controller whose compliance K turns torque errors into joint errors")
+        s.add_argument("--kp", metavar="KP", help="per-joint Kp, --kp=k1,...,kn (default: ωn=30 rad/s rule)")
+        s.add_argument("--kv", metavar="KV", help="per-joint Kv, --kv=k1,...,kn")
+        s.add_argument("--direction", default=None if q_default is None else "x", metavar="U",
+                       help="x, y, z, -x... or --direction=ux,uy,uz")
+        s.add_argument("--json", action="store_true", help="machine-readable output (SI units in key names)")
+
+    s = sub.add_parser("pip", help="speed-accuracy constraint terms and pI_p at one configuration")
+    robot_args(s, "target configuration", None)
+    s.add_argument("--qdot0", required=True, metavar="V", help="reference joint velocity (rad/s), --qdot0=v1,...,vn")
+    s.add_argument("--mass-error", default="-0.01", metavar="DELTA",
+                   help="relative mass error of the actual robot (default -0.01 = -1 %%)")
+    s.add_argument("--allow-singular", action="store_true", help="compute even at a singular configuration")
+    s.set_defaults(func=cmd_pip)
+
+    s = sub.add_parser("trials", help="run the reaching-task trials and write the trials table (CSV)")
+    robot_args(s, "target configuration G", "qg")
+    s.add_argument("--mode", choices=["quasi-static"], default="quasi-static", help="how errors are obtained")
+    s.add_argument("--distances-in", default="2,4,8,16", metavar="D", help="distances S to G in inches")
+    s.add_argument("--mass-errors", default="-0.01,-0.006,-0.002", metavar="DELTAS",
+                   help="relative mass errors, --mass-errors=-0.01,-0.006")
+    speeds = s.add_mutually_exclusive_group()
+    speeds.add_argument("--tmt", default="0.18:1.00:0.01", metavar="START:STOP:STEP",
+                        help="movement-time sweep in s (default 0.18:1.00:0.01)")
+    speeds.add_argument("--fitts-speeds", nargs="?", const="fitts1954-1oz", metavar="DATASET",
+                        help="the human speeds D/MT of a Fitts dataset (default fitts1954-1oz)")
+    s.add_argument("--out", required=True, metavar="FILE.csv", help="where to write the trials table")
+    s.set_defaults(func=cmd_trials)
+
+    s = sub.add_parser("fit", help="fit d = a + c rho^2 per group and axis; pI_p next to the analytic one")
+    s.add_argument("file", metavar="FILE.csv", help="a trials table (motorcap trials, or measured)")
+    s.add_argument("--linear-term", action="store_true", help="fit d = a + b rho + c rho^2")
+    s.add_argument("--json", action="store_true", help="machine-readable output")
+    s.set_defaults(func=cmd_fit)
     return p
 
 

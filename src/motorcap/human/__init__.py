@@ -1,0 +1,1 @@
+"""The human side: Fitts' law data sets."""

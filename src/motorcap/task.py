@@ -1,0 +1,126 @@
+"""The paper's reaching task (DESIGN §4): target G, starts S at distances D along -u, speeds.
+
+The start of each distance is found by inverse kinematics (same orientation as G
+when the robot has 6 or more joints), polished to round-off.  Motion is joint
+interpolated: ``θ_diff = θ_G - θ_S``, cruise velocity ``ρ θ_diff`` with ``ρ = 1/T_mt``;
+the trapezoid reaches cruise by S and stops at ``E = θ_G + margin θ_diff``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from motorcap.capability.constraint import SINGULAR_CONDITION, position_condition_number, unit_direction
+from motorcap.dynamics.kinematics import solve_ik
+from motorcap.exceptions import InvalidParameterError, SingularConfigurationError, UnreachableTargetError
+from motorcap.robots.model import Robot, frozen_array
+from motorcap.units import INCH
+
+FloatArray = NDArray[np.float64]
+PAPER_DISTANCES_IN = (2.0, 4.0, 8.0, 16.0)
+STATIONARY_RAD = 1e-9  # a joint moving less than this over S→G is stationary
+
+
+@dataclass(frozen=True)
+class ReachingTask:
+    """Target ``q_goal`` (n,), unit ``direction`` (3,), per distance: ``distances_m`` (k,),
+    ``q_start`` (k, n) and ``theta_diff`` (k, n) rad (exact zeros for stationary joints);
+    ``margin`` is the fraction of ``theta_diff`` travelled before S and after G."""
+
+    robot_name: str
+    q_goal: FloatArray
+    direction: FloatArray
+    distances_m: FloatArray
+    q_start: FloatArray
+    theta_diff: FloatArray
+    margin: float
+
+    @property
+    def q_end(self) -> FloatArray:
+        """(k, n) where each motion stops, beyond G on the same joint line."""
+        return np.asarray(self.q_goal + self.margin * self.theta_diff, dtype=np.float64)
+
+    @property
+    def q_pre(self) -> FloatArray:
+        """(k, n) where each motion starts accelerating, before S."""
+        return np.asarray(self.q_start - self.margin * self.theta_diff, dtype=np.float64)
+
+
+def reaching_task(robot: Robot, q_goal: ArrayLike, distances_m: ArrayLike | None = None,
+                  direction: ArrayLike | str = "x", *, keep_orientation: bool | None = None,
+                  margin: float = 0.3) -> ReachingTask:
+    """Build the task: starts at ``p_G - D u`` for each distance (default 2, 4, 8, 16 in).
+
+    Raises :class:`UnreachableTargetError` naming the distance whose start inverse
+    kinematics cannot reach, :class:`SingularConfigurationError` for a singular target
+    or start, and :class:`InvalidParameterError` when the motion (with ``margin``)
+    leaves the joint limits.
+    """
+    q_goal = np.asarray(q_goal, dtype=np.float64)
+    if q_goal.shape != (robot.dof,) or not np.all(np.isfinite(q_goal)):
+        raise InvalidParameterError("target q", q_goal, f"must be {robot.dof} finite joint values")
+    D = np.asarray(inches_default(distances_m), dtype=np.float64)
+    if D.ndim != 1 or D.size == 0 or np.any(~(D > 0)) or not np.all(np.isfinite(D)):
+        raise InvalidParameterError("distances", distances_m, "must be one or more finite distances > 0")
+    if not (np.isfinite(margin) and margin >= 0):
+        raise InvalidParameterError("margin", margin, "must be >= 0")
+    u = unit_direction(direction)
+    cond = float(position_condition_number(robot, q_goal))
+    if not cond <= SINGULAR_CONDITION:
+        raise SingularConfigurationError(q_goal, cond, SINGULAR_CONDITION, "choose another target configuration")
+    keep = robot.dof >= 6 if keep_orientation is None else keep_orientation
+    goal = robot.forward_kinematics(q_goal)
+    starts = []
+    guess = q_goal
+    for Di in np.sort(D):  # continuation from the nearest start outward
+        res = solve_ik(robot, goal.position - Di * u, goal.rotation if keep else None, q0=guess)
+        if not bool(res.converged):
+            pinned = [robot.joints[j].name for j in np.flatnonzero(res.at_limit)]
+            why = f"joint limit of {', '.join(pinned)}" if pinned else "outside the workspace"
+            raise UnreachableTargetError(goal.position - Di * u, float(res.position_error_m),
+                                         float(res.rotation_error_rad),
+                                         f"start for D = {Di:.4g} m ({Di / INCH:.4g} in) is not reachable: {why}")
+        guess = res.q
+        starts.append((Di, res.q))
+    order = {float(Di): q for Di, q in starts}
+    q_start = np.array([order[float(Di)] for Di in D])
+    diff = q_goal - q_start
+    diff = np.where(np.abs(diff) < STATIONARY_RAD, 0.0, diff)
+    task = ReachingTask(robot.name, frozen_array(q_goal, q_goal.shape, "q_goal"), u, frozen_array(D, D.shape, "D"),
+                        frozen_array(q_start, q_start.shape, "q_start"), frozen_array(diff, diff.shape, "diff"),
+                        float(margin))
+    for k, Di in enumerate(D):
+        c = float(position_condition_number(robot, q_start[k]))
+        if not c <= SINGULAR_CONDITION:
+            raise SingularConfigurationError(q_start[k], c, SINGULAR_CONDITION, f"start for D = {Di:.4g} m")
+        for name, q in (("before S", task.q_pre[k]), ("after G", task.q_end[k])):
+            bad = np.flatnonzero((q < robot.lower_limits) | (q > robot.upper_limits))
+            if bad.size:
+                j = int(bad[0])
+                raise InvalidParameterError(
+                    f"motion for D = {Di:.4g} m", np.degrees(q[j]),
+                    f"joint {robot.joints[j].name} leaves its limits "
+                    f"[{np.degrees(robot.lower_limits[j]):.4g}, {np.degrees(robot.upper_limits[j]):.4g}] deg "
+                    f"{name} (margin {margin:g} of the S-G motion); choose another target or smaller distances")
+    return task
+
+
+def inches_default(distances_m: ArrayLike | None) -> FloatArray:
+    """The given distances (m), or the paper's 2, 4, 8, 16 in."""
+    if distances_m is None:
+        return np.asarray(PAPER_DISTANCES_IN, dtype=np.float64) * INCH
+    return np.atleast_1d(np.asarray(distances_m, dtype=np.float64))
+
+
+def tmt_sweep(start: float, stop: float, step: float) -> FloatArray:
+    """Movement times ``start, start + step, ..., stop`` (inclusive, s); all must be > 0."""
+    for name, v in (("T_mt start", start), ("T_mt stop", stop), ("T_mt step", step)):
+        if not np.isfinite(v) or v <= 0:
+            raise InvalidParameterError(name, v, "must be finite and > 0 s")
+    if stop < start:
+        raise InvalidParameterError("T_mt range", (start, stop), "stop must be >= start")
+    count = int(np.floor((stop - start) / step + 1e-9)) + 1
+    return np.round(start + step * np.arange(count), 12)

@@ -1,0 +1,1 @@
+"""Trials: one tidy table per study, whatever produced the errors (see :mod:`.schema`)."""

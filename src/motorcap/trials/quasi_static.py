@@ -1,0 +1,87 @@
+"""Quasi-static trials, the paper's simulation (DESIGN §4 mode 1).
+
+For every (mass error δ, distance D, movement time T_mt): the joint error at G is
+``e = K (rne_actual - rne_model)`` at ``q_G`` with velocity ``θ_diff / T_mt`` and no
+acceleration, and ``d = C - J e``.  All trials of a study are one batched call.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import pandas as pd
+from numpy.typing import ArrayLike
+
+from motorcap.capability.constraint import along, pseudo_index, quasi_static_error
+from motorcap.control import Controller, ControllerKind, default_controller
+from motorcap.exceptions import InvalidParameterError
+from motorcap.robots.model import Robot
+from motorcap.task import ReachingTask
+from motorcap.trials.schema import CORE_COLUMNS, analytic_columns
+
+
+def speeds_grid(task: ReachingTask, t_mt_s: ArrayLike) -> pd.DataFrame:
+    """Every distance of the task with every movement time: columns ``distance_index``,
+    ``t_mt_s``, ``width_m`` (NaN)."""
+    T = np.atleast_1d(np.asarray(t_mt_s, dtype=np.float64))
+    if T.size == 0 or np.any(~(T > 0)) or not np.all(np.isfinite(T)):
+        raise InvalidParameterError("T_mt", t_mt_s, "movement times must be finite and > 0 s")
+    k = task.distances_m.size
+    return pd.DataFrame({"distance_index": np.repeat(np.arange(k), T.size), "t_mt_s": np.tile(T, k),
+                         "width_m": np.nan})
+
+
+def fitts_grid(task: ReachingTask, conditions: pd.DataFrame) -> pd.DataFrame:
+    """The Fitts conditions (``distance_m``, ``width_m``, ``mt_s``) as speeds of the task:
+    T_mt = MT for the task distance equal to the condition's D (to 1 µm)."""
+    rows = []
+    for _, c in conditions.iterrows():
+        match = np.flatnonzero(np.abs(task.distances_m - c["distance_m"]) < 1e-6)
+        if match.size == 0:
+            raise InvalidParameterError("Fitts condition distance", c["distance_m"],
+                                        f"is not one of the task distances {task.distances_m.tolist()} m")
+        rows.append({"distance_index": int(match[0]), "t_mt_s": float(c["mt_s"]), "width_m": float(c["width_m"])})
+    return pd.DataFrame(rows)
+
+
+def quasi_static_trials(model: Robot, task: ReachingTask, mass_errors: Sequence[float], speeds: pd.DataFrame, *,
+                        controller: Controller | None = None,
+                        controller_kind: ControllerKind = "pd-feedforward") -> pd.DataFrame:
+    """The trials table (:mod:`motorcap.trials.schema`) for each mass error × speed row.
+
+    ``speeds`` has ``distance_index``, ``t_mt_s`` and ``width_m`` (see :func:`speeds_grid`,
+    :func:`fitts_grid`).  The controller defaults to DESIGN §3's gains at ``task.q_goal``.
+    """
+    ctrl = controller or default_controller(model, task.q_goal, controller_kind)
+    idx = speeds["distance_index"].to_numpy(dtype=int)
+    T = speeds["t_mt_s"].to_numpy(dtype=float)
+    if np.any(~(T > 0)) or not np.all(np.isfinite(T)):
+        raise InvalidParameterError("T_mt", T, "movement times must be finite and > 0 s")
+    qd = task.theta_diff[idx] / T[:, None]  # (m, n) cruise velocity at G
+    tables = []
+    for delta in mass_errors:
+        actual = model.with_mass_error(float(delta))
+        d, _ = quasi_static_error(model, actual, ctrl, task.q_goal, qd)
+        pi = pseudo_index(model, actual, ctrl, np.broadcast_to(task.q_goal, task.theta_diff.shape), task.theta_diff)
+        D = task.distances_m[idx]
+        t = pd.DataFrame({
+            "robot": model.name, "mode": "quasi-static", "controller": ctrl.kind, "mass_error": float(delta),
+            "distance_m": D, "width_m": speeds["width_m"].to_numpy(dtype=float), "t_mt_s": T, "rho_per_s": 1.0 / T,
+            "speed_m_per_s": D / T, "dx_m": d[:, 0], "dy_m": d[:, 1], "dz_m": d[:, 2],
+            "d_along_m": along(d, task.direction),
+            "direction_x": task.direction[0], "direction_y": task.direction[1], "direction_z": task.direction[2],
+        })
+        coef = {"x": 0, "y": 1, "z": 2}
+        for axis in ("x", "y", "z", "along"):
+            ca, cb, cc = analytic_columns(axis)
+            if axis == "along":
+                a, b, c = (along(v, task.direction) for v in (pi.intercept, pi.linear, pi.quadratic))
+            else:
+                a, b, c = (v[:, coef[axis]] for v in (pi.intercept, pi.linear, pi.quadratic))
+            t[ca], t[cb], t[cc] = a[idx], b[idx], c[idx]
+        tables.append(t)
+    out = pd.concat(tables, ignore_index=True)
+    out.insert(0, "trial", np.arange(len(out)))
+    assert tuple(out.columns[: len(CORE_COLUMNS)]) == CORE_COLUMNS
+    return out
