@@ -72,7 +72,7 @@ class SingularConfigurationError(MotorcapError):
             f"configuration {_short(q)} is singular: position Jacobian condition number "
             f"{condition_number:.3g} exceeds {limit:.3g}"
         )
-        super().__init__(msg + (f"; {hint}" if hint else ""))
+        super().__init__(msg + (f"; {hint}" if hint else "; choose another configuration or pass --allow-singular"))
 
 
 class TableError(MotorcapError):

@@ -23,7 +23,7 @@ from motorcap.robots.model import Robot
 
 FloatArray = NDArray[np.float64]
 AXES = ("x", "y", "z")
-SINGULAR_CONDITION = 1e6
+SINGULAR_CONDITION = 100.0  # position-Jacobian condition number beyond which a configuration is (near) singular
 
 
 class ErrorTerms(NamedTuple):
@@ -131,7 +131,8 @@ def pseudo_index(model: Robot, actual: Robot, controller: Controller, q: ArrayLi
     """Intercept ``a'``, linear and quadratic coefficients and pI_p (Eqs. 8-9) at ``q`` for ``qd0``.
 
     Raises :class:`SingularConfigurationError` where the position Jacobian's condition
-    number exceeds 1e6, unless ``allow_singular``.
+    number exceeds :data:`SINGULAR_CONDITION` (100; the PUMA's stretched ``qs`` has 108,
+    its exact elbow singularity is at θ3 = -87.3°), unless ``allow_singular``.
     """
     q = np.asarray(q, dtype=np.float64)
     cond = position_condition_number(actual, q)

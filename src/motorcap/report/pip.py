@@ -55,7 +55,7 @@ def format_pip(s: dict[str, Any]) -> str:
 
     lines = [f"{s['robot']}  controller {s['controller']}  mass error {s['mass_error']:+g}",
              f"q = {np.round(s['q'], 6).tolist()} rad   qdot0 = {np.round(s['qdot0'], 6).tolist()} rad/s",
-             "", f"{'axis':6s} {'intercept a' m':>15s} {'linear m':>13s} {'quadratic c m':>15s} {'pI_p 1/m':>13s}"]
+             "", f"{'axis':6s} {'intercept m':>15s} {'linear m':>13s} {'quadratic c m':>15s} {'pI_p 1/m':>13s}"]
     for a in AXES:
         lines.append(f"{a:6s} {num(s['intercept_m'][a]):>15s} {num(s['linear_coefficient_m'][a]):>13s} "
                      f"{num(s['quadratic_coefficient_m'][a]):>15s} {num(s['pIp'][a]):>13s}")
