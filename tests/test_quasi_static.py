@@ -153,10 +153,10 @@ def test_singular_target_and_unreachable_start(puma):
     assert res.condition_number > 1e12
     with pytest.raises(motorcap.SingularConfigurationError):
         reaching_task(puma, puma.configuration("qs"))
-    with pytest.raises(motorcap.UnreachableTargetError, match="D = 2.54 m"):
+    with pytest.raises(motorcap.UnreachableTargetError, match=r"D = 2\.54 m"):
         reaching_task(puma, puma.configuration("qg"), [100 * INCH])
     # DESIGN §4: from qn, D = 16 in would drive joint 3 past -225°
-    with pytest.raises(motorcap.UnreachableTargetError, match="16 in.*joint limit of j3"):
+    with pytest.raises(motorcap.UnreachableTargetError, match=r"16 in.*joint limit of j3"):
         reaching_task(puma, puma.configuration("qn"), np.array([16.0]) * INCH)
     with pytest.raises(motorcap.InvalidParameterError, match="leaves its limits"):
         reaching_task(puma, puma.configuration("qg"), np.array([16.0]) * INCH, margin=1.0)

@@ -90,7 +90,7 @@ def _configuration(robot: Any, text: str) -> np.ndarray:
 
 
 def _mass_errors(text: str) -> list[float]:
-    values = parse_floats(text, "--mass-errors").tolist()
+    values = [float(v) for v in parse_floats(text, "--mass-errors")]
     for v in values:
         if v <= -1:
             raise InvalidParameterError("--mass-errors", v, "must be > -1 (-100 % would remove the mass)")

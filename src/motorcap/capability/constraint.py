@@ -96,7 +96,7 @@ class PseudoIndex(NamedTuple):
     condition_number: FloatArray  # (...) of the position Jacobian on the robot's generic rank
 
 
-def inverse_abs(c: FloatArray) -> FloatArray:
+def inverse_abs(c: ArrayLike) -> FloatArray:
     """``1 / |c|`` with ``inf`` where ``c == 0``."""
     c = np.abs(np.asarray(c, dtype=np.float64))
     with np.errstate(divide="ignore"):

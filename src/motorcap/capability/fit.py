@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -97,7 +98,7 @@ def fit_speed_accuracy(table: pd.DataFrame, *, linear_term: bool = False,
             beta, se, resid, r2 = _ols(X, y)
             est = dict(zip(model.parameters, beta, strict=True))
             err = dict(zip(model.parameters, se, strict=True))
-            row = dict(zip(keys, key, strict=True))
+            row: dict[str, Any] = {str(k): v for k, v in zip(keys, key, strict=True)}
             row.update(axis=axis, n=len(y), a_m=est["a"], b_m_s=est.get("b", 0.0), c_m_s2=est["c"],
                        se_a_m=err["a"], se_b_m_s=err.get("b", np.nan), se_c_m_s2=err["c"],
                        ci95_a_m=tcrit * err["a"], ci95_c_m_s2=tcrit * err["c"], r2=r2,
@@ -107,8 +108,8 @@ def fit_speed_accuracy(table: pd.DataFrame, *, linear_term: bool = False,
                 c_an = float(g[cc].iloc[0])
                 row.update(analytic_a_m=float(g[ca].iloc[0]), analytic_c_m_s2=c_an,
                            analytic_pIp_per_m_s2=float(inverse_abs(c_an)))
-                row["pIp_rel_diff"] = (row["pIp_per_m_s2"] / row["analytic_pIp_per_m_s2"] - 1.0
-                                       if np.isfinite(row["analytic_pIp_per_m_s2"]) else np.nan)
+                an = float(inverse_abs(c_an))
+                row["pIp_rel_diff"] = float(row["pIp_per_m_s2"]) / an - 1.0 if np.isfinite(an) else np.nan
             rows.append(row)
             residuals.loc[g.index, f"residual_{axis}_m"] = resid
     return SpeedAccuracyFit(model, pd.DataFrame(rows), residuals)

@@ -27,7 +27,7 @@ def format_fit(fit: SpeedAccuracyFit) -> str:
         an = r.get("analytic_pIp_per_m_s2", np.nan)
         rel = r.get("pIp_rel_diff", np.nan)
         lines.append(
-            f"{str(r.get('robot', '')):10.10s} {str(r.get('mode', '')):12.12s} {_n(r.get('mass_error'), '+.3%'):>7s} "
+            f"{r.get('robot', '')!s:10.10s} {r.get('mode', '')!s:12.12s} {_n(r.get('mass_error'), '+.3%'):>7s} "
             f"{_n(r.get('distance_m', np.nan) / INCH, '.4g'):>6s} {r['axis']:5s} {int(r['n']):>4d} "
             f"{_n(r['c_m_s2'], '.4e'):>12s} {_n(r['pIp_per_m_s2'], '.5g'):>14s} "
             f"{_n(r['pIp_per_m_s2'] * INCH, '.5g'):>15s} {_n(an, '.5g'):>12s} {_n(rel, '.1e'):>9s} "

@@ -61,8 +61,9 @@ def format_pip(s: dict[str, Any]) -> str:
                      f"{num(s['quadratic_coefficient_m'][a]):>15s} {num(s['pIp'][a]):>13s}")
     if "direction" in s:
         d = s["direction"]
+        u = np.round(d["u"], 4).tolist()
         lines.append(f"{'u':6s} {num(d['intercept_m']):>15s} {num(d['linear_coefficient_m']):>13s} "
-                     f"{num(d['quadratic_coefficient_m']):>15s} {num(d['pIp']):>13s}   u = {np.round(d['u'], 4).tolist()}")
+                     f"{num(d['quadratic_coefficient_m']):>15s} {num(d['pIp']):>13s}   u = {u}")
     lines += ["", "terms of d at rho = 1 (m):"]
     for name, v in s["terms_m"].items():
         lines.append(f"  {name:17s} [{', '.join(f'{x:+.4e}' for x in v)}]")
