@@ -1,0 +1,289 @@
+"""Closed-loop trials: the actual robot driven by the model-based controller in time.
+
+This stands in for the paper's hardware experiment (DESIGN §4 mode 2).  For every
+(mass error, distance, speed) the whole trapezoidal motion is simulated from the
+servo's static equilibrium at the start of the acceleration, at servo rate with
+zero-order hold, torque saturation and RK4; the error is read when the reference
+passes G.  All trials run in one batched numba call.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+import scipy.linalg
+from numpy.typing import ArrayLike, NDArray
+
+from motorcap.capability.constraint import along, quasi_static_error
+from motorcap.control import Controller, ControllerKind, default_controller
+from motorcap.exceptions import InvalidParameterError
+from motorcap.robots.model import Robot
+from motorcap.task import ReachingTask
+from motorcap.trials import _servo_kernel as K
+from motorcap.trials.quasi_static import quasi_static_trials
+
+FloatArray = NDArray[np.float64]
+CONTROLLER_CODE = {"pd-feedforward": 0, "computed-torque": 1, "passive": 2}
+
+
+@dataclass(frozen=True)
+class ServoSettings:
+    """The digital servo and the simulation.
+
+    Attributes:
+        rate_hz: servo rate (Hz); torques are held between ticks.
+        substeps: RK4 steps per servo tick.
+        accel_per_s2: path acceleration of the trapezoid (1/s², the path runs 0 → 1 from
+            S to G); None = the gentlest that reaches cruise exactly at S.
+        joint_accel_limit_rad_s2: alternatively, per-joint acceleration limits (n,) that
+            set the path acceleration (the binding joint reaches its limit).
+        quantization_rad: encoder resolution (scalar or (n,)), 0 = ideal.
+        noise_rad: standard deviation of position measurement noise, 0 = none.
+        seed: noise seed; the same seed gives bit-identical results.
+        friction_smoothing_rad_s: the velocity scale of the tanh-smoothed Coulomb
+            friction of the actual robot; None = chosen per joint for the step size.
+    """
+
+    rate_hz: float = 1000.0
+    substeps: int = 1
+    accel_per_s2: float | None = None
+    joint_accel_limit_rad_s2: tuple[float, ...] | None = None
+    quantization_rad: float = 0.0
+    noise_rad: float = 0.0
+    seed: int = 0
+    friction_smoothing_rad_s: float | None = None
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.rate_hz) and self.rate_hz > 0):
+            raise InvalidParameterError("servo rate", self.rate_hz, "must be > 0 Hz")
+        if int(self.substeps) != self.substeps or self.substeps < 1:
+            raise InvalidParameterError("substeps", self.substeps, "must be a whole number >= 1")
+        for name in ("quantization_rad", "noise_rad"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v >= 0):
+                raise InvalidParameterError(name, v, "must be finite and >= 0")
+        if self.accel_per_s2 is not None and not (np.isfinite(self.accel_per_s2) and self.accel_per_s2 > 0):
+            raise InvalidParameterError("acceleration", self.accel_per_s2, "must be > 0 (1/s²)")
+
+
+def servo_spectral_radius(model: Robot, controller: Controller, q: ArrayLike, rate_hz: float) -> float:
+    """Spectral radius of the sampled closed loop (ZOH, linearised at ``q``); < 1 is stable."""
+    T = 1.0 / rate_hz
+    n = model.dof
+    Minv = np.eye(n) if controller.kind == "computed-torque" else np.linalg.inv(model.mass_matrix(q))
+    Ac = np.block([[np.zeros((n, n)), np.eye(n)], [np.zeros((n, n)), np.zeros((n, n))]])
+    Bc = np.vstack([np.zeros((n, n)), Minv])
+    big = scipy.linalg.expm(np.block([[Ac, Bc], [np.zeros((n, 3 * n))]]) * T)
+    Ad, Bd = big[: 2 * n, : 2 * n], big[: 2 * n, 2 * n:]
+    gain = np.hstack([np.diag(controller.kp), np.diag(controller.kv)])
+    return float(np.max(np.abs(np.linalg.eigvals(Ad - Bd @ gain))))
+
+
+def minimum_servo_rate(model: Robot, controller: Controller, q: ArrayLike) -> float:
+    """The lowest servo rate (Hz) at which the sampled loop is stable at ``q`` (bisection)."""
+    lo, hi = 1.0, 1e6
+    if servo_spectral_radius(model, controller, q, hi) >= 1.0:
+        return np.inf
+    for _ in range(60):
+        mid = np.sqrt(lo * hi)
+        if servo_spectral_radius(model, controller, q, mid) < 1.0:
+            hi = mid
+        else:
+            lo = mid
+    return hi
+
+
+def servo_time_constant(model: Robot, controller: Controller, q: ArrayLike) -> float:
+    """The slowest joint's error time constant ``2ζ/ωn`` (s) of the continuous loop at ``q``."""
+    m = np.ones(model.dof) if controller.kind == "computed-torque" else np.diagonal(model.mass_matrix(q))
+    wn = np.sqrt(controller.kp / m)
+    zeta = controller.kv / (2 * np.sqrt(controller.kp * m))
+    return float(np.max(2 * zeta / wn))
+
+
+def _static_start(model: Robot, actual: Robot, controller: Controller, q_ref: FloatArray) -> FloatArray:
+    """Where the servo holds the actual robot at rest when commanded ``q_ref`` (..., n)."""
+    zero = np.zeros_like(q_ref)
+    q = q_ref.copy()
+    g_model_ref = model.gravity_torques(q_ref)
+    for _ in range(50):
+        if controller.kind == "computed-torque":
+            dtau = actual.gravity_torques(q) - model.gravity_torques(q)
+            e = np.einsum("...ij,...j->...i", controller.compliance(model, q), dtau)
+        else:
+            e = (actual.gravity_torques(q) - g_model_ref) / controller.kp
+        q_new = q_ref - e
+        if np.max(np.abs(q_new - q)) < 1e-15:
+            break
+        q = q_new
+    del zero
+    return q
+
+
+def _path_accel(task: ReachingTask, idx: np.ndarray, rho: np.ndarray, settings: ServoSettings) -> np.ndarray:
+    need = rho**2 / (2 * task.margin) if task.margin > 0 else np.full_like(rho, np.inf)
+    if settings.accel_per_s2 is not None:
+        a = np.full_like(rho, settings.accel_per_s2)
+    elif settings.joint_accel_limit_rad_s2 is not None:
+        lim = np.asarray(settings.joint_accel_limit_rad_s2, dtype=np.float64)
+        diff = np.abs(task.theta_diff[idx])
+        with np.errstate(divide="ignore"):
+            a = np.min(np.where(diff > 0, lim / np.where(diff > 0, diff, 1.0), np.inf), axis=-1)
+    else:
+        a = need.copy()
+    bad = np.flatnonzero(a < need * (1 - 1e-12))
+    if bad.size:
+        i = int(bad[0])
+        raise InvalidParameterError(
+            "acceleration", float(a[i]),
+            f"too low to reach the cruise speed by S for T_mt = {1 / rho[i]:.4g} s (needs >= {need[i]:.4g} 1/s² "
+            f"with margin {task.margin:g}): the cruise segment would not contain G; raise the acceleration or the margin")
+    return a
+
+
+def _smoothing(actual: Robot, settings: ServoSettings, q: FloatArray) -> FloatArray:
+    if settings.friction_smoothing_rad_s is not None:
+        return np.full(actual.dof, float(settings.friction_smoothing_rad_s))
+    # keep the friction slope F_c / v_eps below what RK4 integrates stably at this step
+    h = 1.0 / (settings.rate_hz * settings.substeps)
+    m = np.diagonal(actual.mass_matrix(q))
+    fc = np.maximum(actual.chain.coulomb_pos, -actual.chain.coulomb_neg)
+    return np.maximum(fc * h / m, 1e-6)
+
+
+def simulate(model: Robot, actual: Robot, controller: Controller | None, q_pre: FloatArray, theta_diff: FloatArray,
+             rho: FloatArray, accel: FloatArray, t_read: FloatArray, t_stop: FloatArray,
+             settings: ServoSettings, *, record_every: int = 0, start: FloatArray | None = None,
+             friction: bool = True) -> dict[str, np.ndarray]:
+    """Low-level batched run (B trials); see :func:`motorcap.trials._servo_kernel.simulate_batch`.
+
+    ``controller=None`` runs the robot passively (no torque).  Returns the kernel's outputs
+    by name; ``trajectory`` (B, k, 2n) when ``record_every`` > 0.
+    """
+    n = model.dof
+    B = q_pre.shape[0]
+    a, m = actual.chain, model.chain
+    zeros = np.zeros(n)
+    kind = "passive" if controller is None else controller.kind
+    kp = zeros if controller is None else np.asarray(controller.kp)
+    kv = zeros if controller is None else np.asarray(controller.kv)
+    tau_lim = actual.torque_limits
+    vel_lim = actual.velocity_limits
+    q_first = q_pre if start is None else start
+    v_eps = _smoothing(actual, settings, q_first[0])
+    k = int(np.ceil(np.max(t_stop) * settings.rate_hz / record_every)) + 1 if record_every else 0
+    out = {name: np.zeros((B, n)) for name in ("q", "qd", "qref", "qdref", "edot")}
+    ints = {name: np.zeros(B, dtype=np.int64) for name in ("saturated_ticks", "ticks", "velocity_exceeded", "failed")}
+    peak = np.zeros(B)
+    traj = np.zeros((B, k, 2 * n))
+    fr = (a.viscous, a.coulomb_pos, a.coulomb_neg) if friction else (zeros, zeros, zeros)
+    frm = (m.viscous, m.coulomb_pos, m.coulomb_neg) if friction else (zeros, zeros, zeros)
+    K.simulate_batch(
+        a.kind, a.place_R, a.place_p, a.axis, a.mass, a.com, a.inertia, a.armature, *fr, -(a.base_R.T @ a.gravity),
+        a.base_R, a.base_p,
+        m.kind, m.place_R, m.place_p, m.axis, m.mass, m.com, m.inertia, m.armature, *frm, -(m.base_R.T @ m.gravity),
+        m.base_R, m.base_p,
+        CONTROLLER_CODE[kind], kp, kv, np.ascontiguousarray(tau_lim), np.ascontiguousarray(vel_lim), v_eps,
+        np.full(n, settings.quantization_rad), np.full(n, settings.noise_rad), int(settings.seed),
+        1.0 / settings.rate_hz, int(settings.substeps),
+        np.ascontiguousarray(q_first), np.ascontiguousarray(theta_diff), np.ascontiguousarray(rho),
+        np.ascontiguousarray(accel), np.ascontiguousarray(t_read), np.ascontiguousarray(t_stop),
+        out["q"], out["qd"], out["qref"], out["qdref"], out["edot"], ints["saturated_ticks"], ints["ticks"],
+        ints["velocity_exceeded"], peak, ints["failed"], traj, max(record_every, 1))
+    return {**out, **ints, "peak_torque_ratio": peak, "trajectory": traj}
+
+
+def closed_loop_trials(model: Robot, task: ReachingTask, mass_errors: Sequence[float], speeds: pd.DataFrame, *,
+                       controller: Controller | None = None, controller_kind: ControllerKind = "pd-feedforward",
+                       settings: ServoSettings | None = None) -> pd.DataFrame:
+    """The trials table of the closed-loop experiment, with the quasi-static prediction of
+    each trial beside it (``qs_*`` columns) and the closed-loop diagnostics:
+
+    ``e{i}_rad`` / ``qs_e{i}_rad`` joint errors at G; ``edot_norm_rad_s``; ``settle_ratio``
+    (‖ė‖·τ_servo/‖e‖ at G, small = settled); ``cruise_time_constants`` (T_mt / τ_servo);
+    ``saturated_ticks``, ``saturated``, ``peak_torque_ratio`` (max |τ|/limit),
+    ``velocity_limit_exceeded``, ``servo_rate_hz``.
+    """
+    settings = settings or ServoSettings()
+    ctrl = controller or default_controller(model, task.q_goal, controller_kind)
+    need = minimum_servo_rate(model, ctrl, task.q_goal)
+    if settings.rate_hz < 1.2 * need:
+        raise InvalidParameterError(
+            "servo rate", settings.rate_hz,
+            f"too low for these gains: the sampled loop needs > {need:.4g} Hz to be stable (use >= {1.2 * need:.4g} Hz "
+            "for a 20 % margin) or lower the gains")
+    qs = quasi_static_trials(model, task, mass_errors, speeds, controller=ctrl)
+    idx = speeds["distance_index"].to_numpy(dtype=int)
+    T = speeds["t_mt_s"].to_numpy(dtype=float)
+    rho = 1.0 / T
+    accel = _path_accel(task, idx, rho, settings)
+    s_pre = task.margin  # path from q_pre to S
+    # the reference path runs s = 0 at q_pre, margin at S, 1 + margin at G
+    theta = task.theta_diff[idx]
+    q_pre = task.q_pre[idx]
+    t_acc = rho / accel
+    t_read = t_acc + (1.0 + s_pre - 0.5 * accel * t_acc**2) / rho
+    t_stop = t_read + 1.0 / settings.rate_hz
+    tau_servo = servo_time_constant(model, ctrl, task.q_goal)
+    frames = []
+    for j, delta in enumerate(mass_errors):
+        actual = model.with_mass_error(float(delta))
+        start = _static_start(model, actual, ctrl, q_pre)
+        res = simulate(model, actual, ctrl, q_pre, theta, rho, accel, t_read, t_stop, settings, start=start)
+        if res["failed"].any():
+            i = int(np.flatnonzero(res["failed"])[0])
+            raise InvalidParameterError("simulation", f"T_mt = {T[i]:.4g} s",
+                                        "diverged (non-finite state or singular mass matrix); lower the gains or "
+                                        "raise the servo rate")
+        q_act, q_ref = res["q"], res["qref"]
+        d = actual.forward_kinematics(q_act).position - model.forward_kinematics(q_ref).position
+        e = q_ref - q_act
+        block = qs.iloc[j * len(speeds):(j + 1) * len(speeds)].reset_index(drop=True).copy()
+        _, e_qs = quasi_static_error(model, actual, ctrl, task.q_goal, theta * rho[:, None])
+        for axis, col in zip("xyz", ("dx_m", "dy_m", "dz_m"), strict=True):
+            block[f"qs_d{axis}_m"] = block[col]
+        block["qs_d_along_m"] = block["d_along_m"]
+        block["mode"] = "closed-loop"
+        block["dx_m"], block["dy_m"], block["dz_m"] = d[:, 0], d[:, 1], d[:, 2]
+        block["d_along_m"] = along(d, task.direction)
+        for i in range(model.dof):
+            block[f"e{i + 1}_rad"] = e[:, i]
+            block[f"qs_e{i + 1}_rad"] = e_qs[:, i]
+        edot = np.linalg.norm(res["edot"], axis=-1)
+        block["edot_norm_rad_s"] = edot
+        with np.errstate(divide="ignore", invalid="ignore"):
+            block["settle_ratio"] = edot * tau_servo / np.linalg.norm(e, axis=-1)
+        block["cruise_time_constants"] = T / tau_servo
+        block["saturated_ticks"] = res["saturated_ticks"]
+        block["saturated"] = res["saturated_ticks"] > 0
+        block["peak_torque_ratio"] = res["peak_torque_ratio"]
+        block["velocity_limit_exceeded"] = res["velocity_exceeded"] > 0
+        block["servo_rate_hz"] = settings.rate_hz
+        frames.append(block)
+    out = pd.concat(frames, ignore_index=True)
+    out["trial"] = np.arange(len(out))
+    return out
+
+
+def compare_modes(table: pd.DataFrame, tolerance: float = 0.05, min_time_constants: float = 5.0,
+                  max_settle_ratio: float = 0.05) -> pd.DataFrame:
+    """Per closed-loop trial: the relative difference of the joint error at G from the
+    quasi-static prediction, whether the prediction ``holds`` (within ``tolerance``) and,
+    where it does not, the likely ``reason`` (saturation, short cruise, unsettled servo)."""
+    ecols = sorted(c for c in table.columns if c.startswith("e") and c.endswith("_rad") and c[1:-4].isdigit())
+    e = table[ecols].to_numpy()
+    e_qs = table[["qs_" + c for c in ecols]].to_numpy()
+    rel = np.linalg.norm(e - e_qs, axis=-1) / np.linalg.norm(e_qs, axis=-1)
+    out = table[["trial", "mass_error", "distance_m", "t_mt_s", "rho_per_s"]].copy()
+    out["d_along_m"] = table["d_along_m"]
+    out["qs_d_along_m"] = table["qs_d_along_m"]
+    out["joint_error_rel_diff"] = rel
+    out["holds"] = rel <= tolerance
+    reason = np.where(table["saturated"], "torque saturation",
+                      np.where(table["cruise_time_constants"] < min_time_constants, "short cruise",
+                               np.where(table["settle_ratio"] > max_settle_ratio, "unsettled servo", "servo lag")))
+    out["reason"] = np.where(out["holds"], "", reason)
+    return out
