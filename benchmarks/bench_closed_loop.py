@@ -22,11 +22,11 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-import motorcap  # noqa: E402
-from motorcap.control import default_controller  # noqa: E402
-from motorcap.task import reaching_task, tmt_sweep  # noqa: E402
-from motorcap.trials.closed_loop import ServoSettings, closed_loop_trials  # noqa: E402
-from motorcap.trials.quasi_static import speeds_grid  # noqa: E402
+import motorcap
+from motorcap.control import default_controller
+from motorcap.task import reaching_task, tmt_sweep
+from motorcap.trials.closed_loop import closed_loop_trials
+from motorcap.trials.quasi_static import speeds_grid
 
 DELTAS = (-0.01, -0.006, -0.002)
 
@@ -52,7 +52,6 @@ def motorcap_run() -> tuple[float, int]:
 
 def pinocchio_run(sample: int = 12) -> tuple[float, int]:
     import pinocchio as pin
-
     from tests.conftest import pin_puma
 
     robot, task, speeds = grid()

@@ -107,7 +107,7 @@ def test_trials_fitts_speeds(capsys, tmp_path):
 
 
 FIT_BAD = {
-    "missing": ("distance_m,rho_per_s,dx_m\n0.1,1,0.001\n", "missing column(s) dy_m, dz_m"),
+    "missing": ("distance_m,rho_per_s,dx_m\n0.1,1,0.001\n", "missing column dy_m"),
     "nan": ("distance_m,rho_per_s,dx_m,dy_m,dz_m\n0.1,1,nan,0,0\n0.1,2,0,0,0\n", "not a finite number"),
     "negative_rho": ("distance_m,rho_per_s,dx_m,dy_m,dz_m\n0.1,-1,0,0,0\n0.1,2,0,0,0\n", "must be > 0"),
     "one_speed": ("distance_m,rho_per_s,dx_m,dy_m,dz_m\n0.1,1,0,0,0\n0.1,1,0,0,0\n", "distinct speeds"),

@@ -152,15 +152,47 @@ def cmd_trials(args: argparse.Namespace) -> None:
     else:
         speeds = speeds_grid(task, tmt_sweep(*_speeds_args(args)))
     controller = _controller(args, robot, q_goal)
-    table = quasi_static_trials(robot, task, mass_errors, speeds, controller=controller)
+    summary: dict[str, Any] = {"out": str(args.out), "mode": args.mode, "robot": robot.name,
+                               "mass_errors": mass_errors, "distances_m": task.distances_m.tolist(),
+                               "q_goal": task.q_goal.tolist(), "direction": task.direction.tolist()}
+    if args.mode == "quasi-static":
+        table = quasi_static_trials(robot, task, mass_errors, speeds, controller=controller)
+    else:
+        from motorcap.trials.closed_loop import ServoSettings, closed_loop_trials, compare_modes
+
+        settings = ServoSettings(rate_hz=args.servo_rate, substeps=args.substeps, accel_per_s2=args.accel,
+                                 quantization_rad=args.quantization, noise_rad=args.noise, seed=args.seed)
+        table = closed_loop_trials(robot, task, mass_errors, speeds, controller=controller, settings=settings)
+        cmp = compare_modes(table)
+        table = table.assign(joint_error_rel_diff=cmp["joint_error_rel_diff"], qs_holds=cmp["holds"],
+                             qs_breaks_because=cmp["reason"])
+        summary.update(servo_rate_hz=args.servo_rate, quasi_static_holds=int(cmp["holds"].sum()),
+                       reasons={k: int(v) for k, v in cmp["reason"][cmp["reason"] != ""].value_counts().items()},
+                       saturated_trials=int(table["saturated"].sum()))
+    summary["trials"] = len(table)
     atomic_write_text(args.out, table.to_csv(index=False, float_format="%.17g"))
-    summary = {"out": str(args.out), "trials": len(table), "mode": args.mode, "robot": robot.name,
-               "mass_errors": mass_errors, "distances_m": task.distances_m.tolist(),
-               "q_goal": task.q_goal.tolist(), "direction": task.direction.tolist()}
     if args.json:
         print_json(summary)
     else:
         print(f"wrote {len(table)} {args.mode} trials of {robot.name} to {args.out}")
+        if args.mode == "closed-loop":
+            why = ", ".join(f"{k}: {v}" for k, v in summary["reasons"].items()) or "-"
+            print(f"quasi-static prediction within 5 % of the joint error at G in {summary['quasi_static_holds']} "
+                  f"of {len(table)} trials; elsewhere {why}")
+
+
+def cmd_convert_log(args: argparse.Namespace) -> None:
+    from motorcap._io import atomic_write_text
+    from motorcap.robots import load_robot
+    from motorcap.trials.io import read_csv
+    from motorcap.trials.measured import errors_from_joint_log
+
+    robot = load_robot(args.robot, end_effector=args.ee)
+    q_goal = _configuration(robot, args.q)
+    table = errors_from_joint_log(robot, read_csv(args.log), q_goal, source=str(args.log))
+    atomic_write_text(args.out, table.to_csv(index=False, float_format="%.17g"))
+    print_json({"out": str(args.out), "trials": len(table)}) if args.json else print(
+        f"wrote {len(table)} measured trials to {args.out}")
 
 
 def cmd_fit(args: argparse.Namespace) -> None:
@@ -214,7 +246,15 @@ def get_argument_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("trials", help="run the reaching-task trials and write the trials table (CSV)")
     robot_args(s, "target configuration G", "qg")
-    s.add_argument("--mode", choices=["quasi-static"], default="quasi-static", help="how errors are obtained")
+    s.add_argument("--mode", choices=["quasi-static", "closed-loop"], default="quasi-static",
+                   help="quasi-static (the paper's simulation) or closed-loop (time-domain servo simulation)")
+    s.add_argument("--servo-rate", type=float, default=1000.0, metavar="HZ", help="closed-loop servo rate (Hz)")
+    s.add_argument("--substeps", type=int, default=1, help="closed-loop RK4 steps per servo tick")
+    s.add_argument("--accel", type=float, default=None, metavar="A",
+                   help="closed-loop path acceleration (1/s²; default: reach cruise exactly at S)")
+    s.add_argument("--quantization", type=float, default=0.0, metavar="RAD", help="encoder resolution (rad)")
+    s.add_argument("--noise", type=float, default=0.0, metavar="RAD", help="position noise std (rad)")
+    s.add_argument("--seed", type=int, default=0, help="noise seed (same seed, same table)")
     s.add_argument("--distances-in", default="2,4,8,16", metavar="D", help="distances S to G in inches")
     s.add_argument("--mass-errors", default="-0.01,-0.006,-0.002", metavar="DELTAS",
                    help="relative mass errors, --mass-errors=-0.01,-0.006")
@@ -225,6 +265,15 @@ def get_argument_parser() -> argparse.ArgumentParser:
                         help="the human speeds D/MT of a Fitts dataset (default fitts1954-1oz)")
     s.add_argument("--out", required=True, metavar="FILE.csv", help="where to write the trials table")
     s.set_defaults(func=cmd_trials)
+
+    s = sub.add_parser("convert-log", help="joint logs of a real robot to measured trials (errors at G)")
+    s.add_argument("log", metavar="LOG.csv", help="t_s, q_des_1..n, q_meas_1..n (rad), trial, distance_*, t_mt_s")
+    s.add_argument("robot", help="built-in name or a .urdf / DH .toml path")
+    s.add_argument("--q", required=True, metavar="Q", help="the target configuration G (name or radians)")
+    s.add_argument("--ee", metavar="FRAME", help="end-effector frame")
+    s.add_argument("--out", required=True, metavar="FILE.csv", help="where to write the measured trials table")
+    s.add_argument("--json", action="store_true", help="machine-readable output")
+    s.set_defaults(func=cmd_convert_log)
 
     s = sub.add_parser("fit", help="fit d = a + c rho^2 per group and axis; pI_p next to the analytic one")
     s.add_argument("file", metavar="FILE.csv", help="a trials table (motorcap trials, or measured)")

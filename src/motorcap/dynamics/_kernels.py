@@ -272,34 +272,6 @@ def _mass_matrix_one(kind, place_R, place_p, axis, mass, com, inertia, armature,
         M[k, k] += armature[k]
 
 
-@njit(fastmath=_FAST, error_model="numpy", cache=_CACHE)
-def _cholesky_solve(M, b, x, L):
-    """Solve ``M x = b`` for symmetric positive definite ``M``; returns False if not SPD."""
-    n = M.shape[0]
-    for i in range(n):
-        for j in range(i + 1):
-            s = M[i, j]
-            for k in range(j):
-                s -= L[i, k] * L[j, k]
-            if i == j:
-                if s <= 0.0:
-                    return False
-                L[i, i] = np.sqrt(s)
-            else:
-                L[i, j] = s / L[j, j]
-    for i in range(n):
-        s = b[i]
-        for k in range(i):
-            s -= L[i, k] * x[k]
-        x[i] = s / L[i, i]
-    for i in range(n - 1, -1, -1):
-        s = x[i]
-        for k in range(i + 1, n):
-            s -= L[k, i] * x[k]
-        x[i] = s / L[i, i]
-    return True
-
-
 @njit(fastmath=_FAST, error_model="numpy", cache=_CACHE, parallel=True)
 def rnea_batch(kind, place_R, place_p, axis, mass, com, inertia, a0, armature, visc,
                coul_pos, coul_neg, q, qd, qdd, tau):
@@ -336,49 +308,6 @@ def mass_matrix_batch(kind, place_R, place_p, axis, mass, com, inertia, armature
         for b in range(c * B // nchunk, (c + 1) * B // nchunk):
             _mass_matrix_one(kind, place_R, place_p, axis, mass, com, inertia, armature,
                              base_R, base_p, q[b], M[b], R, p, Rw, ow, z, cw, Iw)
-
-
-@njit(fastmath=_FAST, error_model="numpy", cache=_CACHE, parallel=True)
-def forward_dynamics_batch(kind, place_R, place_p, axis, mass, com, inertia, a0, armature,
-                           visc, coul_pos, coul_neg, base_R, base_p, q, qd, tau, qdd):
-    """Joint accelerations ``qdd (B, n)`` from ``M qdd = tau - rnea(q, qd, 0)``.
-
-    Returns the number of states whose mass matrix was not positive definite
-    (their ``qdd`` is NaN).
-    """
-    B, n = q.shape
-    nchunk = min(B, 64)
-    bad = np.zeros(nchunk, dtype=np.int64)
-    for c in prange(nchunk):
-        R = np.empty((n, 3, 3))
-        p = np.empty((n, 3))
-        w = np.empty((n, 3))
-        dw = np.empty((n, 3))
-        acc = np.empty((n, 3))
-        F = np.empty((n, 3))
-        N = np.empty((n, 3))
-        Rw = np.empty((n, 3, 3))
-        ow = np.empty((n, 3))
-        z = np.empty((n, 3))
-        cw = np.empty((n, 3))
-        Iw = np.empty((n, 3, 3))
-        M = np.empty((n, n))
-        L = np.empty((n, n))
-        zero = np.zeros(n)
-        bias = np.empty(n)
-        rhs = np.empty(n)
-        for b in range(c * B // nchunk, (c + 1) * B // nchunk):
-            _rnea_one(kind, place_R, place_p, axis, mass, com, inertia, a0, armature, visc,
-                      coul_pos, coul_neg, q[b], qd[b], zero, bias, R, p, w, dw, acc, F, N)
-            _mass_matrix_one(kind, place_R, place_p, axis, mass, com, inertia, armature,
-                             base_R, base_p, q[b], M, R, p, Rw, ow, z, cw, Iw)
-            for i in range(n):
-                rhs[i] = tau[b, i] - bias[i]
-            if not _cholesky_solve(M, rhs, qdd[b], L):
-                bad[c] += 1
-                for i in range(n):
-                    qdd[b, i] = np.nan
-    return bad.sum()
 
 
 @njit(fastmath=_FAST, error_model="numpy", cache=_CACHE, parallel=True)

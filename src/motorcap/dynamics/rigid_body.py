@@ -37,11 +37,12 @@ def as_states(robot: Robot, *arrays: ArrayLike, names: tuple[str, ...]) -> tuple
             raise InvalidParameterError(name, arr, "must be finite (no NaN or inf)")
         arrs.append(arr)
     try:
-        full = np.broadcast_arrays(*arrs)
+        shape = np.broadcast_shapes(*(a.shape for a in arrs))
     except ValueError as exc:
         raise InvalidParameterError(",".join(names), [a.shape for a in arrs], "shapes do not broadcast") from exc
-    batch = full[0].shape[:-1]
-    return batch, [np.ascontiguousarray(a.reshape(-1, n)) for a in full]
+    flat = [np.ascontiguousarray(a.reshape(-1, n)) if a.shape == shape
+            else np.broadcast_to(a, shape).reshape(-1, n).copy() for a in arrs]
+    return shape[:-1], flat
 
 
 def _rnea(robot: Robot, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, gravity: bool,
@@ -91,6 +92,23 @@ def friction_torques(robot: Robot, qd: ArrayLike) -> FloatArray:
     return (c.viscous * QD + coul).reshape(*batch, c.n)
 
 
+def kinetic_energy(robot: Robot, q: ArrayLike, qd: ArrayLike) -> FloatArray:
+    """``½ qdᵀ M(q) qd`` (...) J, motor inertia included."""
+    M = mass_matrix(robot, q)
+    v = np.asarray(qd, dtype=np.float64)
+    return np.asarray(0.5 * np.einsum("...i,...ij,...j->...", v, M, v), dtype=np.float64)
+
+
+def potential_energy(robot: Robot, q: ArrayLike) -> FloatArray:
+    """Gravitational potential ``-Σ m_i g·c_i`` (...) J of the links' centres of mass in the world."""
+    from motorcap.dynamics.kinematics import joint_frames
+
+    c = robot.chain
+    frames = joint_frames(robot, q)
+    com_world = frames.position + np.einsum("...kij,kj->...ki", frames.rotation, c.com)
+    return np.asarray(-np.einsum("k,...ki,i->...", c.mass, com_world, c.gravity), dtype=np.float64)
+
+
 def mass_matrix(robot: Robot, q: ArrayLike, *, motor_inertia: bool = True) -> FloatArray:
     """Joint-space inertia matrix ``M(q)``, (..., n, n) kg·m², with reflected motor inertia if asked."""
     c = robot.chain
@@ -103,18 +121,19 @@ def mass_matrix(robot: Robot, q: ArrayLike, *, motor_inertia: bool = True) -> Fl
 
 def forward_dynamics(robot: Robot, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, *, gravity: bool = True,
                      motor_inertia: bool = True, friction: bool = True) -> FloatArray:
-    """Joint accelerations ``qdd = M⁻¹ (tau - h - g - F)``, (..., n) rad/s²."""
+    """Joint accelerations ``qdd = M⁻¹ (tau - h - g - F)``, (..., n) rad/s², by the
+    articulated-body algorithm (O(n))."""
     c = robot.chain
     batch, (Q, QD, TAU) = as_states(robot, q, qd, tau, names=("q", "qd", "tau"))
     zeros = np.zeros(c.n)
     a0 = -(c.base_R.T @ c.gravity) if gravity else np.zeros(3)
     qdd = np.empty_like(Q)
-    bad = K.forward_dynamics_batch(c.kind, c.place_R, c.place_p, c.axis, c.mass, c.com, c.inertia, a0,
-                                   c.armature if motor_inertia else zeros,
-                                   c.viscous if friction else zeros,
-                                   c.coulomb_pos if friction else zeros,
-                                   c.coulomb_neg if friction else zeros,
-                                   c.base_R, c.base_p, Q, QD, TAU, qdd)
+    bad = K.aba_batch(c.kind, c.place_R, c.place_p, c.axis, c.mass, c.com, c.inertia, a0,
+                      c.armature if motor_inertia else zeros,
+                      c.viscous if friction else zeros,
+                      c.coulomb_pos if friction else zeros,
+                      c.coulomb_neg if friction else zeros,
+                      Q, QD, TAU, qdd)
     if bad:
         raise InvalidParameterError("mass matrix", int(bad), "not positive definite at some states "
                                     "(a massless chain end without motor inertia?)")

@@ -9,7 +9,8 @@ digital controller that only knows the *model*:
   quantisation and seeded noise; velocity then by backward difference), computes the
   torque, clips it to the torque limits and holds it (zero-order hold);
 * the actual robot integrates ``M(q) qdd = τ - h - g - F(qd)`` with ``substeps`` RK4
-  steps per tick; Coulomb friction is ``tanh(qd / v_eps)``-smoothed through zero.
+  steps per tick (ABA); Coulomb friction is ``tanh(qd / v_eps)``-smoothed through zero,
+  its stiff slope near rest taken implicitly (see ``_fd``).
 
 Trials run in parallel (``prange``); noise comes from a counter-based hash of
 (seed, trial, tick, joint), so results never depend on the thread schedule.
@@ -20,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from motorcap.dynamics._kernels import _cholesky_solve, _mass_matrix_one, _rnea_one
+from motorcap.dynamics._kernels import _aba_one, _rnea_one
 
 _FAST = {"contract"}
 # separate (not inlined) compiled copies keep the servo kernel's compile time reasonable
@@ -63,21 +64,29 @@ def _reference(t, accel, rho, t_acc, t_dec):
     return s_dec + 0.5 * rho * rho / accel, 0.0, 0.0
 
 
-@njit(fastmath=_FAST, cache=True)
-def _fd(a_kind, a_R, a_p, a_axis, a_mass, a_com, a_inertia, a_arm, a_visc, a_cpos, a_cneg, v_eps, a0, base_R,
-        base_p, q, qd, tau, zero, zvec, out, s):
-    """Actual robot's accelerations with smoothed Coulomb friction; ``s`` is a scratch tuple."""
-    R, p, w, dw, acc, F, N, Rw, ow, z, cw, Iw, M, L, bias, rhs = s
+@njit(fastmath=_FAST, cache=True, inline="always")
+def _fd(a_kind, a_R, a_p, a_axis, a_mass, a_com, a_inertia, a_arm, a_visc, a_cpos, a_cneg, v_eps, a0, q, qd, tau,
+        out, s, h):
+    """Actual robot's accelerations (ABA) with smoothed Coulomb friction; ``s`` is a scratch tuple.
+
+    Coulomb friction ``F_c tanh(qd / v_eps)`` is stiff near rest; its slope is taken
+    implicitly over the step ``h`` (``h ∂F/∂qd`` joins the joint's inertia, as implicit
+    damping does), which keeps small ``v_eps`` stable and vanishes once ``|qd| >> v_eps``.
+    """
+    E, r, v, c, A, Bm, C, pA, U, D, u, a, W, pa, net, arm = s
     n = q.shape[0]
-    _rnea_one(a_kind, a_R, a_p, a_axis, a_mass, a_com, a_inertia, a0, a_arm, a_visc, zvec, zvec, q, qd, zero, bias,
-              R, p, w, dw, acc, F, N)
-    _mass_matrix_one(a_kind, a_R, a_p, a_axis, a_mass, a_com, a_inertia, a_arm, base_R, base_p, q, M, R, p, Rw, ow,
-                     z, cw, Iw)
     for i in range(n):
-        sm = np.tanh(qd[i] / v_eps[i])
-        coul = a_cpos[i] * sm if sm > 0 else -a_cneg[i] * sm
-        rhs[i] = tau[i] - bias[i] - coul
-    return _cholesky_solve(M, rhs, out, L)
+        x = qd[i] / v_eps[i]
+        fc = a_cpos[i] if x > 0 else -a_cneg[i]
+        if x > 20.0 or x < -20.0:  # tanh(±20) is ±1 to round-off
+            sm = 1.0 if x > 0 else -1.0
+            arm[i] = a_arm[i]
+        else:
+            sm = np.tanh(x)
+            arm[i] = a_arm[i] + h * fc * (1.0 - sm * sm) / v_eps[i]
+        net[i] = tau[i] - a_visc[i] * qd[i] - fc * sm
+    return _aba_one(a_kind, a_R, a_p, a_axis, a_mass, a_com, a_inertia, a0, arm, q, qd, net, out,
+                    E, r, v, c, A, Bm, C, pA, U, D, u, a, W, pa)
 
 
 @njit(fastmath=_FAST, cache=True, parallel=True)
@@ -86,16 +95,17 @@ def simulate_batch(a_kind, a_R, a_p, a_axis, a_mass, a_com, a_inertia, a_arm, a_
                    m_kind, m_R, m_p, m_axis, m_mass, m_com, m_inertia, m_arm, m_visc, m_cpos, m_cneg, m_a0,
                    m_base_R, m_base_p,
                    ctrl_kind, kp, kv, tau_lim, vel_lim, v_eps, quant, noise, seed, period, substeps,
-                   q_pre, theta_diff, rho, accel, t_read, t_stop,
+                   q_pre, theta_diff, rho, accel, t_read, t_stop, q_start, qd_start,
                    out_q, out_qd, out_qref, out_qdref, out_edot, out_sat, out_steps, out_vel, out_tau_ratio,
                    out_fail, traj, traj_every):
     """Run every trial until ``t_stop`` and read the state at ``t_read`` (interpolated).
 
-    Per trial ``b``: ``q_pre, theta_diff`` (B, n); ``rho, accel, t_read, t_stop`` (B,).
+    Per trial ``b``: ``q_pre, theta_diff`` (B, n) define the reference; ``q_start, qd_start``
+    (B, n) the actual robot's initial state; ``rho, accel, t_read, t_stop`` (B,).
     The reference's cruise starts at ``rho / accel`` and ends at ``t_read`` (G).
     Outputs (B, n): actual ``q`` and ``qd`` and reference at ``t_read``, the joint
-    error rate; (B,): saturated ticks, ticks run, velocity-limit breach (0/1), peak
-    |τ|/limit, failure (1 = non-positive-definite mass matrix or non-finite state).
+    error rate; (B,): saturated ticks, ticks run, velocity-limit breach (0/1); (B, 2): peak
+    |τ|/limit commanded and applied (after clipping); (B,): failure (1 = non-positive-definite mass matrix or non-finite state).
     ``traj`` (B, k, 2n) receives ``q, qd`` after every ``traj_every``-th tick if k > 0.
     """
     B = q_pre.shape[0]
@@ -108,20 +118,11 @@ def simulate_batch(a_kind, a_R, a_p, a_axis, a_mass, a_com, a_inertia, a_arm, a_
         acc = np.empty((n, 3))
         F = np.empty((n, 3))
         N = np.empty((n, 3))
-        Rw = np.empty((n, 3, 3))
-        ow = np.empty((n, 3))
-        z = np.empty((n, 3))
-        cw = np.empty((n, 3))
-        Iw = np.empty((n, 3, 3))
-        M = np.empty((n, n))
-        L = np.empty((n, n))
-        bias = np.empty(n)
-        rhs = np.empty(n)
-        s = (R, p, w, dw, acc, F, N, Rw, ow, z, cw, Iw, M, L, bias, rhs)
-        zero = np.zeros(n)
-        zvec = np.zeros(n)
-        q = q_pre[b].copy()
-        qd = np.zeros(n)
+        s = (np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 3, 3)),
+             np.empty((n, 3, 3)), np.empty((n, 3, 3)), np.empty((n, 6)), np.empty((n, 6)), np.empty(n), np.empty(n),
+             np.empty((n, 6)), np.empty((7, 3, 3)), np.empty(6), np.empty(n), np.empty(n))
+        q = q_start[b].copy()
+        qd = qd_start[b].copy()
         q_prev_meas = q.copy()
         qm = np.empty(n)
         qdm = np.empty(n)
@@ -130,14 +131,8 @@ def simulate_batch(a_kind, a_R, a_p, a_axis, a_mass, a_com, a_inertia, a_arm, a_
         qddr = np.empty(n)
         tau = np.empty(n)
         u = np.empty(n)
-        k1q = np.empty(n)
-        k1v = np.empty(n)
-        k2q = np.empty(n)
-        k2v = np.empty(n)
-        k3q = np.empty(n)
-        k3v = np.empty(n)
-        k4q = np.empty(n)
-        k4v = np.empty(n)
+        rk_q = np.empty((4, n))  # RK4 stage derivatives of q and qd
+        rk_v = np.empty((4, n))
         qt = np.empty(n)
         vt = np.empty(n)
         q0 = np.empty(n)
@@ -149,6 +144,7 @@ def simulate_batch(a_kind, a_R, a_p, a_axis, a_mass, a_com, a_inertia, a_arm, a_
         sat = 0
         velx = 0
         peak = 0.0
+        applied_peak = 0.0
         fail = 0
         read = False
         for k in range(n_ticks):
@@ -203,6 +199,9 @@ def simulate_batch(a_kind, a_R, a_p, a_axis, a_mass, a_com, a_inertia, a_arm, a_
                 elif tau[i] < -tau_lim[i]:
                     tau[i] = -tau_lim[i]
                     clipped = True
+                r = abs(tau[i]) / tau_lim[i]
+                if r > applied_peak:
+                    applied_peak = r
             if clipped:
                 sat += 1
             # --- integrate the actual robot over the tick (RK4, torque held)
@@ -210,30 +209,18 @@ def simulate_batch(a_kind, a_R, a_p, a_axis, a_mass, a_com, a_inertia, a_arm, a_
                 q0[i] = q[i]
                 v0[i] = qd[i]
             for _ in range(substeps):
-                ok = _fd(a_kind, a_R, a_p, a_axis, a_mass, a_com, a_inertia, a_arm, a_visc, a_cpos, a_cneg, v_eps,
-                         a_a0, base_R, base_p, q, qd, tau, zero, zvec, k1v, s)
+                ok = True
+                for st in range(4):  # the four RK4 stages share one (inlined) call site
+                    cst = 0.0 if st == 0 else (0.5 * h if st < 3 else h)
+                    for i in range(n):
+                        qt[i] = q[i] + cst * rk_q[st - 1, i] if st > 0 else q[i]
+                        vt[i] = qd[i] + cst * rk_v[st - 1, i] if st > 0 else qd[i]
+                        rk_q[st, i] = vt[i]
+                    ok &= _fd(a_kind, a_R, a_p, a_axis, a_mass, a_com, a_inertia, a_arm, a_visc, a_cpos, a_cneg,
+                              v_eps, a_a0, qt, vt, tau, rk_v[st], s, h)
                 for i in range(n):
-                    k1q[i] = qd[i]
-                    qt[i] = q[i] + 0.5 * h * k1q[i]
-                    vt[i] = qd[i] + 0.5 * h * k1v[i]
-                ok &= _fd(a_kind, a_R, a_p, a_axis, a_mass, a_com, a_inertia, a_arm, a_visc, a_cpos, a_cneg, v_eps,
-                          a_a0, base_R, base_p, qt, vt, tau, zero, zvec, k2v, s)
-                for i in range(n):
-                    k2q[i] = vt[i]
-                    qt[i] = q[i] + 0.5 * h * k2q[i]
-                    vt[i] = qd[i] + 0.5 * h * k2v[i]
-                ok &= _fd(a_kind, a_R, a_p, a_axis, a_mass, a_com, a_inertia, a_arm, a_visc, a_cpos, a_cneg, v_eps,
-                          a_a0, base_R, base_p, qt, vt, tau, zero, zvec, k3v, s)
-                for i in range(n):
-                    k3q[i] = vt[i]
-                    qt[i] = q[i] + h * k3q[i]
-                    vt[i] = qd[i] + h * k3v[i]
-                ok &= _fd(a_kind, a_R, a_p, a_axis, a_mass, a_com, a_inertia, a_arm, a_visc, a_cpos, a_cneg, v_eps,
-                          a_a0, base_R, base_p, qt, vt, tau, zero, zvec, k4v, s)
-                for i in range(n):
-                    k4q[i] = vt[i]
-                    q[i] += h / 6.0 * (k1q[i] + 2.0 * k2q[i] + 2.0 * k3q[i] + k4q[i])
-                    qd[i] += h / 6.0 * (k1v[i] + 2.0 * k2v[i] + 2.0 * k3v[i] + k4v[i])
+                    q[i] += h / 6.0 * (rk_q[0, i] + 2.0 * rk_q[1, i] + 2.0 * rk_q[2, i] + rk_q[3, i])
+                    qd[i] += h / 6.0 * (rk_v[0, i] + 2.0 * rk_v[1, i] + 2.0 * rk_v[2, i] + rk_v[3, i])
                 if not ok:
                     fail = 1
             for i in range(n):
@@ -259,8 +246,7 @@ def simulate_batch(a_kind, a_R, a_p, a_axis, a_mass, a_com, a_inertia, a_arm, a_
                 d10 = 3 * th**2 - 4 * th + 1
                 d01 = (-6 * th**2 + 6 * th) / period
                 d11 = 3 * th**2 - 2 * th
-                # accelerations at both ends, for the error rate
-                spr, svr, sar = _reference(t_read[b], accel[b], rho[b], t_acc, t_dec)
+                spr, svr, _ = _reference(t_read[b], accel[b], rho[b], t_acc, t_dec)
                 for i in range(n):
                     out_q[b, i] = h00 * q0[i] + h10 * period * v0[i] + h01 * q[i] + h11 * period * qd[i]
                     out_qd[b, i] = d00 * q0[i] + d10 * v0[i] + d01 * q[i] + d11 * qd[i]
@@ -271,5 +257,6 @@ def simulate_batch(a_kind, a_R, a_p, a_axis, a_mass, a_com, a_inertia, a_arm, a_
         out_sat[b] = sat
         out_steps[b] = n_ticks
         out_vel[b] = velx
-        out_tau_ratio[b] = peak
+        out_tau_ratio[b, 0] = peak
+        out_tau_ratio[b, 1] = applied_peak
         out_fail[b] = fail

@@ -43,8 +43,9 @@ class ServoSettings:
         quantization_rad: encoder resolution (scalar or (n,)), 0 = ideal.
         noise_rad: standard deviation of position measurement noise, 0 = none.
         seed: noise seed; the same seed gives bit-identical results.
-        friction_smoothing_rad_s: the velocity scale of the tanh-smoothed Coulomb
-            friction of the actual robot; None = chosen per joint for the step size.
+        friction_smoothing_rad_s: the velocity scale ``v_eps`` of the tanh-smoothed Coulomb
+            friction of the actual robot (rad/s or m/s): friction is within 1e-8 of
+            Coulomb's above ``10 v_eps``.
     """
 
     rate_hz: float = 1000.0
@@ -54,7 +55,7 @@ class ServoSettings:
     quantization_rad: float = 0.0
     noise_rad: float = 0.0
     seed: int = 0
-    friction_smoothing_rad_s: float | None = None
+    friction_smoothing_rad_s: float = 1e-4
 
     def __post_init__(self) -> None:
         if not (np.isfinite(self.rate_hz) and self.rate_hz > 0):
@@ -65,6 +66,8 @@ class ServoSettings:
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
                 raise InvalidParameterError(name, v, "must be finite and >= 0")
+        if not (np.isfinite(self.friction_smoothing_rad_s) and self.friction_smoothing_rad_s > 0):
+            raise InvalidParameterError("friction smoothing", self.friction_smoothing_rad_s, "must be > 0 rad/s")
         if self.accel_per_s2 is not None and not (np.isfinite(self.accel_per_s2) and self.accel_per_s2 > 0):
             raise InvalidParameterError("acceleration", self.accel_per_s2, "must be > 0 (1/s²)")
 
@@ -106,7 +109,6 @@ def servo_time_constant(model: Robot, controller: Controller, q: ArrayLike) -> f
 
 def _static_start(model: Robot, actual: Robot, controller: Controller, q_ref: FloatArray) -> FloatArray:
     """Where the servo holds the actual robot at rest when commanded ``q_ref`` (..., n)."""
-    zero = np.zeros_like(q_ref)
     q = q_ref.copy()
     g_model_ref = model.gravity_torques(q_ref)
     for _ in range(50):
@@ -119,7 +121,6 @@ def _static_start(model: Robot, actual: Robot, controller: Controller, q_ref: Fl
         if np.max(np.abs(q_new - q)) < 1e-15:
             break
         q = q_new
-    del zero
     return q
 
 
@@ -140,28 +141,20 @@ def _path_accel(task: ReachingTask, idx: np.ndarray, rho: np.ndarray, settings: 
         raise InvalidParameterError(
             "acceleration", float(a[i]),
             f"too low to reach the cruise speed by S for T_mt = {1 / rho[i]:.4g} s (needs >= {need[i]:.4g} 1/s² "
-            f"with margin {task.margin:g}): the cruise segment would not contain G; raise the acceleration or the margin")
+            f"with margin {task.margin:g}): the cruise segment would not contain G; "
+            "raise the acceleration or the margin")
     return a
-
-
-def _smoothing(actual: Robot, settings: ServoSettings, q: FloatArray) -> FloatArray:
-    if settings.friction_smoothing_rad_s is not None:
-        return np.full(actual.dof, float(settings.friction_smoothing_rad_s))
-    # keep the friction slope F_c / v_eps below what RK4 integrates stably at this step
-    h = 1.0 / (settings.rate_hz * settings.substeps)
-    m = np.diagonal(actual.mass_matrix(q))
-    fc = np.maximum(actual.chain.coulomb_pos, -actual.chain.coulomb_neg)
-    return np.maximum(fc * h / m, 1e-6)
 
 
 def simulate(model: Robot, actual: Robot, controller: Controller | None, q_pre: FloatArray, theta_diff: FloatArray,
              rho: FloatArray, accel: FloatArray, t_read: FloatArray, t_stop: FloatArray,
              settings: ServoSettings, *, record_every: int = 0, start: FloatArray | None = None,
-             friction: bool = True) -> dict[str, np.ndarray]:
+             start_velocity: FloatArray | None = None, friction: bool = True) -> dict[str, np.ndarray]:
     """Low-level batched run (B trials); see :func:`motorcap.trials._servo_kernel.simulate_batch`.
 
-    ``controller=None`` runs the robot passively (no torque).  Returns the kernel's outputs
-    by name; ``trajectory`` (B, k, 2n) when ``record_every`` > 0.
+    ``controller=None`` runs the robot passively (no torque).  The actual robot starts at
+    ``start`` (default ``q_pre``) with ``start_velocity`` (default 0).  Returns the kernel's
+    outputs by name; ``trajectory`` (B, k, 2n), the state after every ``record_every``-th tick.
     """
     n = model.dof
     B = q_pre.shape[0]
@@ -173,11 +166,11 @@ def simulate(model: Robot, actual: Robot, controller: Controller | None, q_pre: 
     tau_lim = actual.torque_limits
     vel_lim = actual.velocity_limits
     q_first = q_pre if start is None else start
-    v_eps = _smoothing(actual, settings, q_first[0])
+    v_eps = np.full(n, settings.friction_smoothing_rad_s)
     k = int(np.ceil(np.max(t_stop) * settings.rate_hz / record_every)) + 1 if record_every else 0
     out = {name: np.zeros((B, n)) for name in ("q", "qd", "qref", "qdref", "edot")}
     ints = {name: np.zeros(B, dtype=np.int64) for name in ("saturated_ticks", "ticks", "velocity_exceeded", "failed")}
-    peak = np.zeros(B)
+    peak = np.zeros((B, 2))
     traj = np.zeros((B, k, 2 * n))
     fr = (a.viscous, a.coulomb_pos, a.coulomb_neg) if friction else (zeros, zeros, zeros)
     frm = (m.viscous, m.coulomb_pos, m.coulomb_neg) if friction else (zeros, zeros, zeros)
@@ -189,11 +182,14 @@ def simulate(model: Robot, actual: Robot, controller: Controller | None, q_pre: 
         CONTROLLER_CODE[kind], kp, kv, np.ascontiguousarray(tau_lim), np.ascontiguousarray(vel_lim), v_eps,
         np.full(n, settings.quantization_rad), np.full(n, settings.noise_rad), int(settings.seed),
         1.0 / settings.rate_hz, int(settings.substeps),
-        np.ascontiguousarray(q_first), np.ascontiguousarray(theta_diff), np.ascontiguousarray(rho),
+        np.ascontiguousarray(q_pre), np.ascontiguousarray(theta_diff), np.ascontiguousarray(rho),
         np.ascontiguousarray(accel), np.ascontiguousarray(t_read), np.ascontiguousarray(t_stop),
+        np.ascontiguousarray(q_first),
+        np.zeros((B, n)) if start_velocity is None else np.ascontiguousarray(start_velocity),
         out["q"], out["qd"], out["qref"], out["qdref"], out["edot"], ints["saturated_ticks"], ints["ticks"],
         ints["velocity_exceeded"], peak, ints["failed"], traj, max(record_every, 1))
-    return {**out, **ints, "peak_torque_ratio": peak, "trajectory": traj}
+    return {**out, **ints, "peak_torque_ratio": peak[:, 0], "peak_applied_torque_ratio": peak[:, 1],
+            "trajectory": traj}
 
 
 def closed_loop_trials(model: Robot, task: ReachingTask, mass_errors: Sequence[float], speeds: pd.DataFrame, *,
@@ -204,7 +200,8 @@ def closed_loop_trials(model: Robot, task: ReachingTask, mass_errors: Sequence[f
 
     ``e{i}_rad`` / ``qs_e{i}_rad`` joint errors at G; ``edot_norm_rad_s``; ``settle_ratio``
     (‖ė‖·τ_servo/‖e‖ at G, small = settled); ``cruise_time_constants`` (T_mt / τ_servo);
-    ``saturated_ticks``, ``saturated``, ``peak_torque_ratio`` (max |τ|/limit),
+    ``saturated_ticks``, ``saturated``, ``peak_torque_ratio`` (max commanded |τ|/limit),
+    ``peak_applied_torque_ratio`` (after clipping, <= 1),
     ``velocity_limit_exceeded``, ``servo_rate_hz``.
     """
     settings = settings or ServoSettings()
@@ -260,6 +257,7 @@ def closed_loop_trials(model: Robot, task: ReachingTask, mass_errors: Sequence[f
         block["saturated_ticks"] = res["saturated_ticks"]
         block["saturated"] = res["saturated_ticks"] > 0
         block["peak_torque_ratio"] = res["peak_torque_ratio"]
+        block["peak_applied_torque_ratio"] = res["peak_applied_torque_ratio"]
         block["velocity_limit_exceeded"] = res["velocity_exceeded"] > 0
         block["servo_rate_hz"] = settings.rate_hz
         frames.append(block)

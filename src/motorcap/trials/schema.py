@@ -40,7 +40,7 @@ CORE_COLUMNS = ("trial", "robot", "mode", "controller", "mass_error", "distance_
                 "direction_y", "direction_z")
 FIT_AXES = ("x", "y", "z", "along")
 ERROR_COLUMNS = {"x": "dx_m", "y": "dy_m", "z": "dz_m", "along": "d_along_m"}
-GROUP_COLUMNS = ("robot", "mode", "controller", "mass_error", "distance_m")
+GROUP_COLUMNS = ("robot", "mode", "controller", "label", "mass_error", "distance_m")
 MODES = ("quasi-static", "closed-loop", "measured")
 
 

@@ -1,0 +1,127 @@
+"""Measured trials from real robots: unit-tagged CSV columns, and joint logs to errors at G.
+
+A measured trials CSV has one row per trial and these columns (units by name):
+
+* distance: ``distance_m`` | ``distance_mm`` | ``distance_in``
+* speed: ``t_mt_s`` | ``mt_ms`` | ``rho_per_s`` (one of them)
+* errors at G, all three in one unit: ``dx_m, dy_m, dz_m`` | ``dx_mm, ...`` | ``dx_in, ...``
+* optional: ``label`` (grouped on), ``robot``, ``mass_error``, ``width_m|_mm|_in``,
+  ``direction_x, direction_y, direction_z``.
+
+A joint log (:func:`errors_from_joint_log`) has ``t_s``, ``q_des_1..q_des_n`` and
+``q_meas_1..q_meas_n`` (rad), optional ``trial``, and per trial ``distance_*`` and
+``t_mt_s`` (or ``mt_ms``) as above.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+from numpy.typing import ArrayLike
+
+from motorcap.exceptions import TableError
+from motorcap.robots.model import Robot
+from motorcap.units import INCH
+
+LENGTH_UNITS = {"m": 1.0, "mm": 1e-3, "in": INCH}
+
+
+def _one_unit(table: pd.DataFrame, stem: str, source: str, required: bool = True) -> str | None:
+    present = [u for u in LENGTH_UNITS if f"{stem}_{u}" in table.columns]
+    if len(present) > 1:
+        raise TableError(source, f"mixed units: {', '.join(f'{stem}_{u}' for u in present)}; give one")
+    if not present:
+        if required:
+            raise TableError(source, f"missing column {stem}_m (or {stem}_mm, {stem}_in)")
+        return None
+    return present[0]
+
+
+def _numeric(table: pd.DataFrame, col: str, source: str) -> np.ndarray:
+    values = pd.to_numeric(table[col], errors="coerce").to_numpy(dtype=float)
+    bad = ~np.isfinite(values)
+    if bad.any():
+        row = int(np.flatnonzero(bad)[0])
+        raise TableError(source, f"column {col} row {row + 1}: {table[col].iloc[row]!r} is not a finite number")
+    return values
+
+
+def normalize_measured(table: pd.DataFrame, source: str = "measured trials") -> pd.DataFrame:
+    """A measured table in the trials schema (SI): ``distance_m``, ``t_mt_s``, ``rho_per_s``,
+    ``dx_m, dy_m, dz_m`` (the non-SI source columns are replaced); ``mode = measured``
+    unless given."""
+    out = table.copy()
+    u = _one_unit(table, "distance", source)
+    out["distance_m"] = _numeric(table, f"distance_{u}", source) * LENGTH_UNITS[str(u)]
+    speed = [c for c in ("t_mt_s", "mt_ms", "rho_per_s") if c in table.columns]
+    if not speed:
+        raise TableError(source, "missing a speed column: t_mt_s, mt_ms or rho_per_s")
+    if len(speed) > 1 and not {"t_mt_s", "rho_per_s"} >= set(speed):
+        raise TableError(source, f"mixed units: {', '.join(speed)}; give one of t_mt_s, mt_ms, rho_per_s")
+    first = speed[0]
+    x = _numeric(table, first, source)
+    if np.any(x <= 0):
+        row = int(np.flatnonzero(x <= 0)[0])
+        raise TableError(source, f"column {first} row {row + 1}: must be > 0, got {x[row]:g}")
+    t_mt = {"t_mt_s": x, "mt_ms": x / 1000.0, "rho_per_s": 1.0 / x}[first]
+    out["t_mt_s"] = t_mt
+    out["rho_per_s"] = 1.0 / t_mt
+    units = {_one_unit(table, f"d{a}", source) for a in "xyz"}
+    if len(units) > 1:
+        raise TableError(source, f"mixed units across dx, dy, dz: {sorted(str(v) for v in units)}")
+    ue = units.pop()
+    for a in "xyz":
+        out[f"d{a}_m"] = _numeric(table, f"d{a}_{ue}", source) * LENGTH_UNITS[str(ue)]
+    uw = _one_unit(table, "width", source, required=False)
+    if uw is not None:
+        out["width_m"] = _numeric(table, f"width_{uw}", source) * LENGTH_UNITS[uw]
+    out["speed_m_per_s"] = out["distance_m"] / out["t_mt_s"]
+    source_units = [f"{stem}_{u}" for stem in ("distance", "dx", "dy", "dz", "width") for u in ("mm", "in")]
+    out = out.drop(columns=[c for c in (*source_units, "mt_ms") if c in out.columns])
+    if "mode" not in out.columns:
+        out["mode"] = "measured"
+    return out
+
+
+def errors_from_joint_log(robot: Robot, log: pd.DataFrame, q_goal: ArrayLike, *, source: str = "joint log",
+                          tolerance_rad: float = 1e-3) -> pd.DataFrame:
+    """One measured trial per ``trial`` of the log: the Cartesian error when the desired
+    joint trajectory passes ``q_goal`` (interpolated), ``d = FK(q_meas) - FK(q_des)``."""
+    n = robot.dof
+    q_goal = np.asarray(q_goal, dtype=np.float64)
+    need = ["t_s", *[f"q_des_{i + 1}" for i in range(n)], *[f"q_meas_{i + 1}" for i in range(n)]]
+    missing = [c for c in need if c not in log.columns]
+    if missing:
+        raise TableError(source, f"missing column(s) {', '.join(missing[:4])}{'...' if len(missing) > 4 else ''}; "
+                                 f"a joint log needs t_s, q_des_1..q_des_{n}, q_meas_1..q_meas_{n} (rad)")
+    if "trial" not in log.columns:
+        log = log.assign(trial=0)
+    rows = []
+    for trial, g in log.groupby("trial", sort=True):
+        t = _numeric(g, "t_s", source)
+        if np.any(t < 0) or np.any(np.diff(t) <= 0):
+            raise TableError(source, f"trial {trial}: t_s must be >= 0 and strictly increasing")
+        qd = np.stack([_numeric(g, f"q_des_{i + 1}", source) for i in range(n)], axis=-1)
+        qm = np.stack([_numeric(g, f"q_meas_{i + 1}", source) for i in range(n)], axis=-1)
+        seg = np.diff(qd, axis=0)
+        length2 = np.einsum("ij,ij->i", seg, seg)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            s = np.clip(np.einsum("ij,ij->i", q_goal - qd[:-1], seg) / length2, 0.0, 1.0)
+        s = np.where(length2 > 0, s, 0.0)
+        closest = qd[:-1] + s[:, None] * seg
+        dist = np.linalg.norm(closest - q_goal, axis=-1)
+        k = int(np.argmin(dist))
+        if dist[k] > tolerance_rad:
+            raise TableError(source, f"trial {trial}: the desired trajectory never passes G "
+                                     f"(closest {dist[k]:.3g} rad > {tolerance_rad:g} rad)")
+        q_des = closest[k]
+        q_meas = qm[k] + s[k] * (qm[k + 1] - qm[k])
+        d = robot.forward_kinematics(q_meas).position - robot.forward_kinematics(q_des).position
+        meta = normalize_measured(g.iloc[:1].assign(dx_m=d[0], dy_m=d[1], dz_m=d[2]).drop(
+            columns=[c for c in g.columns if c.startswith("q_") or c == "t_s"]), source)
+        row = meta.iloc[0].to_dict()
+        row.update(trial=trial, t_at_goal_s=float(t[k] + s[k] * (t[k + 1] - t[k])))
+        rows.append(row)
+    out = pd.DataFrame(rows)
+    out["robot"] = robot.name
+    return out

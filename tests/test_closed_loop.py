@@ -1,0 +1,183 @@
+"""The closed-loop experiment: agreement with quasi-static theory, integrator accuracy,
+energy conservation, saturation, reproducibility, bad input; measured trials."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import motorcap
+from motorcap.cli import main
+from motorcap.dynamics.rigid_body import kinetic_energy, potential_energy
+from motorcap.task import reaching_task
+from motorcap.trials.closed_loop import ServoSettings, closed_loop_trials, compare_modes, simulate
+from motorcap.trials.measured import errors_from_joint_log, normalize_measured
+from motorcap.trials.quasi_static import speeds_grid
+from motorcap.units import INCH
+
+
+@pytest.fixture(scope="module")
+def task(puma):
+    return reaching_task(puma, puma.configuration("qg"), np.array([2.0, 16.0]) * INCH)
+
+
+def joint_errors(table, prefix=""):
+    cols = [f"{prefix}e{i}_rad" for i in range(1, 7)]
+    return table[cols].to_numpy()
+
+
+def test_long_cruise_matches_quasi_static_within_1_percent(puma, task):
+    """PUMA 560, δ = -1 %, friction errors off: e at G ≈ K (τ_actual - τ_model)."""
+    table = closed_loop_trials(puma, task, [-0.01], speeds_grid(task, [2.0]))
+    e, e_qs = joint_errors(table), joint_errors(table, "qs_")
+    rel = np.linalg.norm(e - e_qs, axis=-1) / np.linalg.norm(e_qs, axis=-1)
+    assert rel[0] < 0.01, rel  # D = 2 in, T_mt = 2 s
+    assert not table["saturated"].any()
+    # the Cartesian error too
+    d = table[["dx_m", "dy_m", "dz_m"]].to_numpy()
+    d_qs = table[["qs_dx_m", "qs_dy_m", "qs_dz_m"]].to_numpy()
+    assert np.linalg.norm(d[0] - d_qs[0]) / np.linalg.norm(d_qs[0]) < 0.01
+
+
+def test_step_halving_changes_error_by_less_than_0_1_percent(puma, task):
+    speeds = speeds_grid(task, [0.3, 1.0])
+    one = closed_loop_trials(puma, task, [-0.01], speeds, settings=ServoSettings(substeps=1))
+    two = closed_loop_trials(puma, task, [-0.01], speeds, settings=ServoSettings(substeps=2))
+    e1, e2 = joint_errors(one), joint_errors(two)
+    change = np.linalg.norm(e1 - e2, axis=-1) / np.linalg.norm(e2, axis=-1)
+    ok = ~one["saturated"].to_numpy()  # clipping at the torque limit is a discontinuity: judged apart
+    assert ok.sum() >= 3 and change[ok].max() < 1e-3, change
+    assert one["saturated"].tolist() == two["saturated"].tolist()
+
+
+def test_energy_is_conserved_without_controller_and_friction(puma):
+    q0 = puma.configuration("qg")[None]
+    v0 = np.array([[0.5, -1.0, 1.0, 0.5, -0.5, 1.0]])
+    one = np.ones(1)
+    res = simulate(puma, puma, None, q0, np.zeros((1, 6)), one, one, np.array([1.0]), np.array([1.0]),
+                   ServoSettings(), record_every=1, start_velocity=v0, friction=False)
+    traj = res["trajectory"][0, : res["ticks"][0]]
+    q, qd = traj[:, :6], traj[:, 6:]
+    energy = kinetic_energy(puma, q, qd) + potential_energy(puma, q)
+    e0 = kinetic_energy(puma, q0[0], v0[0]) + potential_energy(puma, q0[0])
+    assert np.abs(q[-1] - q0[0]).max() > 0.5  # it really moved (fell) over the second
+    assert np.abs(energy - e0).max() / abs(e0) < 1e-6
+    assert kinetic_energy(puma, q[-1], qd[-1]) > 10.0
+
+
+def test_saturation_never_exceeds_torque_limits(puma, task):
+    weak = puma.replace(joints=tuple(dataclasses.replace(j, torque_limit=j.torque_limit * 0.6) for j in puma.joints))
+    table = closed_loop_trials(weak, task, [-0.01], speeds_grid(task, [0.25]))
+    assert table["saturated"].any()
+    assert (table["peak_torque_ratio"] > 1).any()
+    assert (table["peak_applied_torque_ratio"] <= 1.0 + 1e-15).all()
+    cmp = compare_modes(table)
+    assert "torque saturation" in set(cmp["reason"])
+
+
+def test_same_seed_bit_identical_tables(puma, task):
+    s = ServoSettings(noise_rad=2e-5, quantization_rad=1e-5, seed=7)
+    speeds = speeds_grid(task, [0.5])
+    a = closed_loop_trials(puma, task, [-0.01], speeds, settings=s)
+    b = closed_loop_trials(puma, task, [-0.01], speeds, settings=s)
+    assert a.to_csv(float_format="%.17g") == b.to_csv(float_format="%.17g")
+    c = closed_loop_trials(puma, task, [-0.01], speeds, settings=dataclasses.replace(s, seed=8))
+    assert not np.array_equal(a["dx_m"], c["dx_m"])
+
+
+def test_short_cruise_breaks_the_prediction(puma, task):
+    table = closed_loop_trials(puma, task, [-0.01], speeds_grid(task, [0.2, 2.0]))
+    cmp = compare_modes(table)
+    long_2in = cmp[(cmp["t_mt_s"] == 2.0) & np.isclose(cmp["distance_m"], 2 * INCH)]
+    assert long_2in["holds"].all()
+    short = cmp[cmp["t_mt_s"] == 0.2]
+    assert not short["holds"].any() and (short["reason"] != "").all()
+
+
+def test_bad_servo_rate_and_acceleration(puma, task):
+    with pytest.raises(motorcap.InvalidParameterError, match=r"servo rate.*too low"):
+        closed_loop_trials(puma, task, [-0.01], speeds_grid(task, [1.0]), settings=ServoSettings(rate_hz=40.0))
+    with pytest.raises(motorcap.InvalidParameterError, match="cruise segment would not contain G"):
+        closed_loop_trials(puma, task, [-0.01], speeds_grid(task, [0.2]), settings=ServoSettings(accel_per_s2=1.0))
+    with pytest.raises(motorcap.InvalidParameterError, match="servo rate"):
+        ServoSettings(rate_hz=-5)
+
+
+def test_cli_closed_loop(tmp_path, capsys):
+    out = tmp_path / "cl.csv"
+    assert main(["trials", "puma560", "--mode", "closed-loop", "--distances-in", "2", "--tmt", "0.5:1.0:0.5",
+                 "--mass-errors=-0.01", "--out", str(out)]) == 0
+    table = pd.read_csv(out)
+    assert (table["mode"] == "closed-loop").all() and "qs_breaks_because" in table.columns
+    assert "quasi-static prediction" in capsys.readouterr().out
+    assert main(["trials", "puma560", "--mode", "closed-loop", "--servo-rate", "30", "--out",
+                 str(tmp_path / "x.csv")]) == 2
+    assert "too low" in capsys.readouterr().err and not (tmp_path / "x.csv").exists()
+
+
+def test_measured_csv_in_inches_fits_like_si(tmp_path, capsys):
+    rho = np.array([1.0, 2.0, 3.0, 4.0])
+    d_m = 1e-4 + 2e-6 * rho**2
+    si = pd.DataFrame({"distance_m": 0.1016, "t_mt_s": 1 / rho, "dx_m": d_m, "dy_m": 0.0, "dz_m": -d_m})
+    inch = pd.DataFrame({"label": "run1", "distance_in": 4.0, "mt_ms": 1000 / rho, "dx_in": d_m / INCH,
+                         "dy_in": 0.0, "dz_in": -d_m / INCH})
+    (tmp_path / "si.csv").write_text(si.to_csv(index=False))
+    (tmp_path / "in.csv").write_text(inch.to_csv(index=False))
+    fits = []
+    for name in ("si.csv", "in.csv"):
+        assert main(["fit", str(tmp_path / name), "--json"]) == 0
+        import json
+
+        g = pd.DataFrame(json.loads(capsys.readouterr().out)["groups"])
+        fits.append(g.set_index("axis")["c_m_s2"])
+    assert fits[0]["x"] == pytest.approx(2e-6, rel=1e-9)
+    assert fits[1]["x"] == pytest.approx(2e-6, rel=1e-9)
+
+
+MEASURED_BAD = {
+    "mixed_distance": ("distance_m,distance_in,t_mt_s,dx_m,dy_m,dz_m\n0.1,4,1,0,0,0\n", "mixed units"),
+    "mixed_errors": ("distance_m,t_mt_s,dx_m,dy_in,dz_m\n0.1,1,0,0,0\n", "mixed units across dx, dy, dz"),
+    "mixed_error_units": ("distance_m,t_mt_s,dx_m,dy_mm,dz_m,dy_m\n0.1,1,0,0,0,0\n", "mixed units"),
+    "negative_time": ("distance_m,t_mt_s,dx_m,dy_m,dz_m\n0.1,-1,0,0,0\n0.1,1,0,0,0\n", "must be > 0"),
+    "no_speed": ("distance_m,dx_m,dy_m,dz_m\n0.1,0,0,0\n", "missing a speed column"),
+    "nan": ("distance_in,t_mt_s,dx_in,dy_in,dz_in\n4,1,nan,0,0\n", "not a finite number"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(MEASURED_BAD))
+def test_measured_bad_csv(case, tmp_path, capsys):
+    text, expected = MEASURED_BAD[case]
+    (tmp_path / "m.csv").write_text(text)
+    assert main(["fit", str(tmp_path / "m.csv")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and expected in err, err
+
+
+def test_joint_log_to_errors_at_goal(puma, tmp_path, capsys):
+    qg = puma.configuration("qg")
+    theta = np.array([0, -0.2, 0.3, 0, -0.05, 0])
+    t = np.linspace(0, 1, 101)
+    q_des = qg + (t[:, None] - 0.503) * theta  # passes G between samples, at t = 0.503 s
+    offset = np.array([1e-4, -2e-4, 3e-4, 0, 1e-4, 0])
+    q_meas = q_des - offset
+    log = pd.DataFrame({"t_s": t, "trial": 0, "distance_in": 2.0, "t_mt_s": 0.8})
+    for i in range(6):
+        log[f"q_des_{i + 1}"] = q_des[:, i]
+        log[f"q_meas_{i + 1}"] = q_meas[:, i]
+    trials = errors_from_joint_log(puma, log, qg)
+    expected = puma.forward_kinematics(qg - offset).position - puma.forward_kinematics(qg).position
+    np.testing.assert_allclose(trials[["dx_m", "dy_m", "dz_m"]].to_numpy()[0], expected, atol=1e-15)
+    assert trials["t_at_goal_s"].iloc[0] == pytest.approx(0.503)
+    path = tmp_path / "log.csv"
+    path.write_text(log.to_csv(index=False))
+    out = tmp_path / "measured.csv"
+    assert main(["convert-log", str(path), "puma560", "--q", "qg", "--out", str(out)]) == 0
+    assert len(normalize_measured(pd.read_csv(out))) == 1
+    far = log.assign(**{f"q_des_{i + 1}": q_des[:, i] + 0.1 for i in range(6)})
+    with pytest.raises(motorcap.TableError, match="never passes G"):
+        errors_from_joint_log(puma, far, qg)
+    with pytest.raises(motorcap.TableError, match="strictly increasing"):
+        errors_from_joint_log(puma, log.assign(t_s=-log["t_s"]), qg)
