@@ -205,6 +205,77 @@ def cmd_fit(args: argparse.Namespace) -> None:
     print_json(fit_summary(fit, str(args.file))) if args.json else print(format_fit(fit))
 
 
+def _human_conditions(args: argparse.Namespace) -> tuple[Any, str]:
+    from motorcap.human.datasets import load_dataset
+    from motorcap.human.fitts import read_human
+    from motorcap.trials.io import read_csv
+
+    if getattr(args, "human", None) and args.dataset:
+        raise InvalidParameterError("--human/--dataset", (args.human, args.dataset), "give one of them")
+    if getattr(args, "human", None):
+        return read_human(read_csv(args.human), str(args.human)), str(args.human)
+    name = args.dataset or "fitts1954-1oz"
+    raw = load_dataset(name)
+    return read_human(raw[["width_in", "amplitude_in", "mt_ms", "error_pct"]], name), name
+
+
+def cmd_fitts(args: argparse.Namespace) -> None:
+    from motorcap.human.fitts import analyse_fitts
+    from motorcap.report.human import fitts_summary, format_fitts
+
+    args.human = args.csv
+    conditions, source = _human_conditions(args)
+    analysis = analyse_fitts(conditions, source)
+    print_json(fitts_summary(analysis, source)) if args.json else print(format_fitts(analysis))
+
+
+def cmd_feasibility(args: argparse.Namespace) -> None:
+    from motorcap.compare import feasibility
+    from motorcap.report.human import feasibility_summary, format_feasibility
+    from motorcap.robots import load_robot
+
+    robot = load_robot(args.robot, end_effector=args.ee)
+    conditions, _ = _human_conditions(args)
+    q_goal = _configuration(robot, args.q)
+    delta = float(parse_floats(args.mass_error, "--mass-error", 1)[0])
+    table = feasibility(robot, conditions, mass_error=delta, q_goal=q_goal, controller=_controller(args, robot, q_goal),
+                        direction=_direction_arg(args.direction), mode=args.mode)
+    if args.json:
+        print_json(feasibility_summary(table, robot.name, delta, args.mode))
+    else:
+        print(format_feasibility(table))
+
+
+def cmd_compare(args: argparse.Namespace) -> None:
+    from motorcap.compare import RankEntry, rank_robots
+    from motorcap.report.human import format_ranking
+    from motorcap.robots import load_robot
+    from motorcap.task import reaching_task
+    from motorcap.units import INCH
+
+    entries = []
+    for name in args.robots:
+        robot = load_robot(name)
+        q_goal = _configuration(robot, args.q)
+        task = reaching_task(robot, q_goal, [float(parse_floats(args.distance_in, "--distance-in", 1)[0]) * INCH],
+                             _direction_arg(args.direction))
+        for kind in args.controllers.split(","):
+            if kind not in ("pd-feedforward", "computed-torque"):
+                raise InvalidParameterError("--controllers", kind, "must be pd-feedforward or computed-torque")
+            from motorcap.control import default_controller
+
+            ctrl = default_controller(robot, q_goal, kind)  # type: ignore[arg-type]
+            for delta in _mass_errors(args.mass_errors):
+                entries.append(RankEntry(f"{robot.name} {kind} δ={delta:+.2%}", robot, robot.with_mass_error(delta),
+                                         ctrl, q_goal, task.theta_diff[0]))
+    table = rank_robots(entries, _direction_arg(args.direction))
+    if args.json:
+        print_json({"ranking": table.to_dict(orient="records"),
+                    "units": {"pIp": "1/(m·s²) with rho = 1/T_mt", "quadratic_m": "m·s²", "intercept_m": "m"}})
+    else:
+        print(format_ranking(table))
+
+
 def get_argument_parser() -> argparse.ArgumentParser:
     """The full ``motorcap`` argument parser."""
     from motorcap import __version__
@@ -274,6 +345,31 @@ def get_argument_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", required=True, metavar="FILE.csv", help="where to write the measured trials table")
     s.add_argument("--json", action="store_true", help="machine-readable output")
     s.set_defaults(func=cmd_convert_log)
+
+    s = sub.add_parser("fitts", help="Fitts' law analysis of human data (three ID forms, Eq. 7)")
+    s.add_argument("csv", nargs="?", metavar="CSV", help="per-condition or per-trial human data")
+    s.add_argument("--dataset", metavar="NAME", help="a built-in dataset (fitts1954-1oz)")
+    s.add_argument("--json", action="store_true", help="machine-readable output")
+    s.set_defaults(func=cmd_fitts)
+
+    s = sub.add_parser("feasibility", help="can the robot reproduce the human's movements? (paper Fig. 9)")
+    robot_args(s, "target configuration G", "qg")
+    s.add_argument("--human", metavar="CSV", help="human data (default: the dataset)")
+    s.add_argument("--dataset", metavar="NAME", help="a built-in dataset (default fitts1954-1oz)")
+    s.add_argument("--mass-error", default="-0.01", metavar="DELTA", help="relative mass error (default -0.01)")
+    s.add_argument("--mode", choices=["quasi-static", "closed-loop"], default="quasi-static")
+    s.set_defaults(func=cmd_feasibility)
+
+    s = sub.add_parser("compare", help="rank robots, controllers and mass errors by pI_p (paper Fig. 3)")
+    s.add_argument("robots", nargs="+", metavar="ROBOT", help="built-in names or robot files")
+    s.add_argument("--q", default="qg", metavar="Q", help="target configuration (name or radians), for every robot")
+    s.add_argument("--distance-in", default="2", metavar="D", help="the task distance in inches (default 2)")
+    s.add_argument("--mass-errors", default="-0.01,-0.006,-0.002", metavar="DELTAS", help="mass errors to compare")
+    s.add_argument("--controllers", default="pd-feedforward", metavar="KINDS",
+                   help="comma-separated: pd-feedforward,computed-torque")
+    s.add_argument("--direction", default="x", metavar="U", help="x, y, z or --direction=ux,uy,uz")
+    s.add_argument("--json", action="store_true", help="machine-readable output")
+    s.set_defaults(func=cmd_compare)
 
     s = sub.add_parser("fit", help="fit d = a + c rho^2 per group and axis; pI_p next to the analytic one")
     s.add_argument("file", metavar="FILE.csv", help="a trials table (motorcap trials, or measured)")

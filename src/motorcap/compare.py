@@ -1,0 +1,204 @@
+"""Robot against human: feasibility of skill transfer, the robot's own Fitts' law, ranking robots.
+
+Tolerance conventions (DESIGN §2): ``paper`` compares the robot's |d| with the target
+width W, as Lin and Lee do; ``strict`` compares 2|d| with W (the endpoint must land
+inside a target of width W centred on the goal).  Every verdict names its convention.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+from numpy.typing import ArrayLike
+
+from motorcap.capability.constraint import along, pseudo_index
+from motorcap.control import Controller, default_controller
+from motorcap.exceptions import InvalidParameterError
+from motorcap.robots.model import Robot
+from motorcap.task import ReachingTask, reaching_task
+from motorcap.trials.quasi_static import fitts_grid, quasi_static_trials
+
+CONVENTIONS = {"paper": 1.0, "strict": 2.0}  # factor on |d| compared with W
+
+
+def trapezoid_states(task: ReachingTask, k: int, rho: np.ndarray, samples: int = 16) -> tuple[np.ndarray, ...]:
+    """Joint states (len(rho), 3 samples, n) along the default trapezoid of distance ``k``
+    at path speeds ``rho`` (1/s): acceleration, cruise (at G) and deceleration phases."""
+    m = task.margin
+    if m <= 0:
+        raise InvalidParameterError("margin", m, "the trapezoid needs a margin > 0 to accelerate in")
+    rho = np.atleast_1d(np.asarray(rho, dtype=np.float64))[:, None]
+    a = rho**2 / (2 * m)  # the gentlest acceleration reaching cruise at S (as the closed loop)
+    f = np.linspace(0.0, 1.0, samples)[None, :]  # fraction of the phase's duration
+    # written in f so that rest is exactly zero velocity (no Coulomb sign from round-off)
+    s_acc, sd_acc, sdd_acc = m * f**2, rho * f, np.broadcast_to(a, (rho.size, samples))
+    s_dec, sd_dec, sdd_dec = 1 + m + m * (2 * f - f**2), rho * (1 - f), -np.broadcast_to(a, (rho.size, samples))
+    rho = rho[:, 0]
+    s = np.concatenate([s_acc, np.full((rho.size, 1), 1 + m), s_dec], axis=1)
+    sd = np.concatenate([sd_acc, rho[:, None], sd_dec], axis=1)
+    sdd = np.concatenate([sdd_acc, np.zeros((rho.size, 1)), sdd_dec], axis=1)
+    th = task.theta_diff[k]
+    return (task.q_pre[k] + s[..., None] * th, sd[..., None] * th, sdd[..., None] * th)
+
+
+def limit_check(actual: Robot, task: ReachingTask, k: int, rho: np.ndarray) -> tuple[np.ndarray, list[str]]:
+    """Largest |τ|/τ_limit and |qd|/qd_limit over the motion of distance ``k`` at each ρ,
+    and the binding limit named ('' where within limits)."""
+    q, qd, qdd = trapezoid_states(task, k, rho)
+    tau = actual.inverse_dynamics(q, qd, qdd)
+    tr = np.abs(tau) / actual.torque_limits
+    vr = np.abs(qd) / actual.velocity_limits
+    worst_t, worst_v = tr.max(axis=1), vr.max(axis=1)  # (len(rho), n)
+    names = []
+    ratio = np.maximum(worst_t.max(axis=-1), worst_v.max(axis=-1))
+    for i in range(ratio.size):
+        if worst_v[i].max() > 1:
+            j = int(np.argmax(worst_v[i]))
+            names.append(f"velocity of {actual.joints[j].name} ({worst_v[i, j] * actual.velocity_limits[j]:.3g} "
+                         f"> {actual.velocity_limits[j]:.3g} rad/s)")
+        elif worst_t[i].max() > 1:
+            j = int(np.argmax(worst_t[i]))
+            names.append(f"torque of {actual.joints[j].name} ({worst_t[i, j] * actual.torque_limits[j]:.3g} "
+                         f"> {actual.torque_limits[j]:.3g} N·m)")
+        else:
+            names.append("")
+    return ratio, names
+
+
+def feasibility(model: Robot, conditions: pd.DataFrame, *, mass_error: float = -0.01, q_goal: np.ndarray | None = None,
+                controller: Controller | None = None, direction: str = "x", mode: str = "quasi-static",
+                trials: pd.DataFrame | None = None) -> pd.DataFrame:
+    """Per human condition (``distance_m, width_m, mt_s``): the robot's error at the human's
+    speed D/MT, ``robot_ip_bits_per_s`` (I_p^r with ε = |d|) against ``human_ip_bits_per_s``,
+    verdicts under both conventions, and ``binding_limit`` where the motion exceeds the
+    robot's limits (then the verdict is ``cannot``)."""
+    q_goal = model.configuration("qg") if q_goal is None else q_goal
+    task = reaching_task(model, q_goal, np.unique(conditions["distance_m"].to_numpy()), direction)
+    ctrl = controller or default_controller(model, task.q_goal)
+    if trials is None:
+        grid = fitts_grid(task, conditions.rename(columns={"mt_s": "mt_s"}))
+        if mode == "closed-loop":
+            from motorcap.trials.closed_loop import closed_loop_trials
+
+            trials = closed_loop_trials(model, task, [mass_error], grid, controller=ctrl)
+        elif mode == "quasi-static":
+            trials = quasi_static_trials(model, task, [mass_error], grid, controller=ctrl)
+        else:
+            raise InvalidParameterError("mode", mode, "must be quasi-static or closed-loop")
+    actual = model.with_mass_error(mass_error)
+    out = conditions[["distance_m", "width_m", "mt_s"]].reset_index(drop=True).copy()
+    err = np.abs(trials["d_along_m"].to_numpy())
+    D, W, MT = out["distance_m"].to_numpy(), out["width_m"].to_numpy(), out["mt_s"].to_numpy()
+    out["speed_m_per_s"] = D / MT
+    out["robot_error_m"] = err
+    out["human_ip_bits_per_s"] = np.log2(2 * D / W) / MT
+    with np.errstate(divide="ignore"):
+        out["robot_ip_bits_per_s"] = np.log2(2 * D / err) / MT
+    binding = []
+    for i, d in enumerate(D):
+        k = int(np.flatnonzero(np.isclose(task.distances_m, d))[0])
+        _, names = limit_check(actual, task, k, np.array([1.0 / MT[i]]))
+        binding.append(names[0])
+    out["binding_limit"] = binding
+    for conv, factor in CONVENTIONS.items():
+        ok = factor * err <= W
+        out[f"feasible_{conv}"] = ok & (out["binding_limit"] == "")
+        out[f"verdict_{conv}"] = np.where(out["binding_limit"] != "", "cannot",
+                                          np.where(ok, "can", "cannot: error exceeds tolerance"))
+    return out
+
+
+def speed_band_for_tolerance(a: ArrayLike, c: ArrayLike, eps: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """The band ``[ρ_lo, ρ_hi]`` of speeds with ``|a + c ρ²| <= ε`` (nan, nan where empty).
+
+    When ``a`` and ``c`` have opposite signs the error crosses zero at speed, so a robot
+    whose intercept alone exceeds ε can still be within tolerance in a band of speeds.
+    """
+    a, c, eps = np.broadcast_arrays(*(np.asarray(x, dtype=np.float64) for x in (a, c, eps)))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x1, x2 = (-eps - a) / c, (eps - a) / c
+        lo2 = np.maximum(np.minimum(x1, x2), 0.0)
+        hi2 = np.maximum(x1, x2)
+    flat = c == 0
+    lo2 = np.where(flat, 0.0, lo2)
+    hi2 = np.where(flat, np.where(np.abs(a) <= eps, np.inf, np.nan), hi2)
+    empty = ~(hi2 >= lo2)
+    with np.errstate(invalid="ignore"):
+        return np.where(empty, np.nan, np.sqrt(lo2)), np.where(empty, np.nan, np.sqrt(hi2))
+
+
+def max_speed_for_tolerance(a: ArrayLike, c: ArrayLike, eps: ArrayLike) -> np.ndarray:
+    """Largest ρ with ``|a + c ρ²| <= ε`` (inf if c = 0 and |a| <= ε; nan if impossible)."""
+    return speed_band_for_tolerance(a, c, eps)[1]
+
+
+def robot_fitts(model: Robot, task: ReachingTask, widths_m: Sequence[float], *, mass_error: float = -0.01,
+                controller: Controller | None = None, convention: str = "paper") -> pd.DataFrame:
+    """The robot's minimum movement time for each (D, W): the fastest ρ keeping the error
+    along the task direction within tolerance (ε = W, or W/2 strict), capped by the
+    velocity and torque limits.  Columns ``distance_m, width_m, id_bits, t_min_s, binding``."""
+    ctrl = controller or default_controller(model, task.q_goal)
+    actual = model.with_mass_error(mass_error)
+    pi = pseudo_index(model, actual, ctrl, np.broadcast_to(task.q_goal, task.theta_diff.shape), task.theta_diff)
+    a, c = along(pi.intercept, task.direction), along(pi.quadratic, task.direction)
+    rows = []
+    for k, D in enumerate(task.distances_m):
+        for W in widths_m:
+            eps = W / CONVENTIONS[convention]
+            lo, hi = (float(x) for x in speed_band_for_tolerance(a[k], c[k], eps))
+            row = {"distance_m": D, "width_m": W, "id_bits": np.log2(2 * D / W), "t_min_s": np.inf}
+            if np.isnan(hi):
+                rows.append({**row, "binding": "error exceeds tolerance at every speed"})
+                continue
+            rho_lim, limit = _limit_speed(actual, task, k)
+            if rho_lim < lo:
+                rows.append({**row, "binding": f"within tolerance only faster than the {limit}"})
+                continue
+            rho = min(hi, rho_lim)
+            rows.append({**row, "t_min_s": 1.0 / rho, "binding": limit if rho_lim < hi else "accuracy"})
+    return pd.DataFrame(rows)
+
+
+def _limit_speed(actual: Robot, task: ReachingTask, k: int) -> tuple[float, str]:
+    """Fastest ρ whose trapezoid stays within the torque and velocity limits (bisection)."""
+    lo, hi = 1e-3, 1e3
+    ratio, _ = limit_check(actual, task, k, np.array([hi]))
+    if ratio[0] <= 1:
+        return np.inf, ""
+    for _ in range(50):
+        mid = np.sqrt(lo * hi)
+        if limit_check(actual, task, k, np.array([mid]))[0][0] <= 1:
+            lo = mid
+        else:
+            hi = mid
+    return lo, limit_check(actual, task, k, np.array([hi]))[1][0].split(" (")[0] + " limit"
+
+
+@dataclass(frozen=True)
+class RankEntry:
+    """One robot (model + actual + controller) on the shared task."""
+
+    label: str
+    model: Robot
+    actual: Robot
+    controller: Controller
+    q: np.ndarray
+    qd0: np.ndarray
+
+
+def rank_robots(entries: Sequence[RankEntry], direction: str = "x", rho: float = 1.0) -> pd.DataFrame:
+    """Paper Fig. 3: entries ranked by pI_p along ``direction`` (larger is better), and by
+    the whole error |a' + c ρ²| at the reference speed ``rho`` (intercepts included)."""
+    rows = []
+    for e in entries:
+        pi = pseudo_index(e.model, e.actual, e.controller, e.q, e.qd0)
+        a, c = float(along(pi.intercept, direction)), float(along(pi.quadratic, direction))
+        rows.append({"label": e.label, "pIp": float(np.inf if c == 0 else 1 / abs(c)), "quadratic_m": c,
+                     "intercept_m": a, "error_at_rho_m": abs(a + c * rho**2)})
+    out = pd.DataFrame(rows)
+    out["rank_by_pIp"] = out["pIp"].rank(ascending=False, method="min").astype(int)
+    out["rank_with_intercept"] = out["error_at_rho_m"].rank(ascending=True, method="min").astype(int)
+    return out.sort_values("rank_by_pIp", kind="stable").reset_index(drop=True)

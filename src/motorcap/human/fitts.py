@@ -1,0 +1,174 @@
+"""Fitts' law analysis of human data (DESIGN §2).
+
+Input is a table of conditions (``distance_m``, ``width_m``, ``mt_s``, optional
+``error_rate``) or of trials (the same plus ``endpoint_m``, the signed deviation of
+the endpoint from the target centre along the movement; one row per movement).
+
+Three forms of the index of difficulty (bits):
+
+* ``fitts``: ``log2(2D / W)`` (Fitts 1954);
+* ``shannon``: ``log2(D / W + 1)`` (MacKenzie);
+* ``effective``: ``log2(De / We + 1)`` (ISO 9241-9), ``We = 4.133 SD`` of the endpoints,
+  ``De = D + mean endpoint``; with error rates only, ``We = W · 2.066 / z(1 - err/2)``
+  (``0.5089 W`` below 0.0049 % errors, MacKenzie 1992).
+
+For each form: ``MT = a + b·ID`` with r², per-condition ``I_p = ID / MT``, their mean and
+``1/b``; and the linear speed-accuracy relation of the paper's Eq. 7, ``We = a' + b'·D/MT``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+from scipy import stats
+
+from motorcap.exceptions import TableError
+from motorcap.trials.measured import LENGTH_UNITS
+
+ID_FORMS = ("fitts", "shannon", "effective")
+MIN_ERROR_RATE = 0.000049  # MacKenzie's floor for "no errors"
+
+
+def _length(table: pd.DataFrame, stems: tuple[str, ...], source: str, required: bool = True) -> np.ndarray | None:
+    present = [f"{s}_{u}" for s in stems for u in LENGTH_UNITS if f"{s}_{u}" in table.columns]
+    if len(present) > 1:
+        raise TableError(source, f"mixed units: {', '.join(present)}; give one")
+    if not present:
+        if required:
+            raise TableError(source, f"missing column {stems[0]}_m (or {stems[0]}_mm, {stems[0]}_in)")
+        return None
+    col = present[0]
+    values = pd.to_numeric(table[col], errors="coerce").to_numpy(dtype=float)
+    if not np.all(np.isfinite(values)):
+        row = int(np.flatnonzero(~np.isfinite(values))[0])
+        raise TableError(source, f"column {col} row {row + 1}: {table[col].iloc[row]!r} is not a finite number")
+    return values * LENGTH_UNITS[col.rsplit("_", 1)[1]]
+
+
+def read_human(table: pd.DataFrame, source: str = "human data") -> pd.DataFrame:
+    """Conditions in SI (``distance_m, width_m, mt_s, error_rate, we_m, de_m, n_trials``)
+    from a per-condition or per-trial table with unit-tagged columns (``distance_in``/
+    ``amplitude_in``, ``width_mm``, ``mt_ms`` or ``mt_s``, ``error_pct`` or ``error_rate``,
+    ``endpoint_in``...)."""
+    D = _length(table, ("distance", "amplitude"), source)
+    W = _length(table, ("width",), source)
+    mt_cols = [c for c in ("mt_s", "mt_ms") if c in table.columns]
+    if len(mt_cols) != 1:
+        raise TableError(source, "need exactly one movement-time column, mt_s or mt_ms" if not mt_cols
+                         else "mixed units: mt_s, mt_ms; give one")
+    mt = pd.to_numeric(table[mt_cols[0]], errors="coerce").to_numpy(dtype=float)
+    if not np.all(np.isfinite(mt)):
+        raise TableError(source, f"column {mt_cols[0]}: values must be finite numbers")
+    mt = mt / 1000.0 if mt_cols[0] == "mt_ms" else mt
+    assert D is not None and W is not None
+    for name, v in (("distance", D), ("width", W), ("movement time", mt)):
+        if np.any(v <= 0):
+            row = int(np.flatnonzero(v <= 0)[0])
+            raise TableError(source, f"{name} must be > 0 (row {row + 1})")
+    err_cols = [c for c in ("error_rate", "error_pct") if c in table.columns]
+    if len(err_cols) > 1:
+        raise TableError(source, "mixed units: error_rate, error_pct; give one")
+    err = None
+    if err_cols:
+        err = pd.to_numeric(table[err_cols[0]], errors="coerce").to_numpy(dtype=float)
+        err = err / 100.0 if err_cols[0] == "error_pct" else err
+        if not np.all((err >= 0) & (err < 1)):
+            raise TableError(source, f"{err_cols[0]} must be in [0, 100 %)")
+    endpoint = _length(table, ("endpoint",), source, required=False)
+    raw = pd.DataFrame({"distance_m": D, "width_m": W, "mt_s": mt})
+    if endpoint is not None:
+        raw["endpoint_m"] = endpoint
+        groups = raw.groupby(["distance_m", "width_m"], sort=True)
+        cond = groups.agg(mt_s=("mt_s", "mean"), n_trials=("mt_s", "size"),
+                          endpoint_mean_m=("endpoint_m", "mean"),
+                          endpoint_sd_m=("endpoint_m", lambda x: float(np.std(x, ddof=1)) if len(x) > 1 else np.nan))
+        cond = cond.reset_index()
+        if cond["endpoint_sd_m"].isna().any():
+            raise TableError(source, "per-trial data need at least two trials per (distance, width) condition")
+        cond["we_m"] = 4.133 * cond["endpoint_sd_m"]
+        cond["de_m"] = cond["distance_m"] + cond["endpoint_mean_m"]
+        cond["error_rate"] = np.nan
+        return cond
+    raw["n_trials"] = np.nan
+    raw["error_rate"] = np.nan if err is None else err
+    raw["de_m"] = raw["distance_m"]
+    if err is not None:
+        p = np.maximum(err, MIN_ERROR_RATE)
+        raw["we_m"] = raw["width_m"] * 2.066 / stats.norm.ppf(1 - p / 2)
+    else:
+        raw["we_m"] = np.nan
+    return raw
+
+
+def index_of_difficulty(conditions: pd.DataFrame, form: str) -> np.ndarray:
+    """ID (bits) of each condition in the given form (see the module docstring)."""
+    D, W = conditions["distance_m"].to_numpy(), conditions["width_m"].to_numpy()
+    if form == "fitts":
+        return np.asarray(np.log2(2 * D / W))
+    if form == "shannon":
+        return np.asarray(np.log2(D / W + 1))
+    if form == "effective":
+        we = conditions["we_m"].to_numpy()
+        if np.isnan(we).any():
+            raise TableError("human data", "the effective form needs endpoints (per-trial data) or error rates")
+        return np.asarray(np.log2(conditions["de_m"].to_numpy() / we + 1))
+    raise TableError("ID form", f"unknown form {form!r}; valid: {', '.join(ID_FORMS)}")
+
+
+@dataclass(frozen=True)
+class FittsFit:
+    """``MT = a + b·ID`` in one ID form: ``a_s``, ``b_s_per_bit``, ``r2``, ``ip_bits_per_s`` (n,)
+    per condition, their mean, ``inverse_b_bits_per_s`` = 1/b, and ``throughput`` (mean of
+    IDe/MT, the ISO summary, for the effective form)."""
+
+    form: str
+    a_s: float
+    b_s_per_bit: float
+    r2: float
+    ids_bits: np.ndarray
+    ip_bits_per_s: np.ndarray
+    mean_ip_bits_per_s: float
+    inverse_b_bits_per_s: float
+
+
+@dataclass(frozen=True)
+class SpeedAccuracyLine:
+    """Eq. 7: ``We = a' + b'·D/MT``, ``a_m`` (m) and ``b_s`` (s), with r²."""
+
+    a_m: float
+    b_s: float
+    r2: float
+
+
+@dataclass(frozen=True)
+class FittsAnalysis:
+    conditions: pd.DataFrame
+    fits: dict[str, FittsFit]
+    speed_accuracy: SpeedAccuracyLine | None
+
+
+def _line(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
+    res = stats.linregress(x, y)
+    return float(res.intercept), float(res.slope), float(res.rvalue**2)
+
+
+def analyse_fitts(conditions: pd.DataFrame, source: str = "human data") -> FittsAnalysis:
+    """Regressions in every ID form the data allow, and Eq. 7 (needs effective widths)."""
+    fits = {}
+    mt = conditions["mt_s"].to_numpy()
+    forms = [f for f in ID_FORMS if f != "effective" or not conditions["we_m"].isna().any()]
+    for form in forms:
+        ids = index_of_difficulty(conditions, form)
+        if np.unique(np.round(ids, 12)).size < 2:
+            raise TableError(source, f"fewer than two distinct indices of difficulty ({form}); a regression "
+                                     "needs at least two")
+        a, b, r2 = _line(ids, mt)
+        ip = ids / mt
+        fits[form] = FittsFit(form, a, b, r2, ids, ip, float(ip.mean()), 1.0 / b if b != 0 else np.inf)
+    line = None
+    if "effective" in forms:
+        a, b, r2 = _line(conditions["distance_m"].to_numpy() / mt, conditions["we_m"].to_numpy())
+        line = SpeedAccuracyLine(a, b, r2)
+    return FittsAnalysis(conditions, fits, line)
