@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 from collections.abc import Callable, Sequence
 from typing import Any, NoReturn
@@ -276,6 +277,49 @@ def cmd_compare(args: argparse.Namespace) -> None:
         print(format_ranking(table))
 
 
+def _run_study(study: Any, args: argparse.Namespace) -> None:
+    from tqdm import tqdm
+
+    from motorcap.pipeline import STEPS, run_study
+    from motorcap.report.figures import all_figures
+    from motorcap.report.write import write_report
+
+    out = args.out
+    from pathlib import Path
+
+    if Path(out).exists() and not args.force:
+        from motorcap.exceptions import OutputExistsError
+
+        raise OutputExistsError(out)
+    quiet = not sys.stderr.isatty() or bool(os.environ.get("CI"))
+    with tqdm(total=len(STEPS) + 10, desc=study.name, unit="step", disable=quiet, file=sys.stderr) as bar:
+        def step(name: str) -> None:
+            bar.set_postfix_str(name)
+            bar.update(1)
+
+        result = run_study(study, progress=step)
+        bar.total = len(STEPS) + len(all_figures(result)) + 1
+        s = write_report(result, out, force=args.force, progress=step)
+    if args.json:
+        print_json({"out": str(out), "verdicts": s["verdicts"], "figures": s["figures"]})
+    else:
+        print(f"report written to {out}/report.html ({len(s['figures']) // 2} figures, summary.json, trials.csv)")
+        print(s["verdicts"].get("text", ""))
+
+
+def cmd_reproduce(args: argparse.Namespace) -> None:
+    from motorcap.study import paper_study
+
+    _run_study(paper_study(quick=args.quick), args)
+
+
+def cmd_study(args: argparse.Namespace) -> None:
+    from motorcap.study import load_study
+
+    study = load_study(args.file)
+    _run_study(study.quick() if args.quick else study, args)
+
+
 def get_argument_parser() -> argparse.ArgumentParser:
     """The full ``motorcap`` argument parser."""
     from motorcap import __version__
@@ -283,6 +327,21 @@ def get_argument_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="motorcap", description="Robot motor capability: Lin & Lee's pseudo index of performance.")
     p.add_argument("--version", action="version", version=f"motorcap {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    s = sub.add_parser("reproduce", help="reproduce the paper's study on the PUMA 560 and write the report")
+    s.add_argument("--out", default="motorcap-report", metavar="DIR", help="report folder (default motorcap-report)")
+    s.add_argument("--quick", action="store_true", help="reduced grid (T_mt every 0.1 s) for smoke tests")
+    s.add_argument("--force", action="store_true", help="replace an existing report folder")
+    s.add_argument("--json", action="store_true", help="machine-readable summary on stdout")
+    s.set_defaults(func=cmd_reproduce)
+
+    s = sub.add_parser("study", help="run a study file (TOML) and write the same report")
+    s.add_argument("file", metavar="FILE.toml", help="the study (schema: motorcap.study)")
+    s.add_argument("--out", default="motorcap-report", metavar="DIR", help="report folder (default motorcap-report)")
+    s.add_argument("--quick", action="store_true", help="reduced speed grid")
+    s.add_argument("--force", action="store_true", help="replace an existing report folder")
+    s.add_argument("--json", action="store_true", help="machine-readable summary on stdout")
+    s.set_defaults(func=cmd_study)
 
     s = sub.add_parser("robots", help="list the built-in robots")
     s.add_argument("--json", action="store_true", help="machine-readable output")
@@ -393,6 +452,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         where = f" {exc.filename}" if exc.filename else ""
         print(f"motorcap: error: cannot write or read{where}: {exc.strerror or exc}", file=sys.stderr)
         return EXIT_USAGE
+    except BrokenPipeError:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
     except KeyboardInterrupt:
         print("motorcap: interrupted; nothing half-written was left", file=sys.stderr)
         return 130

@@ -34,6 +34,24 @@ class RobotFileError(MotorcapError):
         super().__init__(f"{self.path}: {reason}")
 
 
+class StudyFileError(MotorcapError):
+    """A study file (TOML) has an unknown key, a wrong type or an impossible value."""
+
+    def __init__(self, path: str | Path, reason: str) -> None:
+        self.path = str(path)
+        self.reason = reason
+        super().__init__(f"{self.path}: {reason}")
+
+
+class OutputExistsError(MotorcapError):
+    """An output directory exists and would be mixed with old results."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = str(path)
+        super().__init__(f"output directory {self.path} already exists; choose another --out or pass --force "
+                         "to replace it")
+
+
 class UnknownNameError(MotorcapError, KeyError):
     """A name (built-in robot, configuration, frame, dataset) is not known."""
 

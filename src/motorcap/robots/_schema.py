@@ -10,15 +10,24 @@ import math
 import tomllib
 from collections.abc import Iterable, Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
-from motorcap.exceptions import RobotFileError
+from motorcap.exceptions import MotorcapError, RobotFileError
 
 _MAX_BYTES = 16 * 1024 * 1024
 
 
-def read_toml(path: Path) -> dict[str, Any]:
-    """Parse a TOML file, turning every failure into a :class:`RobotFileError`."""
+def read_toml(path: Path, error: type[MotorcapError] = RobotFileError) -> dict[str, Any]:
+    """Parse a TOML file, turning every failure into ``error`` (a :class:`RobotFileError`)."""
+    try:
+        return _read_toml(path)
+    except RobotFileError as exc:
+        if error is RobotFileError:
+            raise
+        raise error(path, exc.reason) from None  # type: ignore[call-arg]
+
+
+def _read_toml(path: Path) -> dict[str, Any]:
     try:
         if path.stat().st_size > _MAX_BYTES:
             raise RobotFileError(path, f"file larger than {_MAX_BYTES // 2**20} MiB; not a robot description")
@@ -40,16 +49,17 @@ def read_toml(path: Path) -> dict[str, Any]:
 class Fields:
     """Typed access to one TOML table; :meth:`done` rejects keys nobody asked for."""
 
-    def __init__(self, path: Path, where: str, table: object) -> None:
+    def __init__(self, path: Path, where: str, table: object, error: type[MotorcapError] = RobotFileError) -> None:
         self.path = path
         self.where = where
+        self.error = error
         if not isinstance(table, Mapping):
             self.fail(where, f"must be a table, got {type(table).__name__}")
         self.table: Mapping[str, Any] = table  # type: ignore[assignment]
         self.used: set[str] = set()
 
-    def fail(self, key: str, reason: str) -> None:
-        raise RobotFileError(self.path, f"{key}: {reason}")
+    def fail(self, key: str, reason: str) -> NoReturn:
+        raise self.error(self.path, f"{key}: {reason}")  # type: ignore[call-arg]
 
     def key(self, name: str) -> str:
         return f"{self.where}.{name}" if self.where else name
@@ -87,12 +97,13 @@ class Fields:
         value = self.raw(name, None if default is None else list(default))
         if value is None:
             self.fail(self.key(name), "is required")
-        if not isinstance(value, list) or len(value) != length:
-            self.fail(self.key(name), f"must be a list of {length} numbers, got {value!r}")
+        if not isinstance(value, list) or (length >= 0 and len(value) != length) or (length < 0 and not value):
+            what = f"{length} numbers" if length >= 0 else "numbers (at least one)"
+            self.fail(self.key(name), f"must be a list of {what}, got {value!r}")
         out = []
         for v in value:
             if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(float(v)):
-                self.fail(self.key(name), f"must hold {length} finite numbers, got {value!r}")
+                self.fail(self.key(name), f"must hold finite numbers only, got {value!r}")
             out.append(float(v))
         return out
 

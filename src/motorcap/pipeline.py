@@ -1,0 +1,125 @@
+"""Running a study end to end: trials, fits, closed loop, human data, feasibility, ranking.
+
+The result holds tables and plain values only; reports and figures read it.  Progress is
+reported through a callback (``progress(step_name)``), never printed here.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from motorcap.capability.constraint import position_condition_number
+from motorcap.capability.fit import SpeedAccuracyFit, fit_speed_accuracy
+from motorcap.compare import RankEntry, feasibility, rank_robots, robot_fitts
+from motorcap.control import Controller, controller_with_gains, default_controller
+from motorcap.human.datasets import load_dataset
+from motorcap.human.fitts import FittsAnalysis, analyse_fitts, read_human
+from motorcap.robots import load_robot
+from motorcap.robots.model import Robot
+from motorcap.study import Study
+from motorcap.task import ReachingTask, reaching_task, tmt_sweep
+from motorcap.trials.io import read_csv
+from motorcap.trials.quasi_static import fitts_grid, quasi_static_trials, speeds_grid
+
+STEPS = ("task", "quasi-static sweep", "fit", "human data", "Fitts speeds", "closed loop", "feasibility",
+         "robot Fitts law", "ranking")
+
+
+@dataclass(frozen=True)
+class StudyResult:
+    """All numbers of a study run (SI).  ``trials`` stacks the quasi-static sweep, the
+    quasi-static Fitts-speed trials (``speeds = fitts``) and the closed-loop sweep."""
+
+    study: Study
+    robot: Robot
+    task: ReachingTask
+    controller: Controller
+    trials: pd.DataFrame
+    fit: SpeedAccuracyFit
+    human: FittsAnalysis | None
+    human_conditions: pd.DataFrame | None
+    feasibility: pd.DataFrame | None
+    robot_fitts: pd.DataFrame | None
+    ranking: pd.DataFrame
+    condition_number: float
+
+
+def _human(study: Study) -> pd.DataFrame | None:
+    if study.human_csv:
+        return read_human(read_csv(study.human_csv), study.human_csv)
+    if study.human_dataset:
+        raw = load_dataset(study.human_dataset)
+        return read_human(raw[["width_in", "amplitude_in", "mt_ms", "error_pct"]], study.human_dataset)
+    return None
+
+
+def run_study(study: Study, progress: Callable[[str], Any] = lambda step: None) -> StudyResult:
+    """Run every step of the study (see :data:`STEPS`), calling ``progress`` after each."""
+    robot = load_robot(study.robot, end_effector=study.end_effector)
+    q_goal = (np.asarray(robot.configuration(study.target)) if isinstance(study.target, str)
+              else np.asarray(study.target, dtype=np.float64))
+    direction = study.direction if isinstance(study.direction, str) else np.asarray(study.direction)
+    task = reaching_task(robot, q_goal, np.asarray(study.distances_m), direction)
+    kind = study.controller
+    ctrl = controller_with_gains(robot, task.q_goal, kind, study.kp, study.kv)  # type: ignore[arg-type]
+    progress("task")
+
+    sweep = quasi_static_trials(robot, task, study.mass_errors, speeds_grid(task, tmt_sweep(*study.tmt_s)),
+                                controller=ctrl).assign(speeds="sweep")
+    progress("quasi-static sweep")
+    fit = fit_speed_accuracy(sweep)
+    progress("fit")
+
+    conditions = _human(study)
+    human = analyse_fitts(conditions, study.human_csv or str(study.human_dataset)) if conditions is not None else None
+    progress("human data")
+    parts = [sweep]
+    fitts_trials = None
+    if conditions is not None:
+        usable = conditions[np.isin(np.round(conditions["distance_m"], 9), np.round(task.distances_m, 9))]
+        if not usable.empty:
+            fitts_trials = quasi_static_trials(robot, task, study.mass_errors, fitts_grid(task, usable),
+                                               controller=ctrl).assign(speeds="fitts")
+            parts.append(fitts_trials)
+    progress("Fitts speeds")
+    if study.closed_loop:
+        from motorcap.trials.closed_loop import ServoSettings, closed_loop_trials, compare_modes
+
+        settings = ServoSettings(rate_hz=study.servo_rate_hz, substeps=study.substeps,
+                                 quantization_rad=study.quantization_rad, noise_rad=study.noise_rad, seed=study.seed)
+        cl = closed_loop_trials(robot, task, study.mass_errors, speeds_grid(task, tmt_sweep(*study.tmt_s)),
+                                controller=ctrl, settings=settings)
+        cmp = compare_modes(cl)
+        parts.append(cl.assign(speeds="sweep", joint_error_rel_diff=cmp["joint_error_rel_diff"],
+                               qs_holds=cmp["holds"], qs_breaks_because=cmp["reason"]))
+    progress("closed loop")
+    trials = pd.concat(parts, ignore_index=True)
+    trials["trial"] = np.arange(len(trials))
+
+    feas = None
+    if conditions is not None and fitts_trials is not None:
+        usable = conditions[np.isin(np.round(conditions["distance_m"], 9), np.round(task.distances_m, 9))]
+        first = fitts_trials[fitts_trials["mass_error"] == study.mass_errors[0]].reset_index(drop=True)
+        feas = feasibility(robot, usable.reset_index(drop=True), mass_error=study.mass_errors[0], q_goal=task.q_goal,
+                           controller=ctrl, direction=direction, trials=first)
+    progress("feasibility")
+    rf = None
+    if conditions is not None:
+        rf = robot_fitts(robot, task, sorted(set(conditions["width_m"].round(12))), mass_error=study.mass_errors[0],
+                         controller=ctrl)
+    progress("robot Fitts law")
+    entries = []
+    for ck in study.compare_controllers:
+        c = ctrl if ck == kind else default_controller(robot, task.q_goal, ck)  # type: ignore[arg-type]
+        for delta in study.mass_errors:
+            entries.append(RankEntry(f"{ck} δ={delta:+.1%}", robot, robot.with_mass_error(delta), c, task.q_goal,
+                                     task.theta_diff[0]))
+    ranking = rank_robots(entries, direction, rho=1.0 / study.tmt_s[0])
+    progress("ranking")
+    return StudyResult(study, robot, task, ctrl, trials, fit, human, conditions, feas, rf, ranking,
+                       float(position_condition_number(robot, task.q_goal)))

@@ -1,0 +1,231 @@
+"""The report's figures, one per paper figure reproduced, as PNG and SVG.
+
+Figures only read a :class:`~motorcap.pipeline.StudyResult`.  Lengths are shown in
+inches (the paper's unit); ρ = 1/T_mt in 1/s.  Output is deterministic (fixed SVG
+hash salt, no dates in metadata).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+
+from motorcap._io import atomic_write_bytes  # noqa: E402
+from motorcap.pipeline import StudyResult  # noqa: E402
+from motorcap.units import INCH  # noqa: E402
+
+plt.rcParams.update({"svg.hashsalt": "motorcap", "figure.dpi": 100, "savefig.dpi": 110, "font.size": 9,
+                     "axes.grid": True, "grid.alpha": 0.3})
+COLORS = ("#1b9e77", "#d95f02", "#7570b3", "#e7298a", "#66a61e", "#e6ab02")
+
+
+def _sweep(r: StudyResult, mode: str = "quasi-static") -> pd.DataFrame:
+    t = r.trials
+    return t[(t["mode"] == mode) & (t["speeds"] == "sweep")]
+
+
+def _params(r: StudyResult, axis: str = "along") -> pd.DataFrame:
+    p = r.fit.params
+    return p[(p["axis"] == axis) & (p["mode"] == "quasi-static")]
+
+
+def _grid(n: int) -> tuple[Figure, np.ndarray]:
+    cols = 2 if n > 1 else 1
+    rows = int(np.ceil(n / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(8, 3.0 * rows), squeeze=False)
+    for ax in axes.ravel()[n:]:
+        ax.set_visible(False)
+    return fig, axes.ravel()
+
+
+def fig2_quadratic(r: StudyResult) -> Figure:
+    delta, D = r.study.mass_errors[0], float(r.task.distances_m[0])
+    s = _sweep(r)
+    g = s[(s["mass_error"] == delta) & np.isclose(s["distance_m"], D)]
+    p = _params(r)
+    row = p[(p["mass_error"] == delta) & np.isclose(p["distance_m"], D)].iloc[0]
+    rho = np.linspace(0, g["rho_per_s"].max() * 1.05, 200)
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.plot(g["rho_per_s"], g["d_along_m"] / INCH, "^", color=COLORS[1], ms=4, label="quasi-static trials")
+    ax.plot(rho, (row["a_m"] + row["c_m_s2"] * rho**2) / INCH, color=COLORS[2],
+            label=f"d = a' + ρ²/pI_p,  pI_p = {row['pIp_per_m_s2'] * INCH:.4g} 1/(in·s²)")
+    ax.axhline(row["a_m"] / INCH, color="0.5", ls="--", lw=1, label=f"intercept a' = {row['a_m'] / INCH:.3e} in")
+    ax.set_xlabel("ρ = 1/T_mt (1/s)")
+    ax.set_ylabel("d along the motion (in)")
+    ax.set_title(f"Fig. 2: quadratic speed-accuracy curve (δ = {delta:+.1%}, D = {D / INCH:g} in)")
+    ax.legend(fontsize=8)
+    return fig
+
+
+def fig3_ranking(r: StudyResult) -> Figure:
+    rk = r.ranking
+    rho = np.linspace(0, 1.0 / r.study.tmt_s[0], 200)
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(9, 3.8))
+    for i, row in rk.iterrows():
+        color = COLORS[int(i) % len(COLORS)]  # type: ignore[call-overload]
+        lab = f"#{row['rank_by_pIp']} {row['label']}"
+        a1.plot(rho, row["quadratic_m"] * rho**2 / INCH, color=color, label=lab)
+        a2.plot(rho, (row["intercept_m"] + row["quadratic_m"] * rho**2) / INCH, color=color, label=lab)
+    a1.set_title("intercepts subtracted: ranked by pI_p")
+    a2.set_title("with intercepts")
+    for ax in (a1, a2):
+        ax.set_xlabel("ρ (1/s)")
+        ax.set_ylabel("d along the motion (in)")
+    a1.legend(fontsize=7)
+    fig.suptitle(f"Fig. 3: controllers × mass errors on the same task (D = {r.task.distances_m[0] / INCH:g} in)")
+    fig.tight_layout()
+    return fig
+
+
+def fig_dx_vs_speed(r: StudyResult, delta: float, number: str) -> Figure:
+    s = _sweep(r)
+    p = _params(r)
+    fig, axes = _grid(len(r.task.distances_m))
+    for ax, D in zip(axes, r.task.distances_m, strict=False):
+        g = s[(s["mass_error"] == delta) & np.isclose(s["distance_m"], D)]
+        row = p[(p["mass_error"] == delta) & np.isclose(p["distance_m"], D)].iloc[0]
+        v = g["speed_m_per_s"].to_numpy() / INCH
+        ax.plot(v, np.abs(g["d_along_m"] - row["a_m"]) / INCH, "^", color="red", ms=3, label="simulation")
+        rho = np.linspace(0, g["rho_per_s"].max(), 200)
+        ax.plot(rho * D / INCH, np.abs(row["c_m_s2"]) * rho**2 / INCH, color="blue", label="quadratic fit")
+        ax.set_title(f"D = {D / INCH:g} in:  |c| = {abs(row['c_m_s2']) / INCH:.3e} in·s²")
+        ax.set_xlabel("ρ·D (in/s)")
+        ax.set_ylabel("|d_x - a'| (in)")
+    axes[0].legend(fontsize=7)
+    fig.suptitle(f"Fig. {number}: velocity-dependent error vs speed, δ = {delta:+.1%} (velocity-independent terms "
+                 "subtracted, as in the paper)")
+    fig.tight_layout()
+    return fig
+
+
+def fig8_coefficients(r: StudyResult) -> Figure:
+    s = _sweep(r)
+    p = _params(r)
+    fig, axes = _grid(len(r.task.distances_m))
+    for ax, D in zip(axes, r.task.distances_m, strict=False):
+        for j, delta in enumerate(r.study.mass_errors):
+            g = s[(s["mass_error"] == delta) & np.isclose(s["distance_m"], D)]
+            row = p[(p["mass_error"] == delta) & np.isclose(p["distance_m"], D)].iloc[0]
+            ax.plot(g["rho_per_s"], (g["d_along_m"] - row["a_m"]) / INCH, "-", color=COLORS[j],
+                    label=f"δ = {delta:+.1%}: pI_p {row['pIp_per_m_s2'] * INCH:.3g} 1/(in·s²)")
+        ax.set_title(f"D = {D / INCH:g} in")
+        ax.set_xlabel("ρ (1/s)")
+        ax.set_ylabel("d_x - a' (in)")
+        ax.legend(fontsize=6)
+    fig.suptitle("Fig. 8: quadratic coefficients against ρ for the mass errors")
+    fig.tight_layout()
+    return fig
+
+
+def fig9_robot_vs_human(r: StudyResult) -> Figure:
+    f = r.feasibility
+    fig, axes = _grid(len(r.task.distances_m))
+    assert f is not None
+    for ax, D in zip(axes, r.task.distances_m, strict=False):
+        g = f[np.isclose(f["distance_m"], D)]
+        if g.empty:
+            ax.set_visible(False)
+            continue
+        v = g["speed_m_per_s"].to_numpy() / INCH
+        ax.semilogy(v, g["robot_error_m"] / INCH, "o", color="red", label="robot |d_x|")
+        ax.semilogy(v, g["width_m"] / INCH, "s", color="blue", label="human: target width W")
+        for x, w in zip(v, g["width_m"] / INCH, strict=True):
+            ax.annotate(f"W={w:g}", (x, w), textcoords="offset points", xytext=(3, 3), fontsize=6)
+        ax.set_title(f"D = {D / INCH:g} in")
+        ax.set_xlabel("D/MT (in/s)")
+        ax.set_ylabel("error (in)")
+    axes[0].legend(fontsize=7)
+    fig.suptitle(f"Fig. 9: robot errors at Fitts' speeds against the human's (δ = {r.study.mass_errors[0]:+.1%})")
+    fig.tight_layout()
+    return fig
+
+
+def fig_robot_fitts(r: StudyResult) -> Figure:
+    fig, ax = plt.subplots(figsize=(6, 4))
+    assert r.human is not None and r.robot_fitts is not None
+    fit = r.human.fits["fitts"]
+    ax.plot(fit.ids_bits, r.human.conditions["mt_s"], "s", color="blue", label="human (Fitts 1954)")
+    x = np.linspace(0, fit.ids_bits.max() + 1, 50)
+    ax.plot(x, fit.a_s + fit.b_s_per_bit * x, color="blue", lw=1,
+            label=f"MT = {fit.a_s * 1e3:.1f} ms + {fit.b_s_per_bit * 1e3:.1f} ms/bit · ID")
+    rf = r.robot_fitts[np.isfinite(r.robot_fitts["t_min_s"])]
+    for j, (D, g) in enumerate(rf.groupby("distance_m")):
+        ax.plot(g["id_bits"], g["t_min_s"], "o-", color=COLORS[j % len(COLORS)], ms=4,
+                label=f"robot, D = {float(D) / INCH:g} in ({g['binding'].iloc[0]})")  # type: ignore[arg-type]
+    ax.set_xlabel("index of difficulty log2(2D/W) (bits)")
+    ax.set_ylabel("movement time (s)")
+    ax.set_title("The robot's own Fitts' law next to the human's")
+    ax.legend(fontsize=6)
+    return fig
+
+
+def fig_closed_loop(r: StudyResult) -> Figure:
+    t = r.trials
+    delta = r.study.mass_errors[0]
+    fig, axes = _grid(len(r.task.distances_m))
+    cl = t[(t["mode"] == "closed-loop") & (t["mass_error"] == delta)]
+    qs = _sweep(r)
+    qs = qs[qs["mass_error"] == delta]
+    for ax, D in zip(axes, r.task.distances_m, strict=False):
+        c = cl[np.isclose(cl["distance_m"], D)]
+        q = qs[np.isclose(qs["distance_m"], D)]
+        ax.plot(q["t_mt_s"], q["d_along_m"] / INCH, "-", color="blue", label="quasi-static")
+        ax.plot(c["t_mt_s"], c["d_along_m"] / INCH, ".", color="red", ms=3, label="closed loop")
+        sat = c["saturated"].astype(bool)
+        bad = c[~c["qs_holds"].astype(bool) & ~sat]
+        ax.plot(bad["t_mt_s"], bad["d_along_m"] / INCH, "x", color="black", ms=4, label="prediction off > 5 %")
+        shown = np.r_[q["d_along_m"], c.loc[~sat, "d_along_m"]] / INCH
+        lo, hi = shown.min(), shown.max()
+        pad = 0.1 * (hi - lo + 1e-12)
+        ax.set_ylim(lo - pad, hi + pad)
+        if sat.any():
+            ax.axvspan(c["t_mt_s"].min(), c.loc[sat, "t_mt_s"].max(), color="orange", alpha=0.2,
+                       label="torque saturation (off scale)")
+        ax.set_title(f"D = {D / INCH:g} in")
+        ax.set_xlabel("T_mt (s)")
+        ax.set_ylabel("d along the motion (in)")
+    axes[0].legend(fontsize=7)
+    fig.suptitle(f"Closed loop against quasi-static (δ = {delta:+.1%}); crosses: where the quasi-static "
+                 "prediction breaks")
+    fig.tight_layout()
+    return fig
+
+
+def all_figures(r: StudyResult) -> dict[str, Callable[[], Figure]]:
+    """Figure builders by file stem, in report order (those the data allow)."""
+    figs: dict[str, Callable[[], Figure]] = {"fig2_quadratic": lambda: fig2_quadratic(r),
+                                             "fig3_ranking": lambda: fig3_ranking(r)}
+    for i, delta in enumerate(r.study.mass_errors):
+        number = str(5 + i) if i < 3 else f"5-7 ({i + 1})"
+        figs[f"fig{5 + i}_dx_vs_speed_{abs(delta) * 100:g}pct"] = lambda d=delta, n=number: fig_dx_vs_speed(r, d, n)
+    figs["fig8_quadratic_coefficients"] = lambda: fig8_coefficients(r)
+    if r.feasibility is not None:
+        figs["fig9_robot_vs_human"] = lambda: fig9_robot_vs_human(r)
+    if r.robot_fitts is not None and r.human is not None:
+        figs["robot_fitts_law"] = lambda: fig_robot_fitts(r)
+    if (r.trials["mode"] == "closed-loop").any():
+        figs["closed_loop_vs_quasi_static"] = lambda: fig_closed_loop(r)
+    return figs
+
+
+def save_figure(fig: Figure, folder: Path, stem: str) -> dict[str, Any]:
+    """Write ``stem.png`` and ``stem.svg`` (atomically); returns their names and the PNG bytes."""
+    import io
+
+    out: dict[str, Any] = {}
+    for ext, meta in (("png", {"Software": None}), ("svg", {"Date": None, "Creator": None})):
+        buf = io.BytesIO()
+        fig.savefig(buf, format=ext, metadata=meta, bbox_inches="tight")
+        atomic_write_bytes(folder / f"{stem}.{ext}", buf.getvalue())
+        out[ext] = buf.getvalue()
+    plt.close(fig)
+    return out

@@ -1,0 +1,100 @@
+"""Writing a study's report directory atomically.
+
+Everything is written into a hidden sibling folder, which is renamed into place at the
+end: a killed run leaves no half-written report, and an existing report is replaced only
+when asked (``force``), never mixed with new files.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import shutil
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from motorcap._io import atomic_write_text
+from motorcap.exceptions import OutputExistsError
+from motorcap.pipeline import StudyResult
+from motorcap.units import INCH
+
+
+def _tables(r: StudyResult) -> dict[str, pd.DataFrame]:
+    p = r.fit.params
+    p = p[(p["axis"] == "along") & (p["mode"] == "quasi-static")]
+    tables = {"pip": pd.DataFrame({
+        "δ": p["mass_error"].map(lambda x: f"{x:+.1%}"), "D in": p["distance_m"] / INCH,
+        "pI_p analytic": p["analytic_pIp_per_m_s2"], "pI_p fitted": p["pIp_per_m_s2"],
+        "rel diff": p["pIp_rel_diff"].map(lambda x: f"{x:.1e}"), "a' in": p["a_m"] / INCH, "R²": p["r2"]})}
+    if r.feasibility is not None:
+        f = r.feasibility
+        tables["feasibility"] = pd.DataFrame({
+            "W in": f["width_m"] / INCH, "D in": f["distance_m"] / INCH, "MT s": f["mt_s"],
+            "robot |d| in": f["robot_error_m"] / INCH, "I_p human": f["human_ip_bits_per_s"],
+            "I_p^r robot": f["robot_ip_bits_per_s"], "paper": f["verdict_paper"], "strict": f["verdict_strict"],
+            "limit": f["binding_limit"]})
+    if r.human is not None:
+        tables["human"] = pd.DataFrame([{"ID form": k, "a ms": v.a_s * 1e3, "b ms/bit": v.b_s_per_bit * 1e3,
+                                         "r²": v.r2, "mean I_p bit/s": v.mean_ip_bits_per_s,
+                                         "1/b bit/s": v.inverse_b_bits_per_s} for k, v in r.human.fits.items()])
+    tables["ranking"] = r.ranking[["rank_by_pIp", "label", "pIp", "quadratic_m", "intercept_m",
+                                   "rank_with_intercept"]]
+    return tables
+
+
+def write_report(result: StudyResult, out: str | Path, *, force: bool = False,
+                 progress: Callable[[str], Any] = lambda step: None) -> dict[str, Any]:
+    """Write figures (PNG, SVG), ``trials.csv``, ``summary.json`` and ``report.html`` into ``out``."""
+    from motorcap.report import figures as F
+    from motorcap.report.html import render
+    from motorcap.report.summary import summary
+
+    out = Path(out)
+    if out.exists() and not force:
+        raise OutputExistsError(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".part", dir=out.parent))
+    try:
+        pngs: dict[str, bytes] = {}
+        names = []
+        for stem, build in F.all_figures(result).items():
+            pngs[stem] = F.save_figure(build(), tmp, stem)["png"]
+            names += [f"{stem}.png", f"{stem}.svg"]
+            progress(f"figure {stem}")
+        atomic_write_text(tmp / "trials.csv", result.trials.to_csv(index=False, float_format="%.17g"))
+        s = summary(result, names)
+        atomic_write_text(tmp / "summary.json", json.dumps(s, indent=2, sort_keys=True, allow_nan=False,
+                                                           default=_json_default) + "\n")
+        atomic_write_text(tmp / "report.html", render(s, pngs, _tables(result)))
+        progress("report")
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o777 & ~umask)
+        if out.exists():
+            old = out.with_name(f".{out.name}.old")
+            shutil.rmtree(old, ignore_errors=True)
+            os.replace(out, old)
+            os.replace(tmp, out)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.replace(tmp, out)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            shutil.rmtree(tmp)
+        raise
+    return s
+
+
+def _json_default(obj: Any) -> Any:
+    import numpy as np
+
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, tuple):
+        return list(obj)
+    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")

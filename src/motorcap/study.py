@@ -1,0 +1,178 @@
+"""A study: robot, model errors, controller, task, speeds and human data, from TOML or defaults.
+
+Schema (every key optional unless marked; unknown keys are errors naming the key)::
+
+    [study]
+    name = "puma560-paper"
+    robot = "puma560"                 # built-in name, or a .urdf / .toml path relative to this file
+    end_effector = "tool0"            # a frame of the robot
+    target = "qg"                     # a named configuration, or a list of radians
+    direction = "x"                   # x, y, z, -x..., or [ux, uy, uz]
+    distances_in = [2, 4, 8, 16]      # or distances_m
+    mass_errors = [-0.01, -0.006, -0.002]
+    controller = "pd-feedforward"     # or "computed-torque"
+    kp = [...]                        # per joint (default: DESIGN §3 rule)
+    kv = [...]
+    tmt_s = [0.18, 1.00, 0.01]        # start, stop, step of the T_mt sweep
+    [human]
+    dataset = "fitts1954-1oz"         # or csv = "path/to/human.csv" (relative to this file)
+    [closed_loop]
+    enabled = true
+    servo_rate_hz = 1000.0
+    substeps = 1
+    quantization_rad = 0.0
+    noise_rad = 0.0
+    seed = 0
+    [compare]
+    controllers = ["pd-feedforward", "computed-torque"]
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from motorcap.exceptions import StudyFileError
+from motorcap.robots._schema import Fields, read_toml
+from motorcap.units import INCH
+
+PAPER_TMT = (0.18, 1.00, 0.01)
+QUICK_TMT = (0.2, 1.0, 0.1)
+
+
+@dataclass(frozen=True)
+class Study:
+    """Everything a study run needs; SI units (distances in m)."""
+
+    name: str = "puma560-paper"
+    robot: str = "puma560"
+    end_effector: str | None = None
+    target: str | tuple[float, ...] = "qg"
+    direction: str | tuple[float, ...] = "x"
+    distances_m: tuple[float, ...] = tuple(d * INCH for d in (2.0, 4.0, 8.0, 16.0))
+    mass_errors: tuple[float, ...] = (-0.01, -0.006, -0.002)
+    controller: str = "pd-feedforward"
+    kp: tuple[float, ...] | None = None
+    kv: tuple[float, ...] | None = None
+    tmt_s: tuple[float, float, float] = PAPER_TMT
+    human_dataset: str | None = "fitts1954-1oz"
+    human_csv: str | None = None
+    closed_loop: bool = True
+    servo_rate_hz: float = 1000.0
+    substeps: int = 1
+    quantization_rad: float = 0.0
+    noise_rad: float = 0.0
+    seed: int = 0
+    compare_controllers: tuple[str, ...] = ("pd-feedforward", "computed-torque")
+
+    def quick(self) -> Study:
+        """A reduced grid for smoke tests: T_mt every 0.1 s."""
+        return dataclasses.replace(self, name=f"{self.name} (quick)", tmt_s=QUICK_TMT)
+
+
+def paper_study(quick: bool = False) -> Study:
+    """The paper's study on the embedded PUMA 560 (DESIGN §4)."""
+    study = Study()
+    return study.quick() if quick else study
+
+
+def load_study(path: str | Path) -> Study:
+    """A :class:`Study` from a TOML file; errors name the offending key."""
+    path = Path(path)
+    data = read_toml(path, StudyFileError)
+    top = Fields(path, "", data, StudyFileError)
+    st = Fields(path, "study", top.raw("study", {}), StudyFileError)
+    kw: dict[str, Any] = {}
+    kw["name"] = st.string("name", path.stem)
+    robot = st.string("robot", "puma560")
+    if robot.endswith((".urdf", ".xml", ".toml")) and not Path(robot).is_absolute():
+        robot = str(path.parent / robot)
+    kw["robot"] = robot
+    if st.has("end_effector"):
+        kw["end_effector"] = st.string("end_effector")
+    else:
+        st.raw("end_effector")
+    for key in ("target", "direction"):
+        value = st.raw(key)
+        if value is None:
+            continue
+        if isinstance(value, str):
+            kw[key] = value
+        elif isinstance(value, list):
+            kw[key] = tuple(st.vector(key, -1))
+        else:
+            st.fail(st.key(key), "must be a name or a list of numbers")
+    which = st.one_of("distances_in", "distances_m")
+    if which is not None:
+        values = st.vector(which, -1)
+        if any(v <= 0 for v in values):
+            st.fail(st.key(which), f"distances must be > 0, got {values}")
+        kw["distances_m"] = tuple(v * (INCH if which == "distances_in" else 1.0) for v in values)
+    if st.has("mass_errors"):
+        values = st.vector("mass_errors", -1)
+        if any(v <= -1 for v in values):
+            st.fail(st.key("mass_errors"), f"must be > -1 (-100 % would remove the mass), got {values}")
+        kw["mass_errors"] = tuple(values)
+    else:
+        st.raw("mass_errors")
+    kw["controller"] = st.string("controller", "pd-feedforward")
+    if kw["controller"] not in ("pd-feedforward", "computed-torque"):
+        st.fail(st.key("controller"), f"must be pd-feedforward or computed-torque, got {kw['controller']!r}")
+    for key in ("kp", "kv"):
+        if st.has(key):
+            values = st.vector(key, -1)
+            if any(v < 0 or (key == "kp" and v == 0) for v in values):
+                st.fail(st.key(key), f"gains must be {'> 0' if key == 'kp' else '>= 0'}, got {values}")
+            kw[key] = tuple(values)
+        else:
+            st.raw(key)
+    if st.has("tmt_s"):
+        start, stop, step = st.vector("tmt_s", 3)
+        if not (0 < start <= stop and step > 0):
+            st.fail(st.key("tmt_s"), f"must be [start, stop, step] with 0 < start <= stop and step > 0, got "
+                                     f"{[start, stop, step]}")
+        kw["tmt_s"] = (start, stop, step)
+    else:
+        st.raw("tmt_s")
+    st.done()
+
+    hu = Fields(path, "human", top.raw("human", {}), StudyFileError)
+    which = hu.one_of("dataset", "csv")
+    if which == "csv":
+        csv = hu.string("csv")
+        kw["human_csv"] = csv if Path(csv).is_absolute() else str(path.parent / csv)
+        kw["human_dataset"] = None
+    elif which == "dataset":
+        kw["human_dataset"] = hu.string("dataset")
+    hu.done()
+
+    cl = Fields(path, "closed_loop", top.raw("closed_loop", {}), StudyFileError)
+    enabled = cl.raw("enabled", True)
+    if not isinstance(enabled, bool):
+        cl.fail(cl.key("enabled"), "must be true or false")
+    kw["closed_loop"] = enabled
+    kw["servo_rate_hz"] = cl.number("servo_rate_hz", 1000.0, positive=True)
+    substeps = cl.number("substeps", 1, positive=True)
+    if substeps != int(substeps):
+        cl.fail(cl.key("substeps"), "must be a whole number")
+    kw["substeps"] = int(substeps)
+    kw["quantization_rad"] = cl.number("quantization_rad", 0.0, minimum=0.0)
+    kw["noise_rad"] = cl.number("noise_rad", 0.0, minimum=0.0)
+    seed = cl.number("seed", 0, minimum=0)
+    if seed != int(seed) or not math.isfinite(seed):
+        cl.fail(cl.key("seed"), "must be a whole number")
+    kw["seed"] = int(seed)
+    cl.done()
+
+    cp = Fields(path, "compare", top.raw("compare", {}), StudyFileError)
+    controllers = cp.raw("controllers", ["pd-feedforward", "computed-torque"])
+    if not (isinstance(controllers, list) and controllers
+            and all(c in ("pd-feedforward", "computed-torque") for c in controllers)):
+        cp.fail(cp.key("controllers"), "must be a non-empty list of pd-feedforward, computed-torque")
+    kw["compare_controllers"] = tuple(controllers)
+    cp.done()
+    top.done()
+    return Study(**kw)

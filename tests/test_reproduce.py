@@ -1,0 +1,136 @@
+"""`motorcap reproduce` and `motorcap study`: the report, its numbers, determinism, bad input."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from motorcap.cli import main
+from motorcap.pipeline import run_study
+from motorcap.report.figures import all_figures
+from motorcap.study import load_study, paper_study
+
+EXAMPLES = Path(__file__).parents[1] / "examples"
+FIGURES = ["fig2_quadratic", "fig3_ranking", "fig5_dx_vs_speed_1pct", "fig6_dx_vs_speed_0.6pct",
+           "fig7_dx_vs_speed_0.2pct", "fig8_quadratic_coefficients", "fig9_robot_vs_human", "robot_fitts_law",
+           "closed_loop_vs_quasi_static"]
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    out = tmp_path_factory.mktemp("r") / "report"
+    assert main(["reproduce", "--quick", "--out", str(out)]) == 0
+    return out
+
+
+def test_report_files(report):
+    for stem in FIGURES:
+        for ext in ("png", "svg"):
+            f = report / f"{stem}.{ext}"
+            assert f.is_file() and f.stat().st_size > 10_000, f
+    assert (report / "trials.csv").stat().st_size > 0
+    html = (report / "report.html").read_text()
+    assert html.count("data:image/png;base64,") == len(FIGURES)
+    assert "http://" not in html and "https://" not in html  # self-contained
+    assert not list(report.parent.glob(".*part"))  # no temporary folders left
+
+
+def test_figures_show_data():
+    result = run_study(paper_study(quick=True))
+    for stem, build in all_figures(result).items():
+        fig = build()
+        axes = [ax for ax in fig.axes if ax.get_visible()]
+        assert axes, stem
+        for ax in axes:
+            n = sum(len(line.get_xdata()) for line in ax.get_lines())
+            assert n > 0, f"{stem}: empty axes {ax.get_title()}"
+
+
+def test_summary_keys_and_paper_results(report):
+    s = json.loads((report / "summary.json").read_text())
+    for key in ("pIp", "ip_robot_vs_human", "verdicts", "software", "study", "parameters", "closed_loop"):
+        assert key in s
+    assert s["software"]["motorcap"] and s["parameters"]["controller"]["kind"] == "pd-feedforward"
+    pip = [p for p in s["pIp"] if p["axis"] == "along"]
+    # d_x quadratic in rho (quasi-static), and the fit equals the analytic pI_p
+    assert all(p["r2"] >= 0.999 for p in pip)
+    assert all(abs(p["pIp_rel_diff"]) < 1e-8 for p in pip)
+    for D in {p["distance_m"] for p in pip}:
+        by = {p["mass_error"]: p["pIp_per_m_s2"] for p in pip if p["distance_m"] == D}
+        assert by[-0.002] > by[-0.006] > by[-0.01]
+    # the Fig. 9 verdict: the robot's errors are smaller than the human's at the same D/MT
+    assert s["verdicts"]["paper"]["all"] is True and s["verdicts"]["paper"]["of"] == 16
+    assert all(r["robot_ip_bits_per_s"] > r["human_ip_bits_per_s"] for r in s["ip_robot_vs_human"])
+
+
+def test_two_runs_identical_summary(report, tmp_path):
+    out = tmp_path / "again"
+    assert main(["reproduce", "--quick", "--out", str(out)]) == 0
+    assert (out / "summary.json").read_bytes() == (report / "summary.json").read_bytes()
+    assert (out / "fig2_quadratic.svg").read_bytes() == (report / "fig2_quadratic.svg").read_bytes()
+
+
+def test_existing_output_is_not_mixed(report, capsys):
+    before = sorted(p.name for p in report.iterdir())
+    assert main(["reproduce", "--quick", "--out", str(report)]) == 2
+    assert "already exists" in capsys.readouterr().err
+    assert sorted(p.name for p in report.iterdir()) == before
+
+
+def test_force_replaces(tmp_path):
+    out = tmp_path / "r"
+    out.mkdir()
+    (out / "stale.txt").write_text("old")
+    assert main(["reproduce", "--quick", "--out", str(out), "--force"]) == 0
+    assert not (out / "stale.txt").exists() and (out / "summary.json").exists()
+
+
+@pytest.mark.parametrize("name", ["puma560_computed_torque.toml", "arm6_urdf.toml"])
+def test_example_studies_run(name, tmp_path):
+    study = load_study(EXAMPLES / name)
+    out = tmp_path / "s"
+    assert main(["study", str(EXAMPLES / name), "--quick", "--out", str(out)]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    assert s["study"]["name"].startswith(study.name) and s["pIp"]
+
+
+BAD_STUDIES = {
+    "unknown_key": ('[study]\nrobott = "puma560"\n', "study.robott: unknown key"),
+    "wrong_type": ('[study]\nmass_errors = "big"\n', "study.mass_errors: must be a list"),
+    "impossible_mass": ("[study]\nmass_errors = [-1.5]\n", "study.mass_errors: must be > -1"),
+    "negative_distance": ("[study]\ndistances_in = [2, -4]\n", "study.distances_in: distances must be > 0"),
+    "bad_tmt": ("[study]\ntmt_s = [1.0, 0.2, 0.1]\n", "study.tmt_s"),
+    "controller": ('[study]\ncontroller = "pid"\n', "study.controller"),
+    "servo": ("[closed_loop]\nservo_rate_hz = -3\n", "closed_loop.servo_rate_hz: must be > 0"),
+    "section": ('[studyy]\nname = "x"\n', "studyy: unknown key"),
+    "syntax": ("[study\n", "invalid TOML"),
+    "unknown_robot": ('[study]\nrobot = "puma999"\n', "unknown robot 'puma999'"),
+    "unknown_dataset": ('[human]\ndataset = "fitts2000"\n', "valid: fitts1954-1oz"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_STUDIES))
+def test_bad_study_files(case, tmp_path, capsys):
+    text, expected = BAD_STUDIES[case]
+    path = tmp_path / "s.toml"
+    path.write_text(text)
+    out = tmp_path / "out"
+    assert main(["study", str(path), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and expected in err, err
+    assert not out.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.toml"]
+
+
+def test_quick_study_values_match_api():
+    from motorcap.capability.constraint import pseudo_index
+
+    r = run_study(paper_study(quick=True))
+    p = r.fit.params
+    row = p[(p["axis"] == "x") & (p["mass_error"] == -0.01) & (p["mode"] == "quasi-static")].iloc[0]
+    pi = pseudo_index(r.robot, r.robot.with_mass_error(-0.01), r.controller, r.task.q_goal, r.task.theta_diff[0])
+    assert row["analytic_pIp_per_m_s2"] == pytest.approx(pi.pIp[0], rel=1e-14)
+    assert np.isfinite(r.condition_number) and r.condition_number < 5
