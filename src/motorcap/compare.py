@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 from numpy.typing import ArrayLike
 
-from motorcap.capability.constraint import along, pseudo_index
+from motorcap.capability.constraint import along, pseudo_index, unit_direction
 from motorcap.control import Controller, default_controller
 from motorcap.exceptions import InvalidParameterError
 from motorcap.robots.model import Robot
@@ -69,7 +69,7 @@ def limit_check(actual: Robot, task: ReachingTask, k: int, rho: np.ndarray) -> t
 
 
 def feasibility(model: Robot, conditions: pd.DataFrame, *, mass_error: float = -0.01, q_goal: np.ndarray | None = None,
-                controller: Controller | None = None, direction: str = "x", mode: str = "quasi-static",
+                controller: Controller | None = None, direction: ArrayLike | str = "x", mode: str = "quasi-static",
                 trials: pd.DataFrame | None = None) -> pd.DataFrame:
     """Per human condition (``distance_m, width_m, mt_s``): the robot's error at the human's
     speed D/MT, ``robot_ip_bits_per_s`` (I_p^r with ε = |d|) against ``human_ip_bits_per_s``,
@@ -189,13 +189,14 @@ class RankEntry:
     qd0: np.ndarray
 
 
-def rank_robots(entries: Sequence[RankEntry], direction: str = "x", rho: float = 1.0) -> pd.DataFrame:
+def rank_robots(entries: Sequence[RankEntry], direction: ArrayLike | str = "x", rho: float = 1.0) -> pd.DataFrame:
     """Paper Fig. 3: entries ranked by pI_p along ``direction`` (larger is better), and by
     the whole error |a' + c ρ²| at the reference speed ``rho`` (intercepts included)."""
     rows = []
     for e in entries:
         pi = pseudo_index(e.model, e.actual, e.controller, e.q, e.qd0)
-        a, c = float(along(pi.intercept, direction)), float(along(pi.quadratic, direction))
+        u = unit_direction(direction)
+        a, c = float(along(pi.intercept, u)), float(along(pi.quadratic, u))
         rows.append({"label": e.label, "pIp": float(np.inf if c == 0 else 1 / abs(c)), "quadratic_m": c,
                      "intercept_m": a, "error_at_rho_m": abs(a + c * rho**2)})
     out = pd.DataFrame(rows)

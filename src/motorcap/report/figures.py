@@ -14,14 +14,14 @@ from typing import Any
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pandas as pd  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
 
-from motorcap._io import atomic_write_bytes  # noqa: E402
-from motorcap.pipeline import StudyResult  # noqa: E402
-from motorcap.units import INCH  # noqa: E402
+from motorcap._io import atomic_write_bytes
+from motorcap.pipeline import StudyResult
+from motorcap.units import INCH
 
 plt.rcParams.update({"svg.hashsalt": "motorcap", "figure.dpi": 100, "savefig.dpi": 110, "font.size": 9,
                      "axes.grid": True, "grid.alpha": 0.3})
@@ -204,9 +204,12 @@ def all_figures(r: StudyResult) -> dict[str, Callable[[], Figure]]:
     """Figure builders by file stem, in report order (those the data allow)."""
     figs: dict[str, Callable[[], Figure]] = {"fig2_quadratic": lambda: fig2_quadratic(r),
                                              "fig3_ranking": lambda: fig3_ranking(r)}
+    def dx_figure(delta: float, number: str) -> Callable[[], Figure]:
+        return lambda: fig_dx_vs_speed(r, delta, number)
+
     for i, delta in enumerate(r.study.mass_errors):
         number = str(5 + i) if i < 3 else f"5-7 ({i + 1})"
-        figs[f"fig{5 + i}_dx_vs_speed_{abs(delta) * 100:g}pct"] = lambda d=delta, n=number: fig_dx_vs_speed(r, d, n)
+        figs[f"fig{5 + i}_dx_vs_speed_{abs(delta) * 100:g}pct"] = dx_figure(delta, number)
     figs["fig8_quadratic_coefficients"] = lambda: fig8_coefficients(r)
     if r.feasibility is not None:
         figs["fig9_robot_vs_human"] = lambda: fig9_robot_vs_human(r)
