@@ -127,6 +127,13 @@ def _direction_arg(text: str) -> Any:
     return parse_floats(text, "--direction", 3) if "," in text else text
 
 
+def _direction3(text: str) -> tuple[float, float, float]:
+    from motorcap.capability.constraint import unit_direction
+
+    u = unit_direction(_direction_arg(text))
+    return float(u[0]), float(u[1]), float(u[2])
+
+
 def _speeds_args(args: argparse.Namespace) -> tuple[float, float, float]:
     parts = args.tmt.split(":")
     if len(parts) != 3:
@@ -320,6 +327,110 @@ def cmd_study(args: argparse.Namespace) -> None:
     _run_study(study.quick() if args.quick else study, args)
 
 
+def _chunked(args: argparse.Namespace, fn: Any, spec: Any, out: Any) -> Any:
+    from tqdm import tqdm
+
+    from motorcap.sweep import ChunkStore, connect, run_chunks
+
+    store = ChunkStore(out, spec, force=args.force)
+    client = connect(args.workers, args.scheduler) if (args.workers or args.scheduler) else None
+    quiet = not sys.stderr.isatty() or bool(os.environ.get("CI"))
+    try:
+        with tqdm(total=spec.chunks, unit="chunk", disable=quiet, file=sys.stderr) as bar:
+            def progress(done: int, total: int) -> None:
+                bar.n = done
+                bar.refresh()
+
+            computed = run_chunks(fn, spec, store, client=client, progress=progress)
+    finally:
+        if client is not None:
+            client.close()
+    return store, computed
+
+
+def cmd_map(args: argparse.Namespace) -> None:
+    from pathlib import Path
+
+    from motorcap._io import atomic_write_text
+    from motorcap.report.maps import map_figures
+    from motorcap.robots import load_robot
+    from motorcap.sweep import MapSpec, assemble_map, compute_map_chunk, map_table, parse_axes, write_netcdf
+    from motorcap.units import INCH
+
+    robot = load_robot(args.robot, end_effector=args.ee)
+    if bool(args.joints) == bool(args.cartesian):
+        raise InvalidParameterError("--joints/--cartesian", (args.joints, args.cartesian), "give exactly one grid")
+    axes = parse_axes(args.joints or args.cartesian, bool(args.cartesian), robot)
+    task = None
+    if args.task:
+        D, W, MT = parse_floats(args.task, "--task", 3)
+        task = (D * INCH, W * INCH, MT)
+    name = args.robot if not Path(args.robot).exists() else str(Path(args.robot).resolve())
+    spec = MapSpec(name, axes, tuple(float(x) for x in _configuration(robot, args.q)), bool(args.cartesian),
+                   args.ee, float(parse_floats(args.mass_error, "--mass-error", 1)[0]), args.controller,
+                   _direction3(args.direction), task, args.chunk_size)
+    out = Path(args.out)
+    store, computed = _chunked(args, compute_map_chunk, spec, out)
+    ds = assemble_map(spec, store)
+    write_netcdf(ds, out / "map.nc")
+    atomic_write_text(out / "map.csv", map_table(ds).to_csv(index=False, float_format="%.17g"))
+    figs = map_figures(ds, out)
+    reach = ds["reachable"].values.astype(bool)
+    summary = {"out": str(out), "points": spec.points, "chunks": spec.chunks, "computed_chunks": len(computed),
+               "reachable_points": int(reach.sum()), "singular_points": int(ds["singular"].values.sum()),
+               "pIp_along_m_s2": {"min": float(np.nanmin(ds["pIp_along_m_s2"].values)),
+                                  "median": float(np.nanmedian(ds["pIp_along_m_s2"].values)),
+                                  "max": float(np.nanmax(ds["pIp_along_m_s2"].values))},
+               "files": ["map.nc", "map.csv", *figs]}
+    if task is not None:
+        summary["feasible_points"] = int(np.nansum(ds["margin_m"].values > 0))
+    atomic_write_text(out / "summary.json", json.dumps(_finite_json(summary), indent=2) + "\n")
+    if args.json:
+        print_json(summary)
+    else:
+        print(f"map of {spec.points} points ({summary['reachable_points']} reachable, {summary['singular_points']} "
+              f"singular) written to {out}/map.nc, map.csv, map_heatmaps.png; {len(computed)} of {spec.chunks} "
+              "chunks computed in this run")
+
+
+def cmd_sweep(args: argparse.Namespace) -> None:
+    from pathlib import Path
+
+    from motorcap._io import atomic_write_text
+    from motorcap.report.maps import sweep_figure
+    from motorcap.robots import load_robot
+    from motorcap.sweep import SweepSpec, compute_sweep_chunk, summarize_sweep, write_netcdf
+    from motorcap.units import INCH
+
+    robot = load_robot(args.robot, end_effector=args.ee)
+    conditions, _ = _human_conditions(args)
+    distances = parse_floats(args.distances_in, "--distances-in") * INCH
+    cond = tuple((float(r.distance_m), float(r.width_m), float(r.mt_s)) for r in conditions.itertuples()
+                 if np.isclose(distances, r.distance_m).any())
+    name = args.robot if not Path(args.robot).exists() else str(Path(args.robot).resolve())
+    spec = SweepSpec(name, tuple(float(x) for x in _configuration(robot, args.q)), tuple(float(d) for d in distances),
+                     cond, args.samples, args.seed, args.ee, args.mass_sd, args.friction_sd, args.dh_sd_m,
+                     args.dh_sd_rad, args.controller, _direction3(args.direction), args.chunk_size)
+    out = Path(args.out)
+    store, computed = _chunked(args, compute_sweep_chunk, spec, out)
+    ds, summary = summarize_sweep(spec, store)
+    write_netcdf(ds, out / "sweep.nc")
+    figs = sweep_figure(ds, out)
+    summary.update(out=str(out), computed_chunks=len(computed), chunks=spec.chunks, files=["sweep.nc", *figs])
+    atomic_write_text(out / "summary.json", json.dumps(_finite_json(summary), indent=2) + "\n")
+    if args.json:
+        print_json(summary)
+    else:
+        for row in summary["per_distance"]:
+            p = row["pIp_along_per_m_s2"]
+            print(f"D = {row['distance_m'] / INCH:g} in: pI_p median {p['median']:.4g} 1/(m·s²), 95 % of samples in "
+                  f"[{p['p2_5']:.4g}, {p['p97_5']:.4g}]")
+        if "all_conditions_feasible" in summary:
+            a = summary["all_conditions_feasible"]
+            print(f"P(all human conditions feasible) = {a['probability']:.3f} (95 % CI {a['ci95'][0]:.3f}-"
+                  f"{a['ci95'][1]:.3f})")
+
+
 def get_argument_parser() -> argparse.ArgumentParser:
     """The full ``motorcap`` argument parser."""
     from motorcap import __version__
@@ -429,6 +540,37 @@ def get_argument_parser() -> argparse.ArgumentParser:
     s.add_argument("--direction", default="x", metavar="U", help="x, y, z or --direction=ux,uy,uz")
     s.add_argument("--json", action="store_true", help="machine-readable output")
     s.set_defaults(func=cmd_compare)
+
+    def chunk_args(s: argparse.ArgumentParser, size: int) -> None:
+        s.add_argument("--chunk-size", type=int, default=size, help=f"work unit (default {size})")
+        s.add_argument("--workers", type=int, default=None, metavar="N",
+                       help="run on a local Dask cluster of N workers")
+        s.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run on an existing Dask cluster")
+        s.add_argument("--out", required=True, metavar="DIR", help="output folder; rerun to resume an interrupted run")
+        s.add_argument("--force", action="store_true", help="discard chunks of a different earlier run in DIR")
+
+    s = sub.add_parser("map", help="pI_p, intercept and feasibility margin over a grid of configurations/targets")
+    robot_args(s, "base configuration (fixed joints, IK start, orientation, gains)", "qg")
+    s.add_argument("--joints", metavar="GRID", help="joint grid, --joints=j2=0.5:2.0:41,j3=-3:-1.5:41 (rad)")
+    s.add_argument("--cartesian", metavar="GRID", help="target grid, --cartesian=x=0.3:0.8:41,z=0.8:1.4:41 (m)")
+    s.add_argument("--mass-error", default="-0.01", metavar="DELTA", help="relative mass error (default -0.01)")
+    s.add_argument("--task", metavar="D,W,MT", help="task for the feasibility margin: D in, W in, MT s")
+    chunk_args(s, 10_000)
+    s.set_defaults(func=cmd_map)
+
+    s = sub.add_parser("sweep", help="Monte-Carlo model errors: distribution of pI_p and feasibility probability")
+    robot_args(s, "target configuration G", "qg")
+    s.add_argument("--distances-in", default="2,4,8,16", metavar="D", help="task distances in inches")
+    s.add_argument("--mass-sd", type=float, default=0.01, help="per-link relative mass/inertia error SD")
+    s.add_argument("--friction-sd", type=float, default=0.0, help="relative friction error SD")
+    s.add_argument("--dh-sd-m", type=float, default=0.0, help="DH length (d, a) error SD, m")
+    s.add_argument("--dh-sd-rad", type=float, default=0.0, help="DH angle (alpha, theta) error SD, rad")
+    s.add_argument("--samples", type=int, default=1000, help="Monte-Carlo samples")
+    s.add_argument("--seed", type=int, default=0, help="seed (same seed, same results however run)")
+    s.add_argument("--human", metavar="CSV", help="human data (default: the dataset)")
+    s.add_argument("--dataset", metavar="NAME", help="a built-in dataset (default fitts1954-1oz)")
+    chunk_args(s, 100)
+    s.set_defaults(func=cmd_sweep)
 
     s = sub.add_parser("fit", help="fit d = a + c rho^2 per group and axis; pI_p next to the analytic one")
     s.add_argument("file", metavar="FILE.csv", help="a trials table (motorcap trials, or measured)")

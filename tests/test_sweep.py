@@ -1,0 +1,213 @@
+"""Capability maps and Monte-Carlo sweeps: values, execution backends, resume, bad input."""
+
+from __future__ import annotations
+
+import errno
+import json
+import time
+
+import numpy as np
+import pytest
+
+import motorcap
+from motorcap.capability.constraint import pseudo_index
+from motorcap.cli import main
+from motorcap.control import default_controller
+from motorcap.sweep import (
+    ChunkStore,
+    ChunkStoreError,
+    GridAxis,
+    MapSpec,
+    SweepSpec,
+    assemble_map,
+    compute_map_chunk,
+    compute_sweep_chunk,
+    run_chunks,
+    summarize_sweep,
+)
+from motorcap.units import INCH
+
+
+def small_map(puma, **kw) -> MapSpec:
+    return MapSpec("puma560", (GridAxis("j2", 0.8, 1.6, 7), GridAxis("j3", -2.8, -2.0, 6)),
+                   tuple(puma.configuration("qg")), task=(4 * INCH, 0.25 * INCH, 0.484), chunk_size=10, **kw)
+
+
+def test_map_values_equal_pip_at_sample_points(puma, tmp_path, capsys):
+    spec = small_map(puma)
+    store = ChunkStore(tmp_path / "m", spec)
+    run_chunks(compute_map_chunk, spec, store)
+    ds = assemble_map(spec, store)
+    ctrl = default_controller(puma, puma.configuration("qg"))
+    for i2, i3 in ((0, 0), (3, 2), (6, 5)):
+        q = ds["q_rad"].values[i2, i3]
+        J = puma.jacobian(q)[:3]
+        qd0 = np.linalg.pinv(J) @ np.array([1.0, 0, 0])
+        def opt(name, values):
+            return f"--{name}={','.join(repr(float(x)) for x in values)}"
+
+        argv = ["pip", "puma560", opt("q", q), opt("qdot0", qd0), opt("kp", ctrl.kp), opt("kv", ctrl.kv),
+                "--direction", "x", "--json"]
+        assert main(argv) == 0
+        out = json.loads(capsys.readouterr().out)
+        assert ds["pIp_along_m_s2"].values[i2, i3] == pytest.approx(out["direction"]["pIp"], rel=1e-12)
+        assert ds["intercept_along_m"].values[i2, i3] == pytest.approx(out["direction"]["intercept_m"], rel=1e-12)
+        ref = pseudo_index(puma, puma.with_mass_error(-0.01), ctrl, q, qd0)
+        D, W, MT = spec.task
+        margin = W - abs(ref.intercept[0] + ref.quadratic[0] * (D / MT) ** 2)
+        assert ds["margin_m"].values[i2, i3] == pytest.approx(margin, rel=1e-12)
+
+
+def test_cartesian_map_marks_unreachable(puma, tmp_path):
+    spec = MapSpec("puma560", (GridAxis("x", 0.3, 1.5, 7), GridAxis("z", 0.9, 1.3, 3)), tuple(puma.configuration("qg")),
+                   cartesian=True, chunk_size=8)
+    store = ChunkStore(tmp_path / "c", spec)
+    run_chunks(compute_map_chunk, spec, store)
+    ds = assemble_map(spec, store)
+    reach = ds["reachable"].values.astype(bool)
+    assert ds["pIp_along_m_s2"].shape == (7, 3)  # unreachable points kept
+    assert reach.any() and (~reach).any()
+    assert np.isnan(ds["pIp_along_m_s2"].values[~reach]).all()
+    assert np.isfinite(ds["pIp_along_m_s2"].values[reach & (ds["singular"].values == 0)]).all()
+    p = puma.forward_kinematics(ds["q_rad"].values[reach]).position
+    xs = np.broadcast_to(ds["x"].values[:, None], (7, 3))[reach]
+    np.testing.assert_allclose(p[:, 0], xs, atol=1e-8)
+
+
+def test_resume_recomputes_only_missing_chunks(puma, tmp_path):
+    spec = small_map(puma)
+    store = ChunkStore(tmp_path / "m", spec)
+    with pytest.raises(KeyboardInterrupt):
+        run_chunks(compute_map_chunk, spec, store, stop_after=2)
+    assert sorted(i for i in range(spec.chunks) if store.done(i)) == [0, 1]
+    again = ChunkStore(tmp_path / "m", spec)
+    computed = run_chunks(compute_map_chunk, spec, again)
+    assert computed == list(range(2, spec.chunks))
+    full = ChunkStore(tmp_path / "ref", spec)
+    run_chunks(compute_map_chunk, spec, full)
+    a, b = assemble_map(spec, again), assemble_map(spec, full)
+    np.testing.assert_array_equal(a["pIp_along_m_s2"].values, b["pIp_along_m_s2"].values)
+
+
+def test_disk_full_keeps_completed_chunks(puma, tmp_path, monkeypatch):
+    import motorcap.sweep as sw
+
+    spec = small_map(puma)
+    store = ChunkStore(tmp_path / "m", spec)
+    real = sw.atomic_write_bytes
+    calls = {"n": 0}
+
+    def flaky(path, data):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return real(path, data)
+
+    monkeypatch.setattr(sw, "atomic_write_bytes", flaky)
+    with pytest.raises(ChunkStoreError, match=r"disk full.*completed chunks are kept"):
+        run_chunks(compute_map_chunk, spec, store)
+    assert store.done(0) and store.done(1) and not store.done(2)
+    assert not list((tmp_path / "m" / "chunks").glob(".*part"))
+    monkeypatch.setattr(sw, "atomic_write_bytes", real)
+    assert run_chunks(compute_map_chunk, spec, ChunkStore(tmp_path / "m", spec)) == list(range(2, spec.chunks))
+
+
+def sweep_spec(puma, **kw) -> SweepSpec:
+    return SweepSpec("puma560", tuple(puma.configuration("qg")), (2 * INCH, 16 * INCH),
+                     ((2 * INCH, 0.25 * INCH, 0.392), (16 * INCH, 0.25 * INCH, 0.731)), samples=24, seed=3,
+                     friction_sd=0.05, dh_sd_m=1e-4, chunk_size=8, **kw)
+
+
+def test_sweep_distribution_and_probability(puma, tmp_path):
+    spec = sweep_spec(puma)
+    store = ChunkStore(tmp_path / "s", spec)
+    run_chunks(compute_sweep_chunk, spec, store)
+    ds, summary = summarize_sweep(spec, store)
+    x = ds["pIp_along_per_m_s2"].values
+    assert x.shape == (24, 2) and np.all(x > 0) and np.unique(x[:, 0]).size == 24
+    row = summary["per_distance"][0]["pIp_along_per_m_s2"]
+    assert row["p2_5"] <= row["median"] <= row["p97_5"]
+    assert summary["feasibility"][0]["probability"] == 1.0 and summary["feasibility"][0]["ci95"][1] == pytest.approx(1)
+    # zero spread: every sample is the nominal robot, pI_p infinite (no velocity-product error)
+    exact = SweepSpec("puma560", spec.target, spec.distances_m, spec.conditions, samples=3, mass_sd=0.0)
+    store0 = ChunkStore(tmp_path / "z", exact)
+    run_chunks(compute_sweep_chunk, exact, store0)
+    assert np.isinf(summarize_sweep(exact, store0)[0]["pIp_along_per_m_s2"].values).all()
+
+
+@pytest.fixture(scope="module")
+def client():
+    distributed = pytest.importorskip("distributed")
+    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None)
+    c = distributed.Client(cluster)
+    yield c
+    c.close()
+    cluster.close()
+
+
+def test_local_cluster_gives_identical_results(puma, tmp_path, client):
+    spec = small_map(puma)
+    local, remote = ChunkStore(tmp_path / "l", spec), ChunkStore(tmp_path / "r", spec)
+    run_chunks(compute_map_chunk, spec, local)
+    run_chunks(compute_map_chunk, spec, remote, client=client)
+    a, b = assemble_map(spec, local), assemble_map(spec, remote)
+    for name in ("pIp_along_m_s2", "intercept_along_m", "margin_m", "q_rad"):
+        np.testing.assert_array_equal(a[name].values, b[name].values)
+    sspec = sweep_spec(puma)
+    sl, sr = ChunkStore(tmp_path / "sl", sspec), ChunkStore(tmp_path / "sr", sspec)
+    run_chunks(compute_sweep_chunk, sspec, sl)
+    run_chunks(compute_sweep_chunk, sspec, sr, client=client)
+    np.testing.assert_array_equal(summarize_sweep(sspec, sl)[0]["pIp_along_per_m_s2"].values,
+                                  summarize_sweep(sspec, sr)[0]["pIp_along_per_m_s2"].values)
+
+
+def test_cli_map_and_sweep(tmp_path, capsys):
+    out = tmp_path / "map"
+    assert main(["map", "puma560", "--joints=j2=0.8:1.6:5,j3=-2.8:-2.0:4", "--task", "4,0.25,0.484", "--chunk-size",
+                 "6", "--out", str(out), "--json"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    assert s["points"] == 20 and s["computed_chunks"] == 4
+    import xarray as xr
+
+    with xr.open_dataset(out / "map.nc", engine="scipy") as ds:
+        assert ds["pIp_along_m_s2"].shape == (5, 4)
+    assert (out / "map_heatmaps.png").stat().st_size > 1000 and (out / "map.csv").exists()
+    assert main(["map", "puma560", "--joints=j2=0.8:1.6:5,j3=-2.8:-2.0:4", "--task", "4,0.25,0.484", "--chunk-size",
+                 "6", "--out", str(out), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["computed_chunks"] == 0  # all chunks there: resumed, nothing redone
+    assert main(["sweep", "puma560", "--samples", "10", "--chunk-size", "5", "--out", str(tmp_path / "sw"),
+                 "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["samples"] == 10
+
+
+BAD = {
+    "zero_points": (["map", "puma560", "--joints=j2=0:1:0", "--out", "{out}"], "zero points"),
+    "bad_axis": (["map", "puma560", "--joints=j9=0:1:3", "--out", "{out}"], "must be one of j1"),
+    "no_grid": (["map", "puma560", "--out", "{out}"], "give exactly one grid"),
+    "negative_sd": (["sweep", "puma560", "--mass-sd=-0.1", "--samples", "3", "--out", "{out}"], "standard deviation"),
+    "no_samples": (["sweep", "puma560", "--samples", "0", "--out", "{out}"], "samples"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD))
+def test_bad_input(case, tmp_path, capsys):
+    argv, expected = BAD[case]
+    assert main([a.replace("{out}", str(tmp_path / "o")) for a in argv]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and expected in err, err
+
+
+def test_unreachable_scheduler_fails_fast(tmp_path, capsys):
+    pytest.importorskip("distributed")
+    t0 = time.perf_counter()
+    code = main(["map", "puma560", "--joints=j2=0.8:1.6:3", "--scheduler", "tcp://127.0.0.1:9", "--out",
+                 str(tmp_path / "o")])
+    assert code == 2 and time.perf_counter() - t0 < 15
+    err = capsys.readouterr().err
+    assert "cannot reach the Dask scheduler at tcp://127.0.0.1:9" in err and err.count("\n") == 1
+
+
+def test_different_spec_is_not_mixed(puma, tmp_path):
+    ChunkStore(tmp_path / "m", small_map(puma))
+    with pytest.raises(motorcap.MotorcapError, match="different run"):
+        ChunkStore(tmp_path / "m", small_map(puma, mass_error=-0.02))
