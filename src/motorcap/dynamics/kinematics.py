@@ -15,7 +15,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
 from motorcap.dynamics import _kernels as K
-from motorcap.dynamics.rigid_body import as_states
+from motorcap.dynamics.rigid_body import as_states, ro
 from motorcap.exceptions import InvalidParameterError, UnreachableTargetError
 
 if TYPE_CHECKING:
@@ -37,7 +37,7 @@ def joint_frames(robot: Robot, q: ArrayLike) -> Pose:
     batch, (Q,) = as_states(robot, q, names=("q",))
     Rw = np.empty((Q.shape[0], c.n, 3, 3))
     ow = np.empty((Q.shape[0], c.n, 3))
-    K.frames_batch(c.kind, c.place_R, c.place_p, c.axis, c.base_R, c.base_p, Q, Rw, ow)
+    K.frames_batch(*ro(c.kind, c.place_R, c.place_p, c.axis, c.base_R, c.base_p, Q), Rw, ow)
     return Pose(ow.reshape(*batch, c.n, 3), Rw.reshape(*batch, c.n, 3, 3))
 
 

@@ -21,6 +21,20 @@ if TYPE_CHECKING:
 FloatArray = NDArray[np.float64]
 
 
+def ro(*arrays: ArrayLike) -> list[FloatArray]:
+    """Read-only views (no copy) of kernel inputs.
+
+    Numba compiles one specialisation per mix of read-only and writable arrays; passing
+    every input read-only (and every output writable) keeps it to one per kernel.
+    """
+    out = []
+    for a in arrays:
+        v = np.asarray(a).view()
+        v.flags.writeable = False
+        out.append(v)
+    return out
+
+
 def as_states(robot: Robot, *arrays: ArrayLike, names: tuple[str, ...]) -> tuple[tuple[int, ...], list[FloatArray]]:
     """Broadcast joint arrays to a common ``(..., n)`` and flatten them to ``(B, n)``.
 
@@ -52,12 +66,12 @@ def _rnea(robot: Robot, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, gravity: bo
     zeros = np.zeros(c.n)
     a0 = -(c.base_R.T @ c.gravity) if gravity else np.zeros(3)
     tau = np.empty_like(Q)
-    K.rnea_batch(c.kind, c.place_R, c.place_p, c.axis, c.mass, c.com, c.inertia, a0,
-                 c.armature if motor_inertia else zeros,
-                 c.viscous if friction else zeros,
-                 c.coulomb_pos if friction else zeros,
-                 c.coulomb_neg if friction else zeros,
-                 Q, QD, QDD, tau)
+    K.rnea_batch(*ro(c.kind, c.place_R, c.place_p, c.axis, c.mass, c.com, c.inertia, a0,
+                     c.armature if motor_inertia else zeros,
+                     c.viscous if friction else zeros,
+                     c.coulomb_pos if friction else zeros,
+                     c.coulomb_neg if friction else zeros,
+                     Q, QD, QDD), tau)
     return tau.reshape(*batch, c.n)
 
 
@@ -114,8 +128,8 @@ def mass_matrix(robot: Robot, q: ArrayLike, *, motor_inertia: bool = True) -> Fl
     c = robot.chain
     batch, (Q,) = as_states(robot, q, names=("q",))
     M = np.empty((Q.shape[0], c.n, c.n))
-    K.mass_matrix_batch(c.kind, c.place_R, c.place_p, c.axis, c.mass, c.com, c.inertia,
-                        c.armature if motor_inertia else np.zeros(c.n), c.base_R, c.base_p, Q, M)
+    K.mass_matrix_batch(*ro(c.kind, c.place_R, c.place_p, c.axis, c.mass, c.com, c.inertia,
+                            c.armature if motor_inertia else np.zeros(c.n), c.base_R, c.base_p, Q), M)
     return M.reshape(*batch, c.n, c.n)
 
 
@@ -128,12 +142,12 @@ def forward_dynamics(robot: Robot, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, 
     zeros = np.zeros(c.n)
     a0 = -(c.base_R.T @ c.gravity) if gravity else np.zeros(3)
     qdd = np.empty_like(Q)
-    bad = K.aba_batch(c.kind, c.place_R, c.place_p, c.axis, c.mass, c.com, c.inertia, a0,
-                      c.armature if motor_inertia else zeros,
-                      c.viscous if friction else zeros,
-                      c.coulomb_pos if friction else zeros,
-                      c.coulomb_neg if friction else zeros,
-                      Q, QD, TAU, qdd)
+    bad = K.aba_batch(*ro(c.kind, c.place_R, c.place_p, c.axis, c.mass, c.com, c.inertia, a0,
+                          c.armature if motor_inertia else zeros,
+                          c.viscous if friction else zeros,
+                          c.coulomb_pos if friction else zeros,
+                          c.coulomb_neg if friction else zeros,
+                          Q, QD, TAU), qdd)
     if bad:
         raise InvalidParameterError("mass matrix", int(bad), "not positive definite at some states "
                                     "(a massless chain end without motor inertia?)")

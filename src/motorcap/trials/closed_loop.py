@@ -19,6 +19,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from motorcap.capability.constraint import along, quasi_static_error
 from motorcap.control import Controller, ControllerKind, default_controller
+from motorcap.dynamics.rigid_body import ro
 from motorcap.exceptions import InvalidParameterError
 from motorcap.robots.model import Robot
 from motorcap.task import ReachingTask
@@ -174,18 +175,19 @@ def simulate(model: Robot, actual: Robot, controller: Controller | None, q_pre: 
     traj = np.zeros((B, k, 2 * n))
     fr = (a.viscous, a.coulomb_pos, a.coulomb_neg) if friction else (zeros, zeros, zeros)
     frm = (m.viscous, m.coulomb_pos, m.coulomb_neg) if friction else (zeros, zeros, zeros)
-    K.simulate_batch(
+    inputs = ro(
         a.kind, a.place_R, a.place_p, a.axis, a.mass, a.com, a.inertia, a.armature, *fr, -(a.base_R.T @ a.gravity),
         a.base_R, a.base_p,
         m.kind, m.place_R, m.place_p, m.axis, m.mass, m.com, m.inertia, m.armature, *frm, -(m.base_R.T @ m.gravity),
-        m.base_R, m.base_p,
-        CONTROLLER_CODE[kind], kp, kv, np.ascontiguousarray(tau_lim), np.ascontiguousarray(vel_lim), v_eps,
-        np.full(n, settings.quantization_rad), np.full(n, settings.noise_rad), int(settings.seed),
-        1.0 / settings.rate_hz, int(settings.substeps),
-        np.ascontiguousarray(q_pre), np.ascontiguousarray(theta_diff), np.ascontiguousarray(rho),
-        np.ascontiguousarray(accel), np.ascontiguousarray(t_read), np.ascontiguousarray(t_stop),
-        np.ascontiguousarray(q_first),
-        np.zeros((B, n)) if start_velocity is None else np.ascontiguousarray(start_velocity),
+        m.base_R, m.base_p)
+    settings_in = ro(kp, kv, np.ascontiguousarray(tau_lim), np.ascontiguousarray(vel_lim), v_eps,
+                     np.full(n, settings.quantization_rad), np.full(n, settings.noise_rad))
+    trials = ro(*(np.ascontiguousarray(x, dtype=np.float64) for x in (q_pre, theta_diff, rho, accel, t_read, t_stop,
+                                                                      q_first)),
+                np.zeros((B, n)) if start_velocity is None else np.ascontiguousarray(start_velocity, dtype=np.float64))
+    K.simulate_batch(
+        *inputs, CONTROLLER_CODE[kind], *settings_in, int(settings.seed),
+        1.0 / settings.rate_hz, int(settings.substeps), *trials,
         out["q"], out["qd"], out["qref"], out["qdref"], out["edot"], ints["saturated_ticks"], ints["ticks"],
         ints["velocity_exceeded"], peak, ints["failed"], traj, max(record_every, 1))
     return {**out, **ints, "peak_torque_ratio": peak[:, 0], "peak_applied_torque_ratio": peak[:, 1],
