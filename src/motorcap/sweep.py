@@ -281,7 +281,7 @@ class ChunkStore:
         import io
 
         buf = io.BytesIO()
-        np.savez(buf, **arrays)
+        np.savez(buf, **arrays)  # type: ignore[arg-type]
         try:
             atomic_write_bytes(self.path(i), buf.getvalue())
         except OSError as exc:
@@ -367,7 +367,7 @@ def assemble_map(spec: MapSpec, store: ChunkStore) -> Any:
 
 def map_table(ds: Any) -> pd.DataFrame:
     """One row per grid point: coordinates and every map variable."""
-    return ds[list(MAP_VARIABLES)].to_dataframe().reset_index()
+    return pd.DataFrame(ds[list(MAP_VARIABLES)].to_dataframe().reset_index())
 
 
 def summarize_sweep(spec: SweepSpec, store: ChunkStore) -> tuple[Any, dict[str, Any]]:
