@@ -439,19 +439,19 @@ def get_argument_parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"motorcap {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
+    def report_args(s: argparse.ArgumentParser) -> None:
+        s.add_argument("--out", default="motorcap-report", metavar="DIR", help="report folder")
+        s.add_argument("--quick", action="store_true", help="reduced grid (T_mt every 0.1 s) for smoke tests")
+        s.add_argument("--force", action="store_true", help="replace an existing report folder")
+        s.add_argument("--json", action="store_true", help="machine-readable summary on stdout")
+
     s = sub.add_parser("reproduce", help="reproduce the paper's study on the PUMA 560 and write the report")
-    s.add_argument("--out", default="motorcap-report", metavar="DIR", help="report folder (default motorcap-report)")
-    s.add_argument("--quick", action="store_true", help="reduced grid (T_mt every 0.1 s) for smoke tests")
-    s.add_argument("--force", action="store_true", help="replace an existing report folder")
-    s.add_argument("--json", action="store_true", help="machine-readable summary on stdout")
+    report_args(s)
     s.set_defaults(func=cmd_reproduce)
 
     s = sub.add_parser("study", help="run a study file (TOML) and write the same report")
     s.add_argument("file", metavar="FILE.toml", help="the study (schema: motorcap.study)")
-    s.add_argument("--out", default="motorcap-report", metavar="DIR", help="report folder (default motorcap-report)")
-    s.add_argument("--quick", action="store_true", help="reduced speed grid")
-    s.add_argument("--force", action="store_true", help="replace an existing report folder")
-    s.add_argument("--json", action="store_true", help="machine-readable summary on stdout")
+    report_args(s)
     s.set_defaults(func=cmd_study)
 
     s = sub.add_parser("robots", help="list the built-in robots")

@@ -323,6 +323,17 @@ def frames_batch(kind, place_R, place_p, axis, base_R, base_p, q, Rw, ow):
 
 
 @njit(fastmath=_FAST, error_model="numpy", cache=_CACHE, inline="always")
+def _rotate(R, X, T, out):
+    """``out = R X Rᵀ`` for 3×3 blocks (``T`` is scratch)."""
+    for x in range(3):
+        for y in range(3):
+            T[x, y] = X[x, 0] * R[y, 0] + X[x, 1] * R[y, 1] + X[x, 2] * R[y, 2]
+    for x in range(3):
+        for y in range(3):
+            out[x, y] = R[x, 0] * T[0, y] + R[x, 1] * T[1, y] + R[x, 2] * T[2, y]
+
+
+@njit(fastmath=_FAST, error_model="numpy", cache=_CACHE, inline="always")
 def _aba_one(kind, place_R, place_p, axis, mass, com, inertia, a0, armature, q, qd, tau, qdd,
              E, r, v, c, A, Bm, C, pA, U, D, u, a, W, pa):
     """Articulated-body forward dynamics for one state (Featherstone, joint frames).
@@ -439,24 +450,9 @@ def _aba_one(kind, place_R, place_p, axis, mass, com, inertia, a0, armature, q, 
                          + C[i, x, 0] * ci[3] + C[i, x, 1] * ci[4] + C[i, x, 2] * ci[5] + Ui[3 + x] * k)
         # to the parent: with R = parent <- i, rotate blocks A1 = R A R^T etc., then shift by r
         R = E[i]
-        for x in range(3):
-            for y in range(3):
-                T[x, y] = A[i, x, 0] * R[y, 0] + A[i, x, 1] * R[y, 1] + A[i, x, 2] * R[y, 2]
-        for x in range(3):
-            for y in range(3):
-                A1[x, y] = R[x, 0] * T[0, y] + R[x, 1] * T[1, y] + R[x, 2] * T[2, y]
-        for x in range(3):
-            for y in range(3):
-                T[x, y] = Bm[i, x, 0] * R[y, 0] + Bm[i, x, 1] * R[y, 1] + Bm[i, x, 2] * R[y, 2]
-        for x in range(3):
-            for y in range(3):
-                B1[x, y] = R[x, 0] * T[0, y] + R[x, 1] * T[1, y] + R[x, 2] * T[2, y]
-        for x in range(3):
-            for y in range(3):
-                T[x, y] = C[i, x, 0] * R[y, 0] + C[i, x, 1] * R[y, 1] + C[i, x, 2] * R[y, 2]
-        for x in range(3):
-            for y in range(3):
-                C1[x, y] = R[x, 0] * T[0, y] + R[x, 1] * T[1, y] + R[x, 2] * T[2, y]
+        _rotate(R, A[i], T, A1)
+        _rotate(R, Bm[i], T, B1)
+        _rotate(R, C[i], T, C1)
         rx0, rx1, rx2 = r[i, 0], r[i, 1], r[i, 2]
         # Xs = [[1, rx], [0, 1]]^... : A' = A1 - B1 rx + rx B1^T - rx C1 rx ; B' = B1 + rx C1 ; C' = C1
         # rx Y = r x (columns of Y); Y rx = -(rx^T Y^T)^T = (r x rows)...

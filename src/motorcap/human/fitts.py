@@ -25,26 +25,10 @@ import pandas as pd
 from scipy import stats
 
 from motorcap.exceptions import TableError
-from motorcap.trials.measured import LENGTH_UNITS
+from motorcap.trials.measured import length_values as _length
 
 ID_FORMS = ("fitts", "shannon", "effective")
 MIN_ERROR_RATE = 0.000049  # MacKenzie's floor for "no errors"
-
-
-def _length(table: pd.DataFrame, stems: tuple[str, ...], source: str, required: bool = True) -> np.ndarray | None:
-    present = [f"{s}_{u}" for s in stems for u in LENGTH_UNITS if f"{s}_{u}" in table.columns]
-    if len(present) > 1:
-        raise TableError(source, f"mixed units: {', '.join(present)}; give one")
-    if not present:
-        if required:
-            raise TableError(source, f"missing column {stems[0]}_m (or {stems[0]}_mm, {stems[0]}_in)")
-        return None
-    col = present[0]
-    values = pd.to_numeric(table[col], errors="coerce").to_numpy(dtype=float)
-    if not np.all(np.isfinite(values)):
-        row = int(np.flatnonzero(~np.isfinite(values))[0])
-        raise TableError(source, f"column {col} row {row + 1}: {table[col].iloc[row]!r} is not a finite number")
-    return values * LENGTH_UNITS[col.rsplit("_", 1)[1]]
 
 
 def read_human(table: pd.DataFrame, source: str = "human data") -> pd.DataFrame:

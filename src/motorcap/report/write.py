@@ -18,7 +18,7 @@ from typing import Any
 
 import pandas as pd
 
-from motorcap._io import atomic_write_text
+from motorcap._io import atomic_write_text, permission_bits
 from motorcap.exceptions import OutputExistsError
 from motorcap.pipeline import StudyResult
 from motorcap.units import INCH
@@ -72,9 +72,7 @@ def write_report(result: StudyResult, out: str | Path, *, force: bool = False,
                                                            default=_json_default) + "\n")
         atomic_write_text(tmp / "report.html", render(s, pngs, _tables(result)))
         progress("report")
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o777 & ~umask)
+        os.chmod(tmp, permission_bits(directory=True))
         if out.exists():
             old = out.with_name(f".{out.name}.old")
             shutil.rmtree(old, ignore_errors=True)

@@ -26,15 +26,31 @@ from motorcap.units import INCH
 LENGTH_UNITS = {"m": 1.0, "mm": 1e-3, "in": INCH}
 
 
-def _one_unit(table: pd.DataFrame, stem: str, source: str, required: bool = True) -> str | None:
-    present = [u for u in LENGTH_UNITS if f"{stem}_{u}" in table.columns]
+def length_column(table: pd.DataFrame, stems: tuple[str, ...], source: str, required: bool = True) -> str | None:
+    """The one column giving a length under any of ``stems`` in any unit (``distance_in``...),
+    or None; two (mixed units) or none (when required) are errors."""
+    present = [f"{s}_{u}" for s in stems for u in LENGTH_UNITS if f"{s}_{u}" in table.columns]
     if len(present) > 1:
-        raise TableError(source, f"mixed units: {', '.join(f'{stem}_{u}' for u in present)}; give one")
+        raise TableError(source, f"mixed units: {', '.join(present)}; give one")
     if not present:
         if required:
-            raise TableError(source, f"missing column {stem}_m (or {stem}_mm, {stem}_in)")
+            raise TableError(source, f"missing column {stems[0]}_m (or {stems[0]}_mm, {stems[0]}_in)")
         return None
     return present[0]
+
+
+def length_values(table: pd.DataFrame, stems: tuple[str, ...], source: str,
+                  required: bool = True) -> np.ndarray | None:
+    """That column's values in metres (finite), or None."""
+    col = length_column(table, stems, source, required)
+    if col is None:
+        return None
+    return _numeric(table, col, source) * LENGTH_UNITS[col.rsplit("_", 1)[1]]
+
+
+def _one_unit(table: pd.DataFrame, stem: str, source: str, required: bool = True) -> str | None:
+    col = length_column(table, (stem,), source, required)
+    return None if col is None else col.rsplit("_", 1)[1]
 
 
 def _numeric(table: pd.DataFrame, col: str, source: str) -> np.ndarray:
