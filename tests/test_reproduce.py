@@ -134,3 +134,23 @@ def test_quick_study_values_match_api():
     pi = pseudo_index(r.robot, r.robot.with_mass_error(-0.01), r.controller, r.task.q_goal, r.task.theta_diff[0])
     assert row["analytic_pIp_per_m_s2"] == pytest.approx(pi.pIp[0], rel=1e-14)
     assert np.isfinite(r.condition_number) and r.condition_number < 5
+
+
+def test_interrupted_report_leaves_nothing(tmp_path, monkeypatch):
+    import motorcap.report.figures as F
+    from motorcap.report.write import write_report
+
+    result = run_study(paper_study(quick=True))
+    real = F.save_figure
+    calls = {"n": 0}
+
+    def dying(fig, folder, stem):
+        calls["n"] += 1
+        if calls["n"] == 3:
+            raise KeyboardInterrupt
+        return real(fig, folder, stem)
+
+    monkeypatch.setattr(F, "save_figure", dying)
+    with pytest.raises(KeyboardInterrupt):
+        write_report(result, tmp_path / "r")
+    assert list(tmp_path.iterdir()) == []  # no report, no staging folder

@@ -294,7 +294,7 @@ def _run_study(study: Any, args: argparse.Namespace) -> None:
     out = args.out
     from pathlib import Path
 
-    if Path(out).exists() and not args.force:
+    if Path(out).exists() and not args.force:  # fail before the computation, not after it
         from motorcap.exceptions import OutputExistsError
 
         raise OutputExistsError(out)

@@ -79,7 +79,7 @@ def feasibility(model: Robot, conditions: pd.DataFrame, *, mass_error: float = -
     task = reaching_task(model, q_goal, np.unique(conditions["distance_m"].to_numpy()), direction)
     ctrl = controller or default_controller(model, task.q_goal)
     if trials is None:
-        grid = fitts_grid(task, conditions.rename(columns={"mt_s": "mt_s"}))
+        grid = fitts_grid(task, conditions)
         if mode == "closed-loop":
             from motorcap.trials.closed_loop import closed_loop_trials
 

@@ -104,12 +104,9 @@ class TableError(MotorcapError):
 
 def _short(value: object) -> str:
     """A compact, one-line rendering of a value for messages."""
-    try:
-        import numpy as np
+    import numpy as np
 
-        if isinstance(value, np.ndarray):
-            return np.array2string(value, precision=4, separator=",", threshold=12).replace("\n", "")
-    except ImportError:  # pragma: no cover
-        pass
+    if isinstance(value, np.ndarray):
+        return np.array2string(value, precision=4, separator=",", threshold=12).replace("\n", "")
     text = repr(value)
     return text if len(text) <= 80 else text[:77] + "..."

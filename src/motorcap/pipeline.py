@@ -80,6 +80,7 @@ def run_study(study: Study, progress: Callable[[str], Any] = lambda step: None) 
     progress("human data")
     parts = [sweep]
     fitts_trials = None
+    usable = None  # the human conditions whose distance is one of the task's
     if conditions is not None:
         usable = conditions[np.isin(np.round(conditions["distance_m"], 9), np.round(task.distances_m, 9))]
         if not usable.empty:
@@ -102,8 +103,7 @@ def run_study(study: Study, progress: Callable[[str], Any] = lambda step: None) 
     trials["trial"] = np.arange(len(trials))
 
     feas = None
-    if conditions is not None and fitts_trials is not None:
-        usable = conditions[np.isin(np.round(conditions["distance_m"], 9), np.round(task.distances_m, 9))]
+    if usable is not None and fitts_trials is not None:
         first = fitts_trials[fitts_trials["mass_error"] == study.mass_errors[0]].reset_index(drop=True)
         feas = feasibility(robot, usable.reset_index(drop=True), mass_error=study.mass_errors[0], q_goal=task.q_goal,
                            controller=ctrl, direction=direction, trials=first)
