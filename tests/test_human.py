@@ -176,3 +176,16 @@ def test_unknown_dataset(capsys):
     assert "valid: fitts1954-1oz" in capsys.readouterr().err
     with pytest.raises(motorcap.UnknownNameError):
         load_dataset("x")
+
+
+def test_feasibility_closed_loop_mode(puma):
+    raw = load_dataset("fitts1954-1oz")
+    cond = read_human(raw[["width_in", "amplitude_in", "mt_ms", "error_pct"]]).iloc[:4]
+    qs = feasibility(puma, cond)
+    cl = feasibility(puma, cond, mode="closed-loop")
+    assert cl["feasible_paper"].all()
+    # the servo lags at these speeds: the errors differ from quasi-static, but are the same order
+    ratio = cl["robot_error_m"] / qs["robot_error_m"]
+    assert ((ratio > 0.5) & (ratio < 1.5)).all() and not np.allclose(ratio, 1.0, rtol=1e-6)
+    with pytest.raises(motorcap.InvalidParameterError, match="mode"):
+        feasibility(puma, cond, mode="hardware")
