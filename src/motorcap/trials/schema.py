@@ -41,7 +41,6 @@ CORE_COLUMNS = ("trial", "robot", "mode", "controller", "mass_error", "distance_
 FIT_AXES = ("x", "y", "z", "along")
 ERROR_COLUMNS = {"x": "dx_m", "y": "dy_m", "z": "dz_m", "along": "d_along_m"}
 GROUP_COLUMNS = ("robot", "mode", "controller", "label", "mass_error", "distance_m")
-MODES = ("quasi-static", "closed-loop", "measured")
 
 
 def analytic_columns(axis: str) -> tuple[str, str, str]:
