@@ -81,3 +81,21 @@ def random_states(robot: motorcap.Robot, count: int, seed: int = 0):
     qd = rng.uniform(-2, 2, (count, robot.dof))
     qdd = rng.uniform(-5, 5, (count, robot.dof))
     return q, qd, qdd
+
+
+def cli_error(capsys, argv: list[str], expected: str) -> str:
+    """Run the CLI expecting a user error: exit status 2, one line on stderr containing
+    ``expected``, no traceback.  Returns that line."""
+    from motorcap.cli import main
+
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and expected in err and "Traceback" not in err, err
+    return err
+
+
+def file_error(capsys, tmp_path: Path, name: str, text: str, argv: list[str], expected: str) -> str:
+    """Write ``text`` to ``tmp_path/name`` and run :func:`cli_error` with ``{file}`` in argv replaced."""
+    path = tmp_path / name
+    path.write_text(text)
+    return cli_error(capsys, [a.replace("{file}", str(path)) for a in argv], expected)

@@ -11,6 +11,7 @@ import pytest
 from motorcap.capability.constraint import pseudo_index
 from motorcap.cli import main
 from motorcap.control import default_controller
+from tests.conftest import cli_error, file_error
 
 QD0 = "--qdot0=0,-0.3,0.5,0,-0.2,0"
 
@@ -79,10 +80,7 @@ BAD = {
 def test_bad_input_one_line_exit_2(case, capsys, tmp_path):
     argv, expected = BAD[case]
     out = tmp_path / "t.csv"
-    argv = [a.replace("{out}", str(out)) for a in argv]
-    assert main(argv) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and expected in err and "Traceback" not in err, err
+    cli_error(capsys, [a.replace("{out}", str(out)) for a in argv], expected)
     assert not out.exists() and not list(tmp_path.iterdir())  # nothing written, no temp files
 
 
@@ -119,11 +117,7 @@ FIT_BAD = {
 @pytest.mark.parametrize("case", sorted(FIT_BAD))
 def test_fit_bad_csv(case, capsys, tmp_path):
     text, expected = FIT_BAD[case]
-    path = tmp_path / "m.csv"
-    path.write_text(text)
-    assert main(["fit", str(path)]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and expected in err, err
+    file_error(capsys, tmp_path, "m.csv", text, ["fit", "{file}"], expected)
 
 
 def test_fit_missing_file(capsys, tmp_path):

@@ -17,6 +17,7 @@ from motorcap.trials.closed_loop import ServoSettings, closed_loop_trials, compa
 from motorcap.trials.measured import errors_from_joint_log, normalize_measured
 from motorcap.trials.quasi_static import speeds_grid
 from motorcap.units import INCH
+from tests.conftest import file_error
 
 
 @pytest.fixture(scope="module")
@@ -150,10 +151,7 @@ MEASURED_BAD = {
 @pytest.mark.parametrize("case", sorted(MEASURED_BAD))
 def test_measured_bad_csv(case, tmp_path, capsys):
     text, expected = MEASURED_BAD[case]
-    (tmp_path / "m.csv").write_text(text)
-    assert main(["fit", str(tmp_path / "m.csv")]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and expected in err, err
+    file_error(capsys, tmp_path, "m.csv", text, ["fit", "{file}"], expected)
 
 
 def test_joint_log_to_errors_at_goal(puma, tmp_path, capsys):

@@ -17,6 +17,7 @@ from motorcap.human.datasets import load_dataset
 from motorcap.human.fitts import analyse_fitts, read_human
 from motorcap.task import reaching_task
 from motorcap.units import INCH
+from tests.conftest import file_error
 
 TABLE = "../shared/data/fitts1954_tapping_1oz.csv"
 
@@ -164,11 +165,7 @@ BAD = {
 @pytest.mark.parametrize("case", sorted(BAD))
 def test_bad_human_csv(case, tmp_path, capsys):
     text, expected = BAD[case]
-    path = tmp_path / "h.csv"
-    path.write_text(text)
-    assert main(["fitts", str(path)]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and expected in err, err
+    file_error(capsys, tmp_path, "h.csv", text, ["fitts", "{file}"], expected)
 
 
 def test_unknown_dataset(capsys):

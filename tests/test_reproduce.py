@@ -12,6 +12,7 @@ from motorcap.cli import main
 from motorcap.pipeline import run_study
 from motorcap.report.figures import all_figures
 from motorcap.study import load_study, paper_study
+from tests.conftest import file_error
 
 EXAMPLES = Path(__file__).parents[1] / "examples"
 FIGURES = ["fig2_quadratic", "fig3_ranking", "fig5_dx_vs_speed_1pct", "fig6_dx_vs_speed_0.6pct",
@@ -115,12 +116,8 @@ BAD_STUDIES = {
 @pytest.mark.parametrize("case", sorted(BAD_STUDIES))
 def test_bad_study_files(case, tmp_path, capsys):
     text, expected = BAD_STUDIES[case]
-    path = tmp_path / "s.toml"
-    path.write_text(text)
     out = tmp_path / "out"
-    assert main(["study", str(path), "--out", str(out)]) == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and expected in err, err
+    file_error(capsys, tmp_path, "s.toml", text, ["study", "{file}", "--out", str(out)], expected)
     assert not out.exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["s.toml"]
 
