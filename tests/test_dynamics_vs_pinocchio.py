@@ -78,3 +78,43 @@ def test_kinematics(case):
     assert rel_err(pose.position, ref["p"]) <= RTOL
     assert np.abs(pose.rotation - ref["R"]).max() <= RTOL
     assert rel_err(robot.jacobian(q), ref["J"]) <= RTOL
+
+
+def test_side_branch_is_locked_like_pinocchio_reduced_model(tmp_path):
+    """A finger on a side branch (moving joint off the chain to tool0) is locked at 0:
+    the dynamics equal Pinocchio's reduced model with that joint locked."""
+    import motorcap
+
+    text = (DATA / "arm6.urdf").read_text().replace("</robot>", """
+  <link name="finger"><inertial><origin xyz="0.01 0.02 0.01"/><mass value="0.3"/>
+    <inertia ixx="0.0002" iyy="0.0003" izz="0.0001" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <joint name="finger_joint" type="prismatic"><parent link="l6"/><child link="finger"/>
+    <origin xyz="0.03 0 0.02" rpy="0 0.4 0"/><axis xyz="1 0 0"/>
+    <limit lower="0" upper="0.04" effort="20" velocity="0.2"/></joint>
+</robot>""")
+    path = tmp_path / "arm6_finger.urdf"
+    path.write_text(text)
+    robot = motorcap.load_robot(path, end_effector="tool0")
+    assert robot.dof == 6 and any("finger_joint" in note for note in robot.notes)
+    full = pin.buildModelFromUrdf(str(path))
+    reduced = pin.buildReducedModel(full, [full.getJointId("finger_joint")], pin.neutral(full))
+    reduced.gravity.linear = np.array(robot.gravity)
+    data = reduced.createData()
+    q, qd, qdd = random_states(robot, 50, seed=2)
+    tau = robot.inverse_dynamics(q, qd, qdd, friction=False, motor_inertia=False)
+    for i in range(50):
+        ref = pin.rnea(reduced, data, q[i], qd[i], qdd[i])
+        assert np.abs(tau[i] - ref).max() <= RTOL * np.abs(ref).max()
+
+
+def test_continuous_joint_is_unlimited(tmp_path):
+    import motorcap
+
+    text = (DATA / "planar2.urdf").read_text().replace(
+        '<joint name="elbow" type="revolute">', '<joint name="elbow" type="continuous">').replace(
+        '<limit lower="-3.1" upper="3.1" effort="100" velocity="3"/>', '<limit effort="100" velocity="3"/>')
+    path = tmp_path / "p.urdf"
+    path.write_text(text)
+    robot = motorcap.load_robot(path)
+    assert robot.joints[1].lower == -np.inf and robot.joints[1].upper == np.inf
+    assert robot.joints[1].torque_limit == 100

@@ -31,7 +31,8 @@ def load_robot(name_or_path: str | Path, *, end_effector: str | None = None) -> 
 
     Paths ending in ``.urdf`` (or ``.xml``) are URDF, with an optional TOML sidecar
     (``NAME.motorcap.toml`` beside it); ``.toml`` files are DH tables.  ``end_effector``
-    selects a named frame (a URDF link, or a DH link ``link3``...).
+    selects a named frame (a URDF link, or a DH link ``link3``...); for URDF it also
+    chooses the serial chain (root to that link; other branches are locked).
     """
     text = str(name_or_path)
     names = builtin_robots()
@@ -41,8 +42,10 @@ def load_robot(name_or_path: str | Path, *, end_effector: str | None = None) -> 
     else:
         path = Path(text)
         suffix = path.suffix.lower()
-        if suffix in (".urdf", ".xml"):
-            robot = load_urdf(path)
+        if suffix in (".urdf", ".xml"):  # for URDF the end-effector also chooses the chain
+            robot = load_urdf(path, end_effector=end_effector)
+            if end_effector is not None and end_effector in robot.frames:
+                return robot
         elif suffix == ".toml":
             robot = load_dh_toml(path)
         elif path.exists():
