@@ -179,3 +179,15 @@ def test_joint_log_to_errors_at_goal(puma, tmp_path, capsys):
         errors_from_joint_log(puma, far, qg)
     with pytest.raises(motorcap.TableError, match="strictly increasing"):
         errors_from_joint_log(puma, log.assign(t_s=-log["t_s"]), qg)
+
+
+def test_computed_torque_long_cruise_matches_quasi_static(puma):
+    """Without friction (whose stiction holds the stationary joints, which quasi-static
+    theory ignores) the computed-torque loop settles to Kp⁻¹ M⁻¹ Δτ as well."""
+    frictionless = puma.replace(joints=tuple(dataclasses.replace(j, coulomb_pos=0.0, coulomb_neg=0.0, viscous=0.0)
+                                             for j in puma.joints))
+    task = reaching_task(frictionless, puma.configuration("qg"), np.array([2.0]) * INCH)
+    table = closed_loop_trials(frictionless, task, [-0.01], speeds_grid(task, [3.0]),
+                               controller_kind="computed-torque")
+    e, e_qs = joint_errors(table), joint_errors(table, "qs_")
+    assert np.linalg.norm(e - e_qs) / np.linalg.norm(e_qs) < 0.01

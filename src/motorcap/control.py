@@ -5,8 +5,9 @@ Under a ramp reference (constant joint velocity, ``qdd_d = 0``) the tracking err
 
 * ``pd-feedforward``: ``tau = tau_model(q_d, qd_d, qdd_d) + Kp (q_d - q) + Kv (qd_d - qd)``,
   gains in N·m/rad and N·m·s/rad, ``K = Kp⁻¹``;
-* ``computed-torque``: ``tau = M_model(q) (qdd_d + Kv ė + Kp e) + n_model(q, qd)``, gains
-  in 1/s² and 1/s, ``K = Kp⁻¹ M_model(q)⁻¹``.
+* ``computed-torque``: ``tau = M_model(q) (qdd_d + Kv ė + Kp e) + h_model(q, qd) + g_model(q)
+  + F_model(qd_d)`` (friction compensated at the reference velocity), gains in 1/s² and 1/s,
+  ``K = Kp⁻¹ M_model(q)⁻¹``.
 """
 
 from __future__ import annotations

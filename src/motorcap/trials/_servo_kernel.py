@@ -131,6 +131,7 @@ def simulate_batch(a_kind, a_R, a_p, a_axis, a_mass, a_com, a_inertia, a_arm, a_
         qddr = np.empty(n)
         tau = np.empty(n)
         u = np.empty(n)
+        no_friction = np.zeros(n)
         rk_q = np.empty((4, n))  # RK4 stage derivatives of q and qd
         rk_v = np.empty((4, n))
         qt = np.empty(n)
@@ -183,8 +184,16 @@ def simulate_batch(a_kind, a_R, a_p, a_axis, a_mass, a_com, a_inertia, a_arm, a_
             elif ctrl_kind == 1:  # computed torque on the measured state
                 for i in range(n):
                     u[i] = qddr[i] + kv[i] * (qdr[i] - qdm[i]) + kp[i] * (qr[i] - qm[i])
-                _rnea(m_kind, m_R, m_p, m_axis, m_mass, m_com, m_inertia, m_a0, m_arm, m_visc, m_cpos, m_cneg,
-                      qm, qdm, u, tau, R, p, w, dw, acc, F, N)
+                _rnea(m_kind, m_R, m_p, m_axis, m_mass, m_com, m_inertia, m_a0, m_arm, no_friction, no_friction,
+                      no_friction, qm, qdm, u, tau, R, p, w, dw, acc, F, N)
+                # friction is compensated at the reference velocity (the sign of a measured velocity
+                # near rest is noise: compensating it would push stationary joints into a drift)
+                for i in range(n):
+                    tau[i] += m_visc[i] * qdr[i]
+                    if qdr[i] > 0.0:
+                        tau[i] += m_cpos[i]
+                    elif qdr[i] < 0.0:
+                        tau[i] += m_cneg[i]
             else:  # passive: no torque
                 for i in range(n):
                     tau[i] = 0.0
