@@ -146,6 +146,7 @@ def robot_fitts(model: Robot, task: ReachingTask, widths_m: Sequence[float], *, 
     a, c = along(pi.intercept, task.direction), along(pi.quadratic, task.direction)
     rows = []
     for k, D in enumerate(task.distances_m):
+        rho_lim, limit = _limit_speed(actual, task, k)  # depends on the motion only, not on W
         for W in widths_m:
             eps = W / CONVENTIONS[convention]
             lo, hi = (float(x) for x in speed_band_for_tolerance(a[k], c[k], eps))
@@ -153,7 +154,6 @@ def robot_fitts(model: Robot, task: ReachingTask, widths_m: Sequence[float], *, 
             if np.isnan(hi):
                 rows.append({**row, "binding": "error exceeds tolerance at every speed"})
                 continue
-            rho_lim, limit = _limit_speed(actual, task, k)
             if rho_lim < lo:
                 rows.append({**row, "binding": f"within tolerance only faster than the {limit}"})
                 continue
