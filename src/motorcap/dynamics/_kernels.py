@@ -272,6 +272,13 @@ def _mass_matrix_one(kind, place_R, place_p, axis, mass, com, inertia, armature,
         M[k, k] += armature[k]
 
 
+@njit(fastmath=_FAST, error_model="numpy", cache=_CACHE, inline="always")
+def rnea_scratch(n):
+    """The per-state scratch of :func:`_rnea_one` for ``n`` joints: R (n, 3, 3) and six (n, 3)."""
+    return (np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)),
+            np.empty((n, 3)), np.empty((n, 3)))
+
+
 @njit(fastmath=_FAST, error_model="numpy", cache=_CACHE, parallel=True)
 def rnea_batch(kind, place_R, place_p, axis, mass, com, inertia, a0, armature, visc,
                coul_pos, coul_neg, q, qd, qdd, tau):
@@ -279,13 +286,7 @@ def rnea_batch(kind, place_R, place_p, axis, mass, com, inertia, a0, armature, v
     B, n = q.shape
     nchunk = min(B, 64)
     for c in prange(nchunk):
-        R = np.empty((n, 3, 3))
-        p = np.empty((n, 3))
-        w = np.empty((n, 3))
-        dw = np.empty((n, 3))
-        acc = np.empty((n, 3))
-        F = np.empty((n, 3))
-        N = np.empty((n, 3))
+        R, p, w, dw, acc, F, N = rnea_scratch(n)
         for b in range(c * B // nchunk, (c + 1) * B // nchunk):
             _rnea_one(kind, place_R, place_p, axis, mass, com, inertia, a0, armature, visc,
                       coul_pos, coul_neg, q[b], qd[b], qdd[b], tau[b], R, p, w, dw, acc, F, N)

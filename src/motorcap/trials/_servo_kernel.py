@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from motorcap.dynamics._kernels import _aba_one, _rnea_one
+from motorcap.dynamics._kernels import _aba_one, _rnea_one, rnea_scratch
 
 _FAST = {"contract"}
 # separate (not inlined) compiled copies keep the servo kernel's compile time reasonable
@@ -111,13 +111,7 @@ def simulate_batch(a_kind, a_R, a_p, a_axis, a_mass, a_com, a_inertia, a_arm, a_
     B = q_pre.shape[0]
     n = q_pre.shape[1]
     for b in prange(B):
-        R = np.empty((n, 3, 3))
-        p = np.empty((n, 3))
-        w = np.empty((n, 3))
-        dw = np.empty((n, 3))
-        acc = np.empty((n, 3))
-        F = np.empty((n, 3))
-        N = np.empty((n, 3))
+        R, p, w, dw, acc, F, N = rnea_scratch(n)
         s = (np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 3, 3)),
              np.empty((n, 3, 3)), np.empty((n, 3, 3)), np.empty((n, 6)), np.empty((n, 6)), np.empty(n), np.empty(n),
              np.empty((n, 6)), np.empty((7, 3, 3)), np.empty(6), np.empty(n), np.empty(n))
