@@ -89,6 +89,36 @@ def test_same_seed_bit_identical_tables(puma, task):
     assert not np.array_equal(a["dx_m"], c["dx_m"])
 
 
+def test_a_trial_does_not_depend_on_its_batch(puma, task):
+    """Trials run in lock-step lanes; a trial's result is the same alone or among others."""
+    speeds = speeds_grid(task, np.linspace(0.3, 1.3, 11))  # 22 trials: not whole lanes
+    together = closed_loop_trials(puma, task, [-0.01], speeds)
+    for i in (0, 13, 21):
+        alone = closed_loop_trials(puma, task, [-0.01], speeds.iloc[[i]])
+        assert np.array_equal(joint_errors(alone)[0], joint_errors(together)[i])
+
+
+def test_servo_discretisation_matches_the_matrix_exponential(puma, task):
+    """The closed-form ZOH discretisation of the double integrator against scipy's expm."""
+    import scipy.linalg
+
+    from motorcap.control import default_controller
+    from motorcap.trials.closed_loop import minimum_servo_rate, servo_spectral_radius
+
+    ctrl = default_controller(puma, task.q_goal)
+    n, Minv = 6, np.linalg.inv(puma.mass_matrix(task.q_goal))
+    for rate in (50.0, 300.0, 1000.0):
+        Ac = np.block([[np.zeros((n, n)), np.eye(n)], [np.zeros((n, 2 * n))]])
+        Bc = np.vstack([np.zeros((n, n)), Minv])
+        big = scipy.linalg.expm(np.block([[Ac, Bc], [np.zeros((n, 3 * n))]]) / rate)
+        closed = big[:2 * n, :2 * n] - big[:2 * n, 2 * n:] @ np.hstack([np.diag(ctrl.kp), np.diag(ctrl.kv)])
+        expected = np.max(np.abs(np.linalg.eigvals(closed)))
+        assert servo_spectral_radius(puma, ctrl, task.q_goal, rate) == pytest.approx(expected, rel=1e-12)
+    f = minimum_servo_rate(puma, ctrl, task.q_goal)
+    assert servo_spectral_radius(puma, ctrl, task.q_goal, f * (1 + 1e-6)) < 1.0
+    assert servo_spectral_radius(puma, ctrl, task.q_goal, f * (1 - 1e-6)) > 1.0
+
+
 def test_short_cruise_breaks_the_prediction(puma, task):
     table = closed_loop_trials(puma, task, [-0.01], speeds_grid(task, [0.2, 2.0]))
     cmp = compare_modes(table)

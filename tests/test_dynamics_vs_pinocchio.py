@@ -118,3 +118,24 @@ def test_continuous_joint_is_unlimited(tmp_path):
     robot = motorcap.load_robot(path)
     assert robot.joints[1].lower == -np.inf and robot.joints[1].upper == np.inf
     assert robot.joints[1].torque_limit == 100
+
+
+def test_lane_kernels(case):
+    """The generated lane kernels of the servo loop (structure folded, vectorised, own sin/cos)."""
+    from motorcap.dynamics.lanes import lane_forward_dynamics, lane_inverse_dynamics
+
+    robot, q, qd, qdd, ref = case
+    assert rel_err(lane_inverse_dynamics(robot.chain, q, qd, qdd), ref["tau"]) <= RTOL
+    assert rel_err(lane_forward_dynamics(robot.chain, q, qd, 0.5 * ref["tau"] + 3.0), ref["qdd"]) <= 1e-9
+
+
+def test_lane_kernels_of_a_robot_with_dh_errors(puma):
+    """Off-nominal twists leave nothing to fold: the general code against the scalar kernels."""
+    from motorcap.dynamics.lanes import lane_forward_dynamics, lane_inverse_dynamics
+    from motorcap.robots.dh import with_dh_error
+
+    robot = with_dh_error(puma, a=np.full(6, 1e-3), alpha=np.full(6, 1e-3))
+    q, qd, qdd = random_states(robot, 37, seed=4)  # not a whole number of lanes
+    tau = robot.inverse_dynamics(q, qd, qdd, friction=False)
+    assert rel_err(lane_inverse_dynamics(robot.chain, q, qd, qdd), tau) <= RTOL
+    assert rel_err(lane_forward_dynamics(robot.chain, q, qd, tau), qdd) <= 1e-9

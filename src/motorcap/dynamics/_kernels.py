@@ -557,3 +557,10 @@ def aba_batch(kind, place_R, place_p, axis, mass, com, inertia, a0, armature, vi
                 for i in range(n):
                     qdd[b, i] = np.nan
     return bad.sum()
+
+
+@njit(cache=_CACHE)
+def run_lane_kernel(kernel, params, W):
+    """Call a generated lane kernel (:mod:`motorcap.dynamics.lanes`) on each ``W[g]`` (G, rows, LANES)."""
+    for g in range(W.shape[0]):
+        kernel(params.ctypes, W[g].ctypes)

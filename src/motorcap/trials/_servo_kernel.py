@@ -10,10 +10,14 @@ digital controller that only knows the *model*:
   torque, clips it to the torque limits and holds it (zero-order hold);
 * the actual robot integrates ``M(q) qdd = τ - h - g - F(qd)`` with ``substeps`` RK4
   steps per tick (ABA); Coulomb friction is ``tanh(qd / v_eps)``-smoothed through zero,
-  its stiff slope near rest taken implicitly (see ``_fd``).
+  its stiff slope near rest taken implicitly (see ``_friction``).
 
-Trials run in parallel (``prange``); noise comes from a counter-based hash of
-(seed, trial, tick, joint), so results never depend on the thread schedule.
+Trials run in groups of ``LANES`` in lock step: the dynamics of a group's states are
+one call of the robot's generated lane kernels (:mod:`motorcap.dynamics.lanes`), passed
+in as C function pointers so this loop compiles once for every robot.  Groups run in
+parallel (``prange``); noise comes from a counter-based hash of (seed, trial, tick,
+joint), so results never depend on the grouping or the thread schedule.  Per-lane
+state is stored joint-major, ``x[i, lane]``.
 """
 
 from __future__ import annotations
@@ -21,11 +25,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from motorcap.dynamics._kernels import _aba_one, _rnea_one, rnea_scratch
+from motorcap.dynamics.lanes import LANES
 
 _FAST = {"contract"}
-# separate (not inlined) compiled copies keep the servo kernel's compile time reasonable
-_rnea = njit(fastmath=_FAST, cache=True)(_rnea_one.py_func)
+L = LANES
 
 
 @njit(fastmath=_FAST, cache=True, inline="always")
@@ -65,201 +68,227 @@ def _reference(t, accel, rho, t_acc, t_dec):
 
 
 @njit(fastmath=_FAST, cache=True, inline="always")
-def _fd(a_kind, a_R, a_p, a_axis, a_mass, a_com, a_inertia, a_arm, a_visc, a_cpos, a_cneg, v_eps, a0, q, qd, tau,
-        out, s, h):
-    """Actual robot's accelerations (ABA) with smoothed Coulomb friction; ``s`` is a scratch tuple.
+def _friction(visc, cpos, cneg, v_eps, v, h):
+    """Smoothed friction force at velocity ``v`` and its implicit inertia ``h ∂F/∂v``.
 
-    Coulomb friction ``F_c tanh(qd / v_eps)`` is stiff near rest; its slope is taken
-    implicitly over the step ``h`` (``h ∂F/∂qd`` joins the joint's inertia, as implicit
-    damping does), which keeps small ``v_eps`` stable and vanishes once ``|qd| >> v_eps``.
+    Coulomb friction ``F_c tanh(v / v_eps)`` is stiff near rest; adding ``h ∂F/∂v`` to the
+    joint's inertia (as implicit damping does) keeps small ``v_eps`` stable and vanishes
+    once ``|v| >> v_eps``.
     """
-    E, r, v, c, A, Bm, C, pA, U, D, u, a, W, pa, net, arm = s
-    n = q.shape[0]
-    for i in range(n):
-        x = qd[i] / v_eps[i]
-        fc = a_cpos[i] if x > 0 else -a_cneg[i]
-        if x > 20.0 or x < -20.0:  # tanh(±20) is ±1 to round-off
-            sm = 1.0 if x > 0 else -1.0
-            arm[i] = a_arm[i]
-        else:
-            sm = np.tanh(x)
-            arm[i] = a_arm[i] + h * fc * (1.0 - sm * sm) / v_eps[i]
-        net[i] = tau[i] - a_visc[i] * qd[i] - fc * sm
-    return _aba_one(a_kind, a_R, a_p, a_axis, a_mass, a_com, a_inertia, a0, arm, q, qd, net, out,
-                    E, r, v, c, A, Bm, C, pA, U, D, u, a, W, pa)
+    x = v / v_eps
+    fc = cpos if x > 0 else -cneg
+    if x > 20.0 or x < -20.0:  # tanh(±20) is ±1 to round-off
+        return visc * v + (fc if x > 0 else -fc), 0.0
+    sm = np.tanh(x)
+    return visc * v + fc * sm, h * fc * (1.0 - sm * sm) / v_eps
 
 
 @njit(fastmath=_FAST, cache=True, parallel=True)
-def simulate_batch(a_kind, a_R, a_p, a_axis, a_mass, a_com, a_inertia, a_arm, a_visc, a_cpos, a_cneg, a_a0,
-                   base_R, base_p,
-                   m_kind, m_R, m_p, m_axis, m_mass, m_com, m_inertia, m_arm, m_visc, m_cpos, m_cneg, m_a0,
-                   m_base_R, m_base_p,
+def simulate_batch(aba, aba_P, a_arm, a_visc, a_cpos, a_cneg, rnea, rnea_P, m_visc, m_cpos, m_cneg,
                    ctrl_kind, kp, kv, tau_lim, vel_lim, v_eps, quant, noise, seed, period, substeps,
-                   q_pre, theta_diff, rho, accel, t_read, t_stop, q_start, qd_start,
+                   trial_id, q_pre, theta_diff, rho, accel, t_read, t_stop, q_start, qd_start,
                    out_q, out_qd, out_qref, out_qdref, out_edot, out_sat, out_steps, out_vel, out_tau_ratio,
                    out_fail, traj, traj_every):
     """Run every trial until ``t_stop`` and read the state at ``t_read`` (interpolated).
 
-    Per trial ``b``: ``q_pre, theta_diff`` (B, n) define the reference; ``q_start, qd_start``
-    (B, n) the actual robot's initial state; ``rho, accel, t_read, t_stop`` (B,).
-    The reference's cruise starts at ``rho / accel`` and ends at ``t_read`` (G).
-    Outputs (B, n): actual ``q`` and ``qd`` and reference at ``t_read``, the joint
-    error rate; (B,): saturated ticks, ticks run, velocity-limit breach (0/1); (B, 2): peak
-    |τ|/limit commanded and applied (after clipping); (B,): failure (1 = non-positive-definite mass matrix or non-finite state).
+    ``aba, rnea`` are the lane kernels of the actual robot and of the model (C function
+    pointers, :class:`motorcap.dynamics.lanes.LaneKernels`) with their parameter vectors;
+    ``a_*`` / ``m_*`` (n,) the actual robot's armature and friction and the model's friction.
+    Per trial ``b`` (B a multiple of ``LANES``; group ``g`` is trials ``g L .. g L + L - 1``):
+    ``trial_id`` (B,) the noise key; ``q_pre, theta_diff`` (B, n) define the reference;
+    ``q_start, qd_start`` (B, n) the actual robot's initial state; ``rho, accel, t_read,
+    t_stop`` (B,).  The reference's cruise starts at ``rho / accel`` and ends at ``t_read`` (G).
+    Outputs (B, n): actual ``q`` and ``qd`` and reference at ``t_read``, the joint error
+    rate; (B,): saturated ticks, ticks run, velocity-limit breach (0/1); (B, 2): peak
+    |τ|/limit commanded and applied (after clipping); (B,): failure (1 = non-positive
+    articulated inertia or non-finite state; the trial stops there).
     ``traj`` (B, k, 2n) receives ``q, qd`` after every ``traj_every``-th tick if k > 0.
     """
-    B = q_pre.shape[0]
-    n = q_pre.shape[1]
-    for b in prange(B):
-        R, p, w, dw, acc, F, N = rnea_scratch(n)
-        s = (np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 3, 3)),
-             np.empty((n, 3, 3)), np.empty((n, 3, 3)), np.empty((n, 6)), np.empty((n, 6)), np.empty(n), np.empty(n),
-             np.empty((n, 6)), np.empty((7, 3, 3)), np.empty(6), np.empty(n), np.empty(n))
-        q = q_start[b].copy()
-        qd = qd_start[b].copy()
-        q_prev_meas = q.copy()
-        qm = np.empty(n)
-        qdm = np.empty(n)
-        qr = np.empty(n)
-        qdr = np.empty(n)
-        qddr = np.empty(n)
-        tau = np.empty(n)
-        u = np.empty(n)
-        no_friction = np.zeros(n)
-        rk_q = np.empty((4, n))  # RK4 stage derivatives of q and qd
-        rk_v = np.empty((4, n))
-        qt = np.empty(n)
-        vt = np.empty(n)
-        q0 = np.empty(n)
-        v0 = np.empty(n)
-        t_acc = rho[b] / accel[b]
-        t_dec = t_read[b]
-        h = period / substeps
-        n_ticks = int(np.ceil(t_stop[b] / period - 1e-9))
-        sat = 0
-        velx = 0
-        peak = 0.0
-        applied_peak = 0.0
-        fail = 0
-        read = False
-        for k in range(n_ticks):
+    B, n = q_pre.shape
+    na = 4 * n  # rows of the ABA inputs: q, qd, τ_net, armature; then qdd, min D
+    nr = 3 * n  # rows of the RNEA inputs: q, qd, qdd; then τ
+    h = period / substeps
+    exact = True
+    for i in range(n):
+        if noise[i] > 0.0 or quant[i] > 0.0:
+            exact = False
+    for grp in prange(B // L):
+        g0 = grp * L
+        Wa = np.zeros((5 * n + 1, L))
+        Wr = np.zeros((4 * n, L))
+        q = np.empty((n, L))
+        qd = np.empty((n, L))
+        q0 = np.empty((n, L))
+        v0 = np.empty((n, L))
+        qm = np.empty((n, L))
+        qm_prev = np.empty((n, L))
+        qdm = np.empty((n, L))
+        qr = np.empty((n, L))
+        qdr = np.empty((n, L))
+        tau = np.empty((n, L))
+        rk_q = np.empty((4, n, L))  # RK4 stage derivatives of q and qd
+        rk_v = np.empty((4, n, L))
+        t_acc = np.empty(L)
+        ticks = np.empty(L, dtype=np.int64)
+        live = np.ones(L, dtype=np.bool_)
+        read = np.zeros(L, dtype=np.bool_)
+        sat = np.zeros(L, dtype=np.int64)
+        velx = np.zeros(L, dtype=np.int64)
+        fail = np.zeros(L, dtype=np.int64)
+        peak = np.zeros(L)
+        applied = np.zeros(L)
+        most = 0
+        for l in range(L):
+            b = g0 + l
+            t_acc[l] = rho[b] / accel[b]
+            ticks[l] = int(np.ceil(t_stop[b] / period - 1e-9))
+            most = max(most, ticks[l])
+            for i in range(n):
+                q[i, l] = q_start[b, i]
+                qd[i, l] = qd_start[b, i]
+                qm_prev[i, l] = q_start[b, i]
+        for k in range(most):
             t = k * period
-            # --- measure
-            for i in range(n):
-                x = q[i]
-                if noise[i] > 0.0:
-                    x += noise[i] * _gauss(seed, b, k, i)
-                if quant[i] > 0.0:
-                    x = np.round(x / quant[i]) * quant[i]
-                qm[i] = x
-            exact = True
-            for i in range(n):
-                if noise[i] > 0.0 or quant[i] > 0.0:
-                    exact = False
-            for i in range(n):
-                if exact:
-                    qdm[i] = qd[i]
-                elif k == 0:
-                    qdm[i] = 0.0
-                else:
-                    qdm[i] = (qm[i] - q_prev_meas[i]) / period
-                q_prev_meas[i] = qm[i]
-            # --- reference and control law
-            sp, sv, sa = _reference(t, accel[b], rho[b], t_acc, t_dec)
-            for i in range(n):
-                qr[i] = q_pre[b, i] + sp * theta_diff[b, i]
-                qdr[i] = sv * theta_diff[b, i]
-                qddr[i] = sa * theta_diff[b, i]
-            if ctrl_kind == 0:  # PD + model feedforward
-                _rnea(m_kind, m_R, m_p, m_axis, m_mass, m_com, m_inertia, m_a0, m_arm, m_visc, m_cpos, m_cneg,
-                      qr, qdr, qddr, tau, R, p, w, dw, acc, F, N)
+            for l in range(L):
+                live[l] = live[l] and k < ticks[l]
+            # --- measure, reference and the controller's inputs
+            for l in range(L):
+                b = g0 + l
                 for i in range(n):
-                    tau[i] += kp[i] * (qr[i] - qm[i]) + kv[i] * (qdr[i] - qdm[i])
-            elif ctrl_kind == 1:  # computed torque on the measured state
+                    x = q[i, l]
+                    if noise[i] > 0.0:
+                        x += noise[i] * _gauss(seed, trial_id[b], k, i)
+                    if quant[i] > 0.0:
+                        x = np.round(x / quant[i]) * quant[i]
+                    qm[i, l] = x
+                    if exact:
+                        qdm[i, l] = qd[i, l]
+                    elif k == 0:
+                        qdm[i, l] = 0.0
+                    else:
+                        qdm[i, l] = (x - qm_prev[i, l]) / period
+                    qm_prev[i, l] = x
+                sp, sv, sa = _reference(t, accel[b], rho[b], t_acc[l], t_read[b])
                 for i in range(n):
-                    u[i] = qddr[i] + kv[i] * (qdr[i] - qdm[i]) + kp[i] * (qr[i] - qm[i])
-                _rnea(m_kind, m_R, m_p, m_axis, m_mass, m_com, m_inertia, m_a0, m_arm, no_friction, no_friction,
-                      no_friction, qm, qdm, u, tau, R, p, w, dw, acc, F, N)
-                # friction is compensated at the reference velocity (the sign of a measured velocity
-                # near rest is noise: compensating it would push stationary joints into a drift)
+                    qr[i, l] = q_pre[b, i] + sp * theta_diff[b, i]
+                    qdr[i, l] = sv * theta_diff[b, i]
+                    if ctrl_kind == 0:  # PD + model feedforward at the reference
+                        Wr[i, l] = qr[i, l]
+                        Wr[n + i, l] = qdr[i, l]
+                        Wr[2 * n + i, l] = sa * theta_diff[b, i]
+                    else:  # computed torque on the measured state
+                        Wr[i, l] = qm[i, l]
+                        Wr[n + i, l] = qdm[i, l]
+                        Wr[2 * n + i, l] = (sa * theta_diff[b, i] + kv[i] * (qdr[i, l] - qdm[i, l])
+                                            + kp[i] * (qr[i, l] - qm[i, l]))
+            if ctrl_kind != 2:
+                rnea(rnea_P.ctypes, Wr.ctypes)
+            # --- torque: model friction at the reference velocity (the sign of a measured
+            # velocity near rest is noise: compensating it makes stationary joints drift)
+            for l in range(L):
+                clipped = False
                 for i in range(n):
-                    tau[i] += m_visc[i] * qdr[i]
-                    if qdr[i] > 0.0:
-                        tau[i] += m_cpos[i]
-                    elif qdr[i] < 0.0:
-                        tau[i] += m_cneg[i]
-            else:  # passive: no torque
-                for i in range(n):
-                    tau[i] = 0.0
-            clipped = False
-            for i in range(n):
-                r = abs(tau[i]) / tau_lim[i]
-                if r > peak:
-                    peak = r
-                if tau[i] > tau_lim[i]:
-                    tau[i] = tau_lim[i]
-                    clipped = True
-                elif tau[i] < -tau_lim[i]:
-                    tau[i] = -tau_lim[i]
-                    clipped = True
-                r = abs(tau[i]) / tau_lim[i]
-                if r > applied_peak:
-                    applied_peak = r
-            if clipped:
-                sat += 1
+                    if ctrl_kind == 2:
+                        x = 0.0
+                    else:
+                        v = qdr[i, l]
+                        x = Wr[nr + i, l] + m_visc[i] * v
+                        if v > 0.0:
+                            x += m_cpos[i]
+                        elif v < 0.0:
+                            x += m_cneg[i]
+                        if ctrl_kind == 0:
+                            x += kp[i] * (qr[i, l] - qm[i, l]) + kv[i] * (v - qdm[i, l])
+                    r = abs(x) / tau_lim[i]
+                    if r > peak[l] and live[l]:
+                        peak[l] = r
+                    if x > tau_lim[i]:
+                        x = tau_lim[i]
+                        clipped = True
+                    elif x < -tau_lim[i]:
+                        x = -tau_lim[i]
+                        clipped = True
+                    r = abs(x) / tau_lim[i]
+                    if r > applied[l] and live[l]:
+                        applied[l] = r
+                    tau[i, l] = x
+                if clipped and live[l]:
+                    sat[l] += 1
             # --- integrate the actual robot over the tick (RK4, torque held)
             for i in range(n):
-                q0[i] = q[i]
-                v0[i] = qd[i]
+                for l in range(L):
+                    q0[i, l] = q[i, l]
+                    v0[i, l] = qd[i, l]
             for _ in range(substeps):
-                ok = True
-                for st in range(4):  # the four RK4 stages share one (inlined) call site
+                for st in range(4):
                     cst = 0.0 if st == 0 else (0.5 * h if st < 3 else h)
                     for i in range(n):
-                        qt[i] = q[i] + cst * rk_q[st - 1, i] if st > 0 else q[i]
-                        vt[i] = qd[i] + cst * rk_v[st - 1, i] if st > 0 else qd[i]
-                        rk_q[st, i] = vt[i]
-                    ok &= _fd(a_kind, a_R, a_p, a_axis, a_mass, a_com, a_inertia, a_arm, a_visc, a_cpos, a_cneg,
-                              v_eps, a_a0, qt, vt, tau, rk_v[st], s, h)
+                        for l in range(L):
+                            if st == 0:
+                                qt = q[i, l]
+                                vt = qd[i, l]
+                            else:
+                                qt = q[i, l] + cst * rk_q[st - 1, i, l]
+                                vt = qd[i, l] + cst * rk_v[st - 1, i, l]
+                            rk_q[st, i, l] = vt
+                            f, stiff = _friction(a_visc[i], a_cpos[i], a_cneg[i], v_eps[i], vt, h)
+                            Wa[i, l] = qt
+                            Wa[n + i, l] = vt
+                            Wa[2 * n + i, l] = tau[i, l] - f
+                            Wa[3 * n + i, l] = a_arm[i] + stiff
+                    aba(aba_P.ctypes, Wa.ctypes)
+                    for l in range(L):
+                        if not Wa[5 * n, l] > 0.0 and live[l]:
+                            fail[l] = 1
+                    for i in range(n):
+                        for l in range(L):
+                            rk_v[st, i, l] = Wa[na + i, l]
                 for i in range(n):
-                    q[i] += h / 6.0 * (rk_q[0, i] + 2.0 * rk_q[1, i] + 2.0 * rk_q[2, i] + rk_q[3, i])
-                    qd[i] += h / 6.0 * (rk_v[0, i] + 2.0 * rk_v[1, i] + 2.0 * rk_v[2, i] + rk_v[3, i])
-                if not ok:
-                    fail = 1
-            for i in range(n):
-                if not np.isfinite(q[i]) or not np.isfinite(qd[i]):
-                    fail = 1
-                if abs(qd[i]) > vel_lim[i]:
-                    velx = 1
-            if fail:
-                break
-            if traj.shape[1] > 0 and k % traj_every == 0 and k // traj_every < traj.shape[1]:
-                for i in range(n):
-                    traj[b, k // traj_every, i] = q[i]
-                    traj[b, k // traj_every, n + i] = qd[i]
-            # --- read at t_read: cubic Hermite between the tick's ends
+                    for l in range(L):
+                        q[i, l] += h / 6.0 * (rk_q[0, i, l] + 2.0 * rk_q[1, i, l] + 2.0 * rk_q[2, i, l] + rk_q[3, i, l])
+                        qd[i, l] += h / 6.0 * (rk_v[0, i, l] + 2.0 * rk_v[1, i, l] + 2.0 * rk_v[2, i, l]
+                                               + rk_v[3, i, l])
+            # --- checks, recording, and the reading at t_read (cubic Hermite over the tick)
             t1 = t + period
-            if not read and t1 >= t_read[b]:
-                th = (t_read[b] - t) / period
-                h00 = 2 * th**3 - 3 * th**2 + 1
-                h10 = th**3 - 2 * th**2 + th
-                h01 = -2 * th**3 + 3 * th**2
-                h11 = th**3 - th**2
-                d00 = (6 * th**2 - 6 * th) / period
-                d10 = 3 * th**2 - 4 * th + 1
-                d01 = (-6 * th**2 + 6 * th) / period
-                d11 = 3 * th**2 - 2 * th
-                spr, svr, _ = _reference(t_read[b], accel[b], rho[b], t_acc, t_dec)
+            for l in range(L):
+                if not live[l]:
+                    continue
+                b = g0 + l
                 for i in range(n):
-                    out_q[b, i] = h00 * q0[i] + h10 * period * v0[i] + h01 * q[i] + h11 * period * qd[i]
-                    out_qd[b, i] = d00 * q0[i] + d10 * v0[i] + d01 * q[i] + d11 * qd[i]
-                    out_qref[b, i] = q_pre[b, i] + spr * theta_diff[b, i]
-                    out_qdref[b, i] = svr * theta_diff[b, i]
-                    out_edot[b, i] = out_qdref[b, i] - out_qd[b, i]
-                read = True
-        out_sat[b] = sat
-        out_steps[b] = n_ticks
-        out_vel[b] = velx
-        out_tau_ratio[b, 0] = peak
-        out_tau_ratio[b, 1] = applied_peak
-        out_fail[b] = fail
+                    if not np.isfinite(q[i, l]) or not np.isfinite(qd[i, l]):
+                        fail[l] = 1
+                    if abs(qd[i, l]) > vel_lim[i]:
+                        velx[l] = 1
+                if fail[l]:
+                    live[l] = False
+                    continue
+                if traj.shape[1] > 0 and k % traj_every == 0 and k // traj_every < traj.shape[1]:
+                    for i in range(n):
+                        traj[b, k // traj_every, i] = q[i, l]
+                        traj[b, k // traj_every, n + i] = qd[i, l]
+                if not read[l] and t1 >= t_read[b]:
+                    th = (t_read[b] - t) / period
+                    h00 = 2 * th**3 - 3 * th**2 + 1
+                    h10 = th**3 - 2 * th**2 + th
+                    h01 = -2 * th**3 + 3 * th**2
+                    h11 = th**3 - th**2
+                    d00 = (6 * th**2 - 6 * th) / period
+                    d10 = 3 * th**2 - 4 * th + 1
+                    d01 = (-6 * th**2 + 6 * th) / period
+                    d11 = 3 * th**2 - 2 * th
+                    spr, svr, _ = _reference(t_read[b], accel[b], rho[b], t_acc[l], t_read[b])
+                    for i in range(n):
+                        out_q[b, i] = h00 * q0[i, l] + h10 * period * v0[i, l] + h01 * q[i, l] + h11 * period * qd[i, l]
+                        out_qd[b, i] = d00 * q0[i, l] + d10 * v0[i, l] + d01 * q[i, l] + d11 * qd[i, l]
+                        out_qref[b, i] = q_pre[b, i] + spr * theta_diff[b, i]
+                        out_qdref[b, i] = svr * theta_diff[b, i]
+                        out_edot[b, i] = out_qdref[b, i] - out_qd[b, i]
+                    read[l] = True
+        for l in range(L):
+            b = g0 + l
+            out_sat[b] = sat[l]
+            out_steps[b] = ticks[l]
+            out_vel[b] = velx[l]
+            out_tau_ratio[b, 0] = peak[l]
+            out_tau_ratio[b, 1] = applied[l]
+            out_fail[b] = fail[l]

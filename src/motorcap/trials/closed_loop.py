@@ -12,13 +12,14 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 import pandas as pd
-import scipy.linalg
 from numpy.typing import ArrayLike, NDArray
 
 from motorcap.capability.constraint import along, quasi_static_error
 from motorcap.control import Controller, ControllerKind, default_controller
+from motorcap.dynamics.lanes import LANES, lane_kernels
 from motorcap.dynamics.rigid_body import ro
 from motorcap.exceptions import InvalidParameterError
 from motorcap.robots.model import Robot
@@ -73,27 +74,40 @@ class ServoSettings:
             raise InvalidParameterError("acceleration", self.accel_per_s2, "must be > 0 (1/s²)")
 
 
-def servo_spectral_radius(model: Robot, controller: Controller, q: ArrayLike, rate_hz: float) -> float:
-    """Spectral radius of the sampled closed loop (ZOH, linearised at ``q``); < 1 is stable."""
+def _loop_input_gain(model: Robot, controller: Controller, q: ArrayLike) -> FloatArray:
+    """``M⁻¹`` of the linearised plant ``qdd = M⁻¹ τ`` (identity for computed torque), (n, n)."""
+    if controller.kind == "computed-torque":
+        return np.eye(model.dof)
+    return np.asarray(np.linalg.inv(model.mass_matrix(q)), dtype=np.float64)
+
+
+def _spectral_radius(Minv: FloatArray, controller: Controller, rate_hz: float) -> float:
+    # the plant is a double integrator, so its zero-order-hold discretisation is exact in
+    # closed form: Ad = [[1, T], [0, 1]], Bd = [[T²/2], [T]] M⁻¹
     T = 1.0 / rate_hz
-    n = model.dof
-    Minv = np.eye(n) if controller.kind == "computed-torque" else np.linalg.inv(model.mass_matrix(q))
-    Ac = np.block([[np.zeros((n, n)), np.eye(n)], [np.zeros((n, n)), np.zeros((n, n))]])
-    Bc = np.vstack([np.zeros((n, n)), Minv])
-    big = scipy.linalg.expm(np.block([[Ac, Bc], [np.zeros((n, 3 * n))]]) * T)
-    Ad, Bd = big[: 2 * n, : 2 * n], big[: 2 * n, 2 * n:]
+    n = Minv.shape[0]
+    eye = np.eye(n)
+    Ad = np.block([[eye, T * eye], [np.zeros((n, n)), eye]])
+    Bd = np.vstack([0.5 * T * T * Minv, T * Minv])
     gain = np.hstack([np.diag(controller.kp), np.diag(controller.kv)])
     return float(np.max(np.abs(np.linalg.eigvals(Ad - Bd @ gain))))
 
 
+def servo_spectral_radius(model: Robot, controller: Controller, q: ArrayLike, rate_hz: float) -> float:
+    """Spectral radius of the sampled closed loop (ZOH, linearised at ``q``); < 1 is stable."""
+    return _spectral_radius(_loop_input_gain(model, controller, q), controller, rate_hz)
+
+
 def minimum_servo_rate(model: Robot, controller: Controller, q: ArrayLike) -> float:
-    """The lowest servo rate (Hz) at which the sampled loop is stable at ``q`` (bisection)."""
+    """The lowest servo rate (Hz) at which the sampled loop is stable at ``q`` (bisection
+    in log rate to 1e-9 relative)."""
+    Minv = _loop_input_gain(model, controller, q)
     lo, hi = 1.0, 1e6
-    if servo_spectral_radius(model, controller, q, hi) >= 1.0:
+    if _spectral_radius(Minv, controller, hi) >= 1.0:
         return np.inf
-    for _ in range(60):
+    while hi / lo > 1.0 + 1e-9:
         mid = np.sqrt(lo * hi)
-        if servo_spectral_radius(model, controller, q, mid) < 1.0:
+        if _spectral_radius(Minv, controller, mid) < 1.0:
             hi = mid
         else:
             lo = mid
@@ -111,6 +125,7 @@ def servo_time_constant(model: Robot, controller: Controller, q: ArrayLike) -> f
 def _static_start(model: Robot, actual: Robot, controller: Controller, q_ref: FloatArray) -> FloatArray:
     """Where the servo holds the actual robot at rest when commanded ``q_ref`` (..., n)."""
     q = q_ref.copy()
+    moving = np.ones(q.shape[:-1], dtype=bool)
     g_model_ref = model.gravity_torques(q_ref)
     for _ in range(50):
         if controller.kind == "computed-torque":
@@ -119,9 +134,10 @@ def _static_start(model: Robot, actual: Robot, controller: Controller, q_ref: Fl
         else:
             e = (actual.gravity_torques(q) - g_model_ref) / controller.kp
         q_new = q_ref - e
-        if np.max(np.abs(q_new - q)) < 1e-15:
+        moving &= np.max(np.abs(q_new - q), axis=-1) >= 1e-15  # each row stops at its own fixed point
+        if not moving.any():
             break
-        q = q_new
+        q = np.where(moving[..., None], q_new, q)
     return q
 
 
@@ -164,32 +180,38 @@ def simulate(model: Robot, actual: Robot, controller: Controller | None, q_pre: 
     kind = "passive" if controller is None else controller.kind
     kp = zeros if controller is None else np.asarray(controller.kp)
     kv = zeros if controller is None else np.asarray(controller.kv)
-    tau_lim = actual.torque_limits
-    vel_lim = actual.velocity_limits
     q_first = q_pre if start is None else start
-    v_eps = np.full(n, settings.friction_smoothing_rad_s)
+    qd_first = np.zeros((B, n)) if start_velocity is None else start_velocity
+    # groups of LANES trials of similar length run in lock step; pad the last one
+    ticks = np.ceil(np.asarray(t_stop) * settings.rate_hz - 1e-9)
+    order = np.argsort(ticks, kind="stable")
+    order = np.concatenate([order, np.full(-B % LANES, order[-1] if B else 0, dtype=order.dtype)])
+    trials = ro(*(np.ascontiguousarray(np.asarray(x, dtype=np.float64)[order])
+                  for x in (q_pre, theta_diff, rho, accel, t_read, t_stop, q_first, qd_first)))
+    Bp = order.size
     k = int(np.ceil(np.max(t_stop) * settings.rate_hz / record_every)) + 1 if record_every else 0
-    out = {name: np.zeros((B, n)) for name in ("q", "qd", "qref", "qdref", "edot")}
-    ints = {name: np.zeros(B, dtype=np.int64) for name in ("saturated_ticks", "ticks", "velocity_exceeded", "failed")}
-    peak = np.zeros((B, 2))
-    traj = np.zeros((B, k, 2 * n))
+    out = {name: np.zeros((Bp, n)) for name in ("q", "qd", "qref", "qdref", "edot")}
+    ints = {name: np.zeros(Bp, dtype=np.int64) for name in ("saturated_ticks", "ticks", "velocity_exceeded", "failed")}
+    peak = np.zeros((Bp, 2))
+    traj = np.zeros((Bp, k, 2 * n))
     fr = (a.viscous, a.coulomb_pos, a.coulomb_neg) if friction else (zeros, zeros, zeros)
     frm = (m.viscous, m.coulomb_pos, m.coulomb_neg) if friction else (zeros, zeros, zeros)
-    inputs = ro(
-        a.kind, a.place_R, a.place_p, a.axis, a.mass, a.com, a.inertia, a.armature, *fr, -(a.base_R.T @ a.gravity),
-        a.base_R, a.base_p,
-        m.kind, m.place_R, m.place_p, m.axis, m.mass, m.com, m.inertia, m.armature, *frm, -(m.base_R.T @ m.gravity),
-        m.base_R, m.base_p)
-    settings_in = ro(kp, kv, np.ascontiguousarray(tau_lim), np.ascontiguousarray(vel_lim), v_eps,
-                     np.full(n, settings.quantization_rad), np.full(n, settings.noise_rad))
-    trials = ro(*(np.ascontiguousarray(x, dtype=np.float64) for x in (q_pre, theta_diff, rho, accel, t_read, t_stop,
-                                                                      q_first)),
-                np.zeros((B, n)) if start_velocity is None else np.ascontiguousarray(start_velocity, dtype=np.float64))
-    K.simulate_batch(
-        *inputs, CONTROLLER_CODE[kind], *settings_in, int(settings.seed),
-        1.0 / settings.rate_hz, int(settings.substeps), *trials,
-        out["q"], out["qd"], out["qref"], out["qdref"], out["edot"], ints["saturated_ticks"], ints["ticks"],
-        ints["velocity_exceeded"], peak, ints["failed"], traj, max(record_every, 1))
+    ka, km = lane_kernels(a), lane_kernels(m)
+    settings_in = ro(kp, kv, np.ascontiguousarray(actual.torque_limits), np.ascontiguousarray(actual.velocity_limits),
+                     np.full(n, settings.friction_smoothing_rad_s), np.full(n, settings.quantization_rad),
+                     np.full(n, settings.noise_rad))
+    with numba.parallel_chunksize(1):  # groups differ in length: hand them out one by one
+        K.simulate_batch(
+            ka.aba, ka.aba_params, *ro(a.armature, *fr), km.rnea, km.rnea_params, *ro(*frm),
+            CONTROLLER_CODE[kind], *settings_in, int(settings.seed), 1.0 / settings.rate_hz, int(settings.substeps),
+            ro(order.astype(np.int64))[0], *trials,
+            out["q"], out["qd"], out["qref"], out["qdref"], out["edot"], ints["saturated_ticks"], ints["ticks"],
+            ints["velocity_exceeded"], peak, ints["failed"], traj, max(record_every, 1))
+    back = np.empty(B, dtype=np.int64)
+    back[order[:B]] = np.arange(B)
+    out = {name: v[back] for name, v in out.items()}
+    ints = {name: v[back] for name, v in ints.items()}
+    peak, traj = peak[back], traj[back]
     return {**out, **ints, "peak_torque_ratio": peak[:, 0], "peak_applied_torque_ratio": peak[:, 1],
             "trajectory": traj}
 

@@ -1,0 +1,396 @@
+"""Forward and inverse dynamics of one robot over *lanes* of states, as generated code.
+
+The time-domain experiment integrates hundreds of trials of the same robot in lock
+step, so each call evaluates ``LANES`` states at once.  For that call this module
+writes the articulated-body algorithm (forward dynamics) and Newton-Euler (inverse
+dynamics) out as straight-line code, specialised to the robot's *structure*:
+
+* every parameter that is exactly 0 or ±1 (a DH twist of ±90°, an axis along z, a
+  centre of mass on an axis) is folded into the code, every other one is read from a
+  parameter vector, so the same code serves the robot with any mass error;
+* the body has no branches and no memory traffic but its inputs and outputs, so the
+  compiler vectorises it across the lanes (SIMD);
+* sines and cosines are evaluated in the body too (fdlibm's polynomials after a
+  Cody-Waite reduction, within 2 ulp of libm) because libm calls do not vectorise.
+
+Rotation entries within 1e-15 of 0 or ±1 count as exact (``cos 90°`` is 6e-17 in
+floating point): this changes the model by less than the round-off of the algorithm.
+
+The generated module is written once per structure under the user's cache directory
+(``$MOTORCAP_CACHE``, else ``$XDG_CACHE_HOME/motorcap``, else ``~/.cache/motorcap``) and
+compiled by numba with its own on-disk cache.  The kernels are numba ``cfunc`` s with
+the C signature ``void(double *P, double *X, double *out)``: ``P`` is the parameter
+vector, ``X`` (rows, LANES) the lane inputs, ``out`` (rows, LANES) the outputs, so one
+compiled servo loop (:mod:`motorcap.trials._servo_kernel`) calls any robot's kernels.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.util
+import os
+import sys
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from motorcap.dynamics import _symbolic as S
+from motorcap.dynamics._kernels import run_lane_kernel
+from motorcap.dynamics._symbolic import _NAME, Graph, Mat, Sym, Vec
+from motorcap.dynamics.chain import Chain
+
+LANES = 8  # states per call: one AVX-512 register of doubles, two AVX2 ones
+FloatArray = NDArray[np.float64]
+
+_SNAP = 1e-15
+# fdlibm k_sin.c / k_cos.c on [-π/4, π/4], and π/2 in three parts (Cody-Waite)
+_SIN = (-1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04,
+        2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10)
+_COS = (4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05,
+        -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11)
+_PIO2 = (1.57079632673412561417e+00, 6.07710050630396597660e-11, 2.02226624879595063154e-21)
+
+
+class _Params:
+    """Parameters of a kernel: 0/±1 become constants, the rest slots of ``P``."""
+
+    def __init__(self, g: Graph) -> None:
+        self.g = g
+        self.values: list[float] = []
+
+    def __call__(self, x: float, snap: bool = False) -> Sym:
+        x = float(x)
+        for c in (0.0, 1.0, -1.0):
+            if x == c or (snap and abs(x - c) < _SNAP):
+                return self.g.const(c)
+        self.values.append(x)
+        return self.g.name(f"p{len(self.values) - 1}")
+
+    def vec(self, a: FloatArray, snap: bool = False) -> Vec:
+        return [self(x, snap) for x in a]
+
+    def mat(self, a: FloatArray, snap: bool = False) -> Mat:
+        return [self.vec(row, snap) for row in a]
+
+
+def _sincos(g: Graph, x: Sym) -> tuple[Sym, Sym]:
+    """Lines computing ``sin x, cos x`` without branches or calls but ``floor``."""
+    k = g.assign(f"np.floor({x.text} * {2 / np.pi!r} + 0.5)")
+    r = g.assign(f"(({x.text} - {k.text} * {_PIO2[0]!r}) - {k.text} * {_PIO2[1]!r}) - {k.text} * {_PIO2[2]!r}")
+    z = g.assign(f"{r.text} * {r.text}")
+
+    def horner(cs: tuple[float, ...]) -> str:
+        out = repr(cs[-1])
+        for c in reversed(cs[:-1]):
+            out = f"({c!r} + {z.text} * {out})"
+        return out
+
+    sr = g.assign(f"{r.text} + {r.text} * {z.text} * {horner(_SIN)}")
+    cr = g.assign(f"1.0 - 0.5 * {z.text} + {z.text} * {z.text} * {horner(_COS)}")
+    j = g.assign(f"{k.text} - 4.0 * np.floor({k.text} * 0.25)")
+    a, b, jt = sr.text, cr.text, j.text
+    s = g.assign(f"{a} if {jt} == 0.0 else ({b} if {jt} == 1.0 else (-{a} if {jt} == 2.0 else -{b}))")
+    c = g.assign(f"{b} if {jt} == 0.0 else (-{a} if {jt} == 1.0 else (-{b} if {jt} == 2.0 else {a}))")
+    return s, c
+
+
+def _joint_pose(g: Graph, P: _Params, ch: Chain, i: int, q: Sym) -> tuple[Mat, Vec]:
+    """``R`` (parent <- joint i) and origin ``r`` (parent frame) at joint angle/offset ``q``."""
+    place_R = P.mat(ch.place_R[i], snap=True)
+    place_p = P.vec(ch.place_p[i])
+    u = P.vec(ch.axis[i], snap=True)
+    if ch.kind[i] == 1:
+        return place_R, S.add(place_p, S.scale(q, S.matvec(place_R, u)))
+    s, c = _sincos(g, q)
+    t = 1.0 - c
+    rot = [[c + u[0] * u[0] * t, u[0] * u[1] * t - u[2] * s, u[0] * u[2] * t + u[1] * s],
+           [u[1] * u[0] * t + u[2] * s, c + u[1] * u[1] * t, u[1] * u[2] * t - u[0] * s],
+           [u[2] * u[0] * t - u[1] * s, u[2] * u[1] * t + u[0] * s, c + u[2] * u[2] * t]]
+    return S.matmul(place_R, rot), place_p
+
+
+def _body_inertia(P: _Params, ch: Chain, i: int) -> tuple[Mat, Vec, Sym]:
+    """Rotational inertia about the joint origin, first moment ``m c`` and mass of body ``i``."""
+    m, c, Ic = ch.mass[i], ch.com[i], ch.inertia[i]
+    Io = Ic + m * (np.dot(c, c) * np.eye(3) - np.outer(c, c))
+    return S.symmetric(P.mat(Io)), P.vec(m * c), P(m)
+
+
+def _aba(ch: Chain) -> tuple[Graph, _Params, int, list[tuple[str, Sym]]]:
+    """Articulated-body algorithm; inputs ``X`` rows q, qd, τ (net of friction), armature."""
+    n = ch.n
+    g = Graph()
+    P = _Params(g)
+    q = [g.name(f"x{i}") for i in range(n)]
+    qd = [g.name(f"x{n + i}") for i in range(n)]
+    tau = [g.name(f"x{2 * n + i}") for i in range(n)]
+    arm = [g.name(f"x{3 * n + i}") for i in range(n)]
+    zero = [g.const(0.0)] * 3
+    Rs: list[Mat] = []
+    rs: list[Vec] = []
+    vs: list[tuple[Vec, Vec]] = []  # spatial velocity (angular, linear) per joint frame
+    cs: list[tuple[Vec, Vec]] = []  # velocity-product acceleration
+    IA: list[list[Mat]] = []  # articulated inertia blocks A, B, C
+    pA: list[tuple[Vec, Vec]] = []  # articulated bias force (moment, force)
+    for i in range(n):
+        R, r = _joint_pose(g, P, ch, i, q[i])
+        if i == 0:
+            w, lin = zero, zero
+        else:
+            pw, pl = vs[-1]
+            w, lin = S.tmatvec(R, pw), S.tmatvec(R, S.sub(pl, S.cross(r, pw)))
+        ax = P.vec(ch.axis[i], snap=True)
+        s = S.scale(qd[i], ax)
+        if ch.kind[i] == 0:
+            c = (S.cross(w, s), S.cross(lin, s))
+            w = S.add(w, s)
+        else:
+            c = (zero, S.cross(w, s))
+            lin = S.add(lin, s)
+        A, mc, m = _body_inertia(P, ch, i)
+        # spatial inertia [[A, B], [Bᵀ, m 1]] with B = [m c]x; momentum h = (A w + mc x l, l... )
+        hn = S.add(S.matvec(A, w), S.cross(mc, lin))
+        hf = S.add(S.cross(w, mc), S.scale(m, lin))
+        pA.append((S.add(S.cross(w, hn), S.cross(lin, hf)), S.cross(w, hf)))
+        Bm = S.skew(mc)
+        Cm = [[m if a == b else g.const(0.0) for b in range(3)] for a in range(3)]
+        IA.append([A, Bm, Cm])
+        Rs.append(R)
+        rs.append(r)
+        vs.append((w, lin))
+        cs.append(c)
+    U: list[tuple[Vec, Vec]] = [(zero, zero)] * n
+    D, u = [g.const(1.0)] * n, [g.const(0.0)] * n
+    for i in range(n - 1, -1, -1):
+        A, Bm, Cm = IA[i]
+        ax = P.vec(ch.axis[i], snap=True)
+        pn, pf = pA[i]
+        if ch.kind[i] == 0:
+            Ui = (S.matvec(A, ax), S.tmatvec(Bm, ax))
+            ui = tau[i] - S.dot(ax, pn)
+        else:
+            Ui = (S.matvec(Bm, ax), S.matvec(Cm, ax))
+            ui = tau[i] - S.dot(ax, pf)
+        Di = S.dot(ax, Ui[0] if ch.kind[i] == 0 else Ui[1]) + arm[i]
+        U[i], D[i], u[i] = Ui, Di, ui
+        if i == 0:
+            break
+        inv = 1.0 / Di
+        Un, Uf = Ui
+        Un_s, Uf_s = S.scale(inv, Un), S.scale(inv, Uf)
+        A = S.symmetric([[A[a][b] - Un[a] * Un_s[b] for b in range(3)] for a in range(3)])
+        Bm = [[Bm[a][b] - Un[a] * Uf_s[b] for b in range(3)] for a in range(3)]
+        Cm = S.symmetric([[Cm[a][b] - Uf[a] * Uf_s[b] for b in range(3)] for a in range(3)])
+        cn, cf = cs[i]
+        k = ui * inv
+        pa_n = S.add(S.add(pn, S.add(S.matvec(A, cn), S.matvec(Bm, cf))), S.scale(k, Un))
+        pa_f = S.add(S.add(pf, S.add(S.tmatvec(Bm, cn), S.matvec(Cm, cf))), S.scale(k, Uf))
+        R, r = Rs[i], rs[i]
+        Rt = S.transpose(R)
+        A1 = S.symmetric(S.matmul(R, S.matmul(A, Rt)))
+        B1 = S.matmul(R, S.matmul(Bm, Rt))
+        C1 = S.symmetric(S.matmul(R, S.matmul(Cm, Rt)))
+        rx = S.skew(r)
+        rC = S.matmul(rx, C1)
+        A2 = S.symmetric([[A1[a][b] - S.dot(B1[a], [rx[0][b], rx[1][b], rx[2][b]]) + S.dot(rx[a], [B1[b][0], B1[b][1],
+                           B1[b][2]]) - S.dot(rC[a], [rx[0][b], rx[1][b], rx[2][b]]) for b in range(3)]
+                          for a in range(3)])
+        B2 = [[B1[a][b] + rC[a][b] for b in range(3)] for a in range(3)]
+        Ap, Bp, Cp = IA[i - 1]
+        IA[i - 1] = [S.symmetric([[Ap[a][b] + A2[a][b] for b in range(3)] for a in range(3)]),
+                     [[Bp[a][b] + B2[a][b] for b in range(3)] for a in range(3)],
+                     S.symmetric([[Cp[a][b] + C1[a][b] for b in range(3)] for a in range(3)])]
+        ff = S.matvec(R, pa_f)
+        fn = S.add(S.matvec(R, pa_n), S.cross(r, ff))
+        qn, qf = pA[i - 1]
+        pA[i - 1] = (S.add(qn, fn), S.add(qf, ff))
+    a0 = P.vec(-(ch.base_R.T @ ch.gravity))
+    outs: list[tuple[str, Sym]] = []
+    aw, al = zero, a0
+    for i in range(n):
+        R, r = Rs[i], rs[i]
+        cn, cf = cs[i]
+        bn = S.add(S.tmatvec(R, aw), cn)
+        bf = S.add(S.tmatvec(R, S.sub(al, S.cross(r, aw))), cf)
+        Un, Uf = U[i]
+        acc = (u[i] - (S.dot(Un, bn) + S.dot(Uf, bf))) / D[i]
+        ax = P.vec(ch.axis[i], snap=True)
+        if ch.kind[i] == 0:
+            bn = S.add(bn, S.scale(acc, ax))
+        else:
+            bf = S.add(bf, S.scale(acc, ax))
+        aw, al = bn, bf
+        outs.append((f"W[{4 * n + i}, l]", acc))
+    dmin = D[0]
+    for d in D[1:]:
+        dmin = g.assign(f"{dmin.text} if {dmin.text} < {d.text} else {d.text}")
+    outs.append((f"W[{5 * n}, l]", dmin))
+    return g, P, 4 * n, outs
+
+
+def _rnea(ch: Chain) -> tuple[Graph, _Params, int, list[tuple[str, Sym]]]:
+    """Newton-Euler without friction: ``τ = M(q) qdd + h(q, qd) + g(q)`` with armature; X rows q, qd, qdd."""
+    n = ch.n
+    g = Graph()
+    P = _Params(g)
+    q = [g.name(f"x{i}") for i in range(n)]
+    qd = [g.name(f"x{n + i}") for i in range(n)]
+    qdd = [g.name(f"x{2 * n + i}") for i in range(n)]
+    zero = [g.const(0.0)] * 3
+    w, dw, a = zero, zero, P.vec(-(ch.base_R.T @ ch.gravity))
+    Rs, rs, fs, ns = [], [], [], []
+    for i in range(n):
+        R, r = _joint_pose(g, P, ch, i, q[i])
+        ax = P.vec(ch.axis[i], snap=True)
+        a = S.tmatvec(R, S.add(a, S.add(S.cross(dw, r), S.cross(w, S.cross(w, r)))))
+        w = S.tmatvec(R, w)
+        dw = S.tmatvec(R, dw)
+        s = S.scale(qd[i], ax)
+        if ch.kind[i] == 0:
+            dw = S.add(dw, S.add(S.cross(w, s), S.scale(qdd[i], ax)))
+            w = S.add(w, s)
+        else:
+            a = S.add(a, S.add(S.scale(g.const(2.0), S.cross(w, s)), S.scale(qdd[i], ax)))
+        Io, mc, m = _body_inertia(P, ch, i)
+        f = S.add(S.add(S.scale(m, a), S.cross(dw, mc)), S.cross(w, S.cross(w, mc)))
+        nn = S.add(S.add(S.matvec(Io, dw), S.cross(w, S.matvec(Io, w))), S.cross(mc, a))
+        Rs.append(R)
+        rs.append(r)
+        fs.append(f)
+        ns.append(nn)
+    outs: list[tuple[str, Sym]] = []
+    for i in range(n - 1, -1, -1):
+        if i < n - 1:
+            fc = S.matvec(Rs[i + 1], fs[i + 1])
+            ns[i] = S.add(ns[i], S.add(S.matvec(Rs[i + 1], ns[i + 1]), S.cross(rs[i + 1], fc)))
+            fs[i] = S.add(fs[i], fc)
+        ax = P.vec(ch.axis[i], snap=True)
+        t = S.dot(ax, ns[i] if ch.kind[i] == 0 else fs[i]) + P(ch.armature[i]) * qdd[i]
+        outs.append((f"W[{3 * n + i}, l]", t))
+    return g, P, 3 * n, outs[::-1]
+
+
+_HEADER = '''"""Generated by motorcap.dynamics.lanes: do not edit (regenerated when missing)."""
+import numpy as np
+from numba import carray, cfunc, types
+
+_SIG = types.void(types.CPointer(types.float64), types.CPointer(types.float64))
+'''
+
+
+def _function(name: str, g: Graph, P: _Params, n_in: int, outs: list[tuple[str, Sym]]) -> str:
+    body = g.body(outs)
+    used = set(_NAME.findall(" ".join(body)))
+    lines = ['@cfunc(_SIG, cache=True, fastmath={"contract"}, error_model="numpy")',
+             f"def {name}(p_ptr, w_ptr):",
+             f"    P = carray(p_ptr, ({max(len(P.values), 1)},))",
+             f"    W = carray(w_ptr, ({n_in + len(outs)}, {LANES}))"]
+    lines += [f"    p{k} = P[{k}]" for k in range(len(P.values)) if f"p{k}" in used]
+    lines.append(f"    for l in range({LANES}):")
+    lines += [f"        x{k} = W[{k}, l]" for k in range(n_in) if f"x{k}" in used]
+    lines += [f"        {line}" for line in body]
+    return "\n".join(lines) + "\n"
+
+
+@dataclass(frozen=True)
+class LaneKernels:
+    """The compiled lane kernels of one robot and their parameter vectors.
+
+    ``aba``: X rows (4n, LANES) ``q, qd, τ_net, armature`` → out (n + 1, LANES) ``qdd`` and
+    the smallest articulated joint inertia (≤ 0: the state is invalid).
+    ``rnea``: X rows (3n, LANES) ``q, qd, qdd`` → out (n, LANES) ``τ`` (rigid body and
+    armature, no friction).
+    """
+
+    aba: Any
+    aba_params: FloatArray
+    rnea: Any
+    rnea_params: FloatArray
+    source: Path
+
+
+def _cache_dir() -> Path:
+    env = os.environ.get("MOTORCAP_CACHE")
+    base = Path(env) if env else Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "motorcap"
+    return base / "kernels"
+
+
+def _load(source: str) -> tuple[Any, Path]:
+    digest = hashlib.sha256(source.encode()).hexdigest()[:20]
+    name = f"lanes_{digest}"
+    for folder in (_cache_dir(), Path(tempfile.gettempdir()) / f"motorcap-{os.getuid()}" / "kernels"):
+        path = folder / f"{name}.py"
+        try:
+            if not path.exists() or path.read_text() != source:
+                folder.mkdir(parents=True, exist_ok=True)
+                tmp = folder / f".{name}.{os.getpid()}.tmp"
+                tmp.write_text(source)
+                os.replace(tmp, path)
+            break
+        except OSError:
+            continue
+    else:  # pragma: no cover - neither the cache nor the temp folder is writable
+        raise OSError(f"cannot write the generated kernels to {_cache_dir()} (set MOTORCAP_CACHE)")
+    if name in sys.modules:
+        return sys.modules[name], path
+    spec = importlib.util.spec_from_file_location(name, path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module, path
+
+
+def lane_kernels(chain: Chain) -> LaneKernels:
+    """The lane kernels of ``chain`` (generated and compiled on first use per structure)."""
+    key = hashlib.sha256(b"".join(np.ascontiguousarray(x).tobytes() for x in chain)).digest()
+    if key not in _BY_CHAIN:
+        ga, Pa, na, oa = _aba(chain)
+        gr, Pr, nr, orr = _rnea(chain)
+        source = _HEADER + "\n\n" + _function("aba", ga, Pa, na, oa) + "\n\n" + _function("rnea", gr, Pr, nr, orr)
+        module, path = _load(source)
+        params = [np.array(P.values or [0.0]) for P in (Pa, Pr)]
+        for a in params:
+            a.setflags(write=False)
+        if len(_BY_CHAIN) >= 64:
+            _BY_CHAIN.pop(next(iter(_BY_CHAIN)))
+        _BY_CHAIN[key] = LaneKernels(module.aba, params[0], module.rnea, params[1], path)
+    return _BY_CHAIN[key]
+
+
+_BY_CHAIN: dict[bytes, LaneKernels] = {}
+
+
+def _evaluate(kernel: Any, params: FloatArray, inputs: list[FloatArray], n_out: int) -> FloatArray:
+    """Run a lane kernel over ``(B, n)`` inputs (padded to whole lanes); returns ``(B, n_out)``."""
+    B, n = inputs[0].shape
+    G = -(-B // LANES)
+    W = np.zeros((G * LANES, len(inputs) * n + n_out))
+    for k, x in enumerate(inputs):
+        W[:B, k * n:(k + 1) * n] = x
+    W = np.ascontiguousarray(W.reshape(G, LANES, -1).transpose(0, 2, 1))
+    run_lane_kernel(kernel, params, W)
+    return W.transpose(0, 2, 1).reshape(G * LANES, -1)[:B, len(inputs) * n:]
+
+
+def lane_inverse_dynamics(chain: Chain, q: FloatArray, qd: FloatArray, qdd: FloatArray) -> FloatArray:
+    """Joint torques (B, n) of the generated RNEA for ``(B, n)`` states: rigid body and
+    armature, no friction (N·m or N).  For tests and benchmarks of the lane kernels."""
+    k = lane_kernels(chain)
+    return _evaluate(k.rnea, k.rnea_params, [q, qd, qdd], chain.n)
+
+
+def lane_forward_dynamics(chain: Chain, q: FloatArray, qd: FloatArray, tau: FloatArray,
+                          armature: FloatArray | None = None) -> FloatArray:
+    """Accelerations (B, n) of the generated ABA for net torques ``tau`` (B, n), no friction;
+    ``armature`` (B, n) defaults to the chain's.  NaN where an articulated inertia is not positive."""
+    k = lane_kernels(chain)
+    arm = np.broadcast_to(chain.armature if armature is None else armature, q.shape)
+    out = _evaluate(k.aba, k.aba_params, [q, qd, tau, arm], chain.n + 1)
+    qdd = out[:, :-1].copy()
+    qdd[~(out[:, -1] > 0)] = np.nan
+    return qdd
