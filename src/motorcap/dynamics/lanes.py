@@ -55,26 +55,70 @@ _COS = (4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.4801587289476
 _PIO2 = (1.57079632673412561417e+00, 6.07710050630396597660e-11, 2.02226624879595063154e-21)
 
 
+def _sources(ch: Chain) -> dict[str, FloatArray]:
+    """The arrays the kernels read their parameters from, per joint/body ``i`` first.
+
+    ``Io`` is each body's rotational inertia about its joint origin, ``mc`` its first
+    moment (mass × centre of mass), ``a0`` the base's acceleration (``-g``, base frame).
+    """
+    m, c = ch.mass, ch.com
+    Io = ch.inertia + m[:, None, None] * (np.einsum("ij,ij->i", c, c)[:, None, None] * np.eye(3)
+                                          - np.einsum("ij,ik->ijk", c, c))
+    return {"R": ch.place_R, "p": ch.place_p, "u": ch.axis, "Io": Io, "mc": m[:, None] * c, "m": m,
+            "a0": -(ch.base_R.T @ ch.gravity), "arm": ch.armature}
+
+
+_SNAPPED = ("R", "u")  # rotations and unit axes: entries within 1e-15 of 0/±1 count as exact
+
+
+def _folded(name: str, x: float) -> float | None:
+    for c in (0.0, 1.0, -1.0):
+        if x == c or (name in _SNAPPED and abs(x - c) < _SNAP):
+            return c
+    return None
+
+
+_FOLD_CODE: dict[float | None, int] = {0.0: 0, 1.0: 1, -1.0: 2}
+
+
+def _structure(ch: Chain) -> bytes:
+    """What the generated code depends on: the joint kinds and where parameters fold."""
+    codes = [np.asarray(ch.kind, dtype=np.int8).tobytes()]
+    for name, a in _sources(ch).items():
+        codes.append(bytes(_FOLD_CODE.get(_folded(name, float(x)), 3) for x in np.ravel(a)))
+    return b"|".join(codes)
+
+
 class _Params:
-    """Parameters of a kernel: 0/±1 become constants, the rest slots of ``P``."""
+    """Parameters of a kernel: 0/±1 become constants, every other entry a slot of ``P``."""
 
-    def __init__(self, g: Graph) -> None:
-        self.g = g
-        self.values: list[float] = []
+    def __init__(self, g: Graph, src: dict[str, FloatArray]) -> None:
+        self.g, self.src = g, src
+        self.slots: list[tuple[str, tuple[int, ...]]] = []
+        self._syms: dict[tuple[str, tuple[int, ...]], Sym] = {}
 
-    def __call__(self, x: float, snap: bool = False) -> Sym:
-        x = float(x)
-        for c in (0.0, 1.0, -1.0):
-            if x == c or (snap and abs(x - c) < _SNAP):
-                return self.g.const(c)
-        self.values.append(x)
-        return self.g.name(f"p{len(self.values) - 1}")
+    def __call__(self, name: str, *index: int) -> Sym:
+        key = (name, index)
+        if key not in self._syms:
+            c = _folded(name, float(self.src[name][index]))
+            if c is None:
+                self.slots.append(key)
+                self._syms[key] = self.g.name(f"p{len(self.slots) - 1}")
+            else:
+                self._syms[key] = self.g.const(c)
+        return self._syms[key]
 
-    def vec(self, a: FloatArray, snap: bool = False) -> Vec:
-        return [self(x, snap) for x in a]
+    def vec(self, name: str, *index: int) -> Vec:
+        return [self(name, *index, a) for a in range(3)]
 
-    def mat(self, a: FloatArray, snap: bool = False) -> Mat:
-        return [self.vec(row, snap) for row in a]
+    def mat(self, name: str, i: int) -> Mat:
+        return [self.vec(name, i, a) for a in range(3)]
+
+
+def _values(slots: list[tuple[str, tuple[int, ...]]], src: dict[str, FloatArray]) -> FloatArray:
+    out = np.array([src[name][index] for name, index in slots] or [0.0], dtype=np.float64)
+    out.setflags(write=False)
+    return out
 
 
 def _sincos(g: Graph, x: Sym) -> tuple[Sym, Sym]:
@@ -100,9 +144,9 @@ def _sincos(g: Graph, x: Sym) -> tuple[Sym, Sym]:
 
 def _joint_pose(g: Graph, P: _Params, ch: Chain, i: int, q: Sym) -> tuple[Mat, Vec]:
     """``R`` (parent <- joint i) and origin ``r`` (parent frame) at joint angle/offset ``q``."""
-    place_R = P.mat(ch.place_R[i], snap=True)
-    place_p = P.vec(ch.place_p[i])
-    u = P.vec(ch.axis[i], snap=True)
+    place_R = P.mat("R", i)
+    place_p = P.vec("p", i)
+    u = P.vec("u", i)
     if ch.kind[i] == 1:
         return place_R, S.add(place_p, S.scale(q, S.matvec(place_R, u)))
     s, c = _sincos(g, q)
@@ -113,18 +157,16 @@ def _joint_pose(g: Graph, P: _Params, ch: Chain, i: int, q: Sym) -> tuple[Mat, V
     return S.matmul(place_R, rot), place_p
 
 
-def _body_inertia(P: _Params, ch: Chain, i: int) -> tuple[Mat, Vec, Sym]:
+def _body_inertia(P: _Params, i: int) -> tuple[Mat, Vec, Sym]:
     """Rotational inertia about the joint origin, first moment ``m c`` and mass of body ``i``."""
-    m, c, Ic = ch.mass[i], ch.com[i], ch.inertia[i]
-    Io = Ic + m * (np.dot(c, c) * np.eye(3) - np.outer(c, c))
-    return S.symmetric(P.mat(Io)), P.vec(m * c), P(m)
+    return S.symmetric(P.mat("Io", i)), P.vec("mc", i), P("m", i)
 
 
 def _aba(ch: Chain) -> tuple[Graph, _Params, int, list[tuple[str, Sym]]]:
     """Articulated-body algorithm; inputs ``X`` rows q, qd, τ (net of friction), armature."""
     n = ch.n
     g = Graph()
-    P = _Params(g)
+    P = _Params(g, _sources(ch))
     q = [g.name(f"x{i}") for i in range(n)]
     qd = [g.name(f"x{n + i}") for i in range(n)]
     tau = [g.name(f"x{2 * n + i}") for i in range(n)]
@@ -143,7 +185,7 @@ def _aba(ch: Chain) -> tuple[Graph, _Params, int, list[tuple[str, Sym]]]:
         else:
             pw, pl = vs[-1]
             w, lin = S.tmatvec(R, pw), S.tmatvec(R, S.sub(pl, S.cross(r, pw)))
-        ax = P.vec(ch.axis[i], snap=True)
+        ax = P.vec("u", i)
         s = S.scale(qd[i], ax)
         if ch.kind[i] == 0:
             c = (S.cross(w, s), S.cross(lin, s))
@@ -151,7 +193,7 @@ def _aba(ch: Chain) -> tuple[Graph, _Params, int, list[tuple[str, Sym]]]:
         else:
             c = (zero, S.cross(w, s))
             lin = S.add(lin, s)
-        A, mc, m = _body_inertia(P, ch, i)
+        A, mc, m = _body_inertia(P, i)
         # spatial inertia [[A, B], [Bᵀ, m 1]] with B = [m c]x; momentum h = (A w + mc x l, l... )
         hn = S.add(S.matvec(A, w), S.cross(mc, lin))
         hf = S.add(S.cross(w, mc), S.scale(m, lin))
@@ -167,7 +209,7 @@ def _aba(ch: Chain) -> tuple[Graph, _Params, int, list[tuple[str, Sym]]]:
     D, u = [g.const(1.0)] * n, [g.const(0.0)] * n
     for i in range(n - 1, -1, -1):
         A, Bm, Cm = IA[i]
-        ax = P.vec(ch.axis[i], snap=True)
+        ax = P.vec("u", i)
         pn, pf = pA[i]
         if ch.kind[i] == 0:
             Ui = (S.matvec(A, ax), S.tmatvec(Bm, ax))
@@ -208,7 +250,7 @@ def _aba(ch: Chain) -> tuple[Graph, _Params, int, list[tuple[str, Sym]]]:
         fn = S.add(S.matvec(R, pa_n), S.cross(r, ff))
         qn, qf = pA[i - 1]
         pA[i - 1] = (S.add(qn, fn), S.add(qf, ff))
-    a0 = P.vec(-(ch.base_R.T @ ch.gravity))
+    a0 = P.vec("a0")
     outs: list[tuple[str, Sym]] = []
     aw, al = zero, a0
     for i in range(n):
@@ -218,7 +260,7 @@ def _aba(ch: Chain) -> tuple[Graph, _Params, int, list[tuple[str, Sym]]]:
         bf = S.add(S.tmatvec(R, S.sub(al, S.cross(r, aw))), cf)
         Un, Uf = U[i]
         acc = (u[i] - (S.dot(Un, bn) + S.dot(Uf, bf))) / D[i]
-        ax = P.vec(ch.axis[i], snap=True)
+        ax = P.vec("u", i)
         if ch.kind[i] == 0:
             bn = S.add(bn, S.scale(acc, ax))
         else:
@@ -236,16 +278,16 @@ def _rnea(ch: Chain) -> tuple[Graph, _Params, int, list[tuple[str, Sym]]]:
     """Newton-Euler without friction: ``τ = M(q) qdd + h(q, qd) + g(q)`` with armature; X rows q, qd, qdd."""
     n = ch.n
     g = Graph()
-    P = _Params(g)
+    P = _Params(g, _sources(ch))
     q = [g.name(f"x{i}") for i in range(n)]
     qd = [g.name(f"x{n + i}") for i in range(n)]
     qdd = [g.name(f"x{2 * n + i}") for i in range(n)]
     zero = [g.const(0.0)] * 3
-    w, dw, a = zero, zero, P.vec(-(ch.base_R.T @ ch.gravity))
+    w, dw, a = zero, zero, P.vec("a0")
     Rs, rs, fs, ns = [], [], [], []
     for i in range(n):
         R, r = _joint_pose(g, P, ch, i, q[i])
-        ax = P.vec(ch.axis[i], snap=True)
+        ax = P.vec("u", i)
         a = S.tmatvec(R, S.add(a, S.add(S.cross(dw, r), S.cross(w, S.cross(w, r)))))
         w = S.tmatvec(R, w)
         dw = S.tmatvec(R, dw)
@@ -255,7 +297,7 @@ def _rnea(ch: Chain) -> tuple[Graph, _Params, int, list[tuple[str, Sym]]]:
             w = S.add(w, s)
         else:
             a = S.add(a, S.add(S.scale(g.const(2.0), S.cross(w, s)), S.scale(qdd[i], ax)))
-        Io, mc, m = _body_inertia(P, ch, i)
+        Io, mc, m = _body_inertia(P, i)
         f = S.add(S.add(S.scale(m, a), S.cross(dw, mc)), S.cross(w, S.cross(w, mc)))
         nn = S.add(S.add(S.matvec(Io, dw), S.cross(w, S.matvec(Io, w))), S.cross(mc, a))
         Rs.append(R)
@@ -268,8 +310,8 @@ def _rnea(ch: Chain) -> tuple[Graph, _Params, int, list[tuple[str, Sym]]]:
             fc = S.matvec(Rs[i + 1], fs[i + 1])
             ns[i] = S.add(ns[i], S.add(S.matvec(Rs[i + 1], ns[i + 1]), S.cross(rs[i + 1], fc)))
             fs[i] = S.add(fs[i], fc)
-        ax = P.vec(ch.axis[i], snap=True)
-        t = S.dot(ax, ns[i] if ch.kind[i] == 0 else fs[i]) + P(ch.armature[i]) * qdd[i]
+        ax = P.vec("u", i)
+        t = S.dot(ax, ns[i] if ch.kind[i] == 0 else fs[i]) + P("arm", i) * qdd[i]
         outs.append((f"W[{3 * n + i}, l]", t))
     return g, P, 3 * n, outs[::-1]
 
@@ -287,9 +329,9 @@ def _function(name: str, g: Graph, P: _Params, n_in: int, outs: list[tuple[str, 
     used = set(_NAME.findall(" ".join(body)))
     lines = ['@cfunc(_SIG, cache=True, fastmath={"contract"}, error_model="numpy")',
              f"def {name}(p_ptr, w_ptr):",
-             f"    P = carray(p_ptr, ({max(len(P.values), 1)},))",
+             f"    P = carray(p_ptr, ({max(len(P.slots), 1)},))",
              f"    W = carray(w_ptr, ({n_in + len(outs)}, {LANES}))"]
-    lines += [f"    p{k} = P[{k}]" for k in range(len(P.values)) if f"p{k}" in used]
+    lines += [f"    p{k} = P[{k}]" for k in range(len(P.slots)) if f"p{k}" in used]
     lines.append(f"    for l in range({LANES}):")
     lines += [f"        x{k} = W[{k}, l]" for k in range(n_in) if f"x{k}" in used]
     lines += [f"        {line}" for line in body]
@@ -346,23 +388,21 @@ def _load(source: str) -> tuple[Any, Path]:
 
 
 def lane_kernels(chain: Chain) -> LaneKernels:
-    """The lane kernels of ``chain`` (generated and compiled on first use per structure)."""
-    key = hashlib.sha256(b"".join(np.ascontiguousarray(x).tobytes() for x in chain)).digest()
-    if key not in _BY_CHAIN:
+    """The lane kernels of ``chain``: generated and compiled once per structure, so a
+    robot with other masses (a mass error) reuses them with its own parameter vectors."""
+    key = _structure(chain)
+    if key not in _BY_STRUCTURE:
         ga, Pa, na, oa = _aba(chain)
         gr, Pr, nr, orr = _rnea(chain)
         source = _HEADER + "\n\n" + _function("aba", ga, Pa, na, oa) + "\n\n" + _function("rnea", gr, Pr, nr, orr)
         module, path = _load(source)
-        params = [np.array(P.values or [0.0]) for P in (Pa, Pr)]
-        for a in params:
-            a.setflags(write=False)
-        if len(_BY_CHAIN) >= 64:
-            _BY_CHAIN.pop(next(iter(_BY_CHAIN)))
-        _BY_CHAIN[key] = LaneKernels(module.aba, params[0], module.rnea, params[1], path)
-    return _BY_CHAIN[key]
+        _BY_STRUCTURE[key] = (module, Pa.slots, Pr.slots, path)
+    module, aba_slots, rnea_slots, path = _BY_STRUCTURE[key]
+    src = _sources(chain)
+    return LaneKernels(module.aba, _values(aba_slots, src), module.rnea, _values(rnea_slots, src), path)
 
 
-_BY_CHAIN: dict[bytes, LaneKernels] = {}
+_BY_STRUCTURE: dict[bytes, tuple[Any, list[tuple[str, tuple[int, ...]]], list[tuple[str, tuple[int, ...]]], Path]] = {}
 
 
 def _evaluate(kernel: Any, params: FloatArray, inputs: list[FloatArray], n_out: int) -> FloatArray:
