@@ -2,6 +2,9 @@
 
 Run:  python benchmarks/bench_closed_loop.py
 Grid: 3 mass errors × 4 distances × T_mt 0.18..1.00 s step 0.01 (996 trials), 1 kHz, RK4.
+motorcap's figure is the whole ``closed_loop_trials`` call (stability check, static start,
+quasi-static prediction, table), after a warm-up that compiles or loads the kernels; the
+trials run in lock-step lanes of 8 over generated ABA/RNEA code (motorcap.dynamics.lanes).
 The peer runs a sample of the same trials as a plain Python loop: each servo tick one
 ``pin.rnea`` of the model (feedforward), the PD law, saturation, and RK4 with four
 ``pin.aba`` of the actual robot (mass error applied, friction off for both).  Figures:

@@ -3,6 +3,8 @@
 Run:  python benchmarks/bench_dynamics.py
 Prints states/s for batch sizes 1, 100, 10^4, 10^5, the ratio to Pinocchio measured in
 the same run, and the peak memory (RSS growth) of a batch of 10^5 measured in a child.
+Then the generated lane kernels of the servo loop (motorcap.dynamics.lanes), inverse and
+forward dynamics on one thread, against Pinocchio's rnea and aba called per state.
 """
 
 from __future__ import annotations
@@ -37,7 +39,7 @@ def states(robot: motorcap.Robot, count: int) -> tuple[np.ndarray, np.ndarray, n
     return tuple(rng.uniform(-1, 1, (count, robot.dof)) for _ in range(3))  # type: ignore[return-value]
 
 
-def pinocchio_rate(count: int = 20000) -> float:
+def pinocchio_rate(count: int = 20000, algorithm: str = "rnea") -> float:
     import pinocchio as pin
     from tests.conftest import pin_puma
 
@@ -45,9 +47,11 @@ def pinocchio_rate(count: int = 20000) -> float:
     data = model.createData()
     q, qd, qdd = states(motorcap.load_robot("puma560"), count)
 
+    fn = getattr(pin, algorithm)
+
     def run() -> None:
         for i in range(count):
-            pin.rnea(model, data, q[i], qd[i], qdd[i])
+            fn(model, data, q[i], qd[i], qdd[i])
 
     return count / best_time(run, 3)
 
@@ -86,11 +90,32 @@ def main() -> None:
         t = best_time(lambda q=q, qd=qd, qdd=qdd: robot.inverse_dynamics(q, qd, qdd), repeat)
         rate = batch / t
         print(f"{batch:>8d} {rate:>18,.0f} {rate / pin_rate:>12.1f}")
+    lanes_report(robot, pin_rate)
     out = subprocess.run([sys.executable, __file__, "--memory", "100000"], capture_output=True, text=True, check=True)
     mem = json.loads(out.stdout)
     print(f"batch 100000: peak RSS of the whole process {mem['peak_mb']:.0f} MB "
           f"({mem['warm_mb']:.0f} MB after import and warm-up; "
           f"+{mem['peak_mb'] - mem['warm_mb']:.0f} MB for the batch)")
+
+
+def lanes_report(robot: motorcap.Robot, pin_rnea: float) -> None:
+    import numba
+
+    from motorcap.dynamics.lanes import lane_forward_dynamics, lane_inverse_dynamics
+
+    pin_aba = pinocchio_rate(algorithm="aba")
+    q, qd, qdd = states(robot, 10_000)
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)  # the driver is serial anyway; say so
+    try:
+        for name, fn, peer in (("inverse (RNEA)", lane_inverse_dynamics, pin_rnea),
+                               ("forward (ABA)", lane_forward_dynamics, pin_aba)):
+            fn(robot.chain, q[:8], qd[:8], qdd[:8])
+            rate = 10_000 / best_time(lambda fn=fn: fn(robot.chain, q, qd, qdd), 20)
+            print(f"lane kernels, {name}, 1 thread, batch 10000: {rate:,.0f} states/s = "
+                  f"{rate / peer:.1f}x pinocchio per state ({peer:,.0f}/s)")
+    finally:
+        numba.set_num_threads(threads)
 
 
 if __name__ == "__main__":
