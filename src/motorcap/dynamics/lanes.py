@@ -8,8 +8,8 @@ dynamics) out as straight-line code, specialised to the robot's *structure*:
 * every parameter that is exactly 0 or ±1 (a DH twist of ±90°, an axis along z, a
   centre of mass on an axis) is folded into the code, every other one is read from a
   parameter vector, so the same code serves the robot with any mass error;
-* the body has no branches and no memory traffic but its inputs and outputs, so the
-  compiler vectorises it across the lanes (SIMD);
+* the body has no branches (only selects) and no memory traffic but its inputs and
+  outputs, so the compiler vectorises it across the lanes (SIMD);
 * sines and cosines are evaluated in the body too (fdlibm's polynomials after a
   Cody-Waite reduction, within 2 ulp of libm) because libm calls do not vectorise.
 
@@ -19,9 +19,11 @@ floating point): this changes the model by less than the round-off of the algori
 The generated module is written once per structure under the user's cache directory
 (``$MOTORCAP_CACHE``, else ``$XDG_CACHE_HOME/motorcap``, else ``~/.cache/motorcap``) and
 compiled by numba with its own on-disk cache.  The kernels are numba ``cfunc`` s with
-the C signature ``void(double *P, double *X, double *out)``: ``P`` is the parameter
-vector, ``X`` (rows, LANES) the lane inputs, ``out`` (rows, LANES) the outputs, so one
-compiled servo loop (:mod:`motorcap.trials._servo_kernel`) calls any robot's kernels.
+the C signature ``void(double *P, double *W)``: ``P`` is the parameter vector, ``W``
+(rows, LANES) holds the lane inputs and, in the rows after them, the outputs.  One
+buffer for both lets the compiler prove that stores do not alias loads (it vectorises
+nothing otherwise), and the C signature lets one compiled servo loop
+(:mod:`motorcap.trials._servo_kernel`) call any robot's kernels.
 """
 
 from __future__ import annotations
@@ -151,9 +153,11 @@ def _joint_pose(g: Graph, P: _Params, ch: Chain, i: int, q: Sym) -> tuple[Mat, V
         return place_R, S.add(place_p, S.scale(q, S.matvec(place_R, u)))
     s, c = _sincos(g, q)
     t = 1.0 - c
-    rot = [[c + u[0] * u[0] * t, u[0] * u[1] * t - u[2] * s, u[0] * u[2] * t + u[1] * s],
-           [u[1] * u[0] * t + u[2] * s, c + u[1] * u[1] * t, u[1] * u[2] * t - u[0] * s],
-           [u[2] * u[0] * t - u[1] * s, u[2] * u[1] * t + u[0] * s, c + u[2] * u[2] * t]]
+    ux = S.skew(u)
+    # Rodrigues: c 1 + s [u]x + (1 - c) u uᵀ; about a coordinate axis (u_a = ±1) the
+    # diagonal entry c + (1 - c) is exactly 1
+    rot = [[g.const(1.0) if a == b and u[a].const in (1.0, -1.0) else
+            (c if a == b else g.const(0.0)) + s * ux[a][b] + t * (u[a] * u[b]) for b in range(3)] for a in range(3)]
     return S.matmul(place_R, rot), place_p
 
 
@@ -342,10 +346,10 @@ def _function(name: str, g: Graph, P: _Params, n_in: int, outs: list[tuple[str, 
 class LaneKernels:
     """The compiled lane kernels of one robot and their parameter vectors.
 
-    ``aba``: X rows (4n, LANES) ``q, qd, τ_net, armature`` → out (n + 1, LANES) ``qdd`` and
-    the smallest articulated joint inertia (≤ 0: the state is invalid).
-    ``rnea``: X rows (3n, LANES) ``q, qd, qdd`` → out (n, LANES) ``τ`` (rigid body and
-    armature, no friction).
+    ``aba(P, W)``, W (5n + 1, LANES): reads rows ``q, qd, τ_net, armature`` (4n) and
+    writes ``qdd`` (n) and the smallest articulated joint inertia (1; ≤ 0: invalid state).
+    ``rnea(P, W)``, W (4n, LANES): reads rows ``q, qd, qdd`` (3n) and writes ``τ`` (n;
+    rigid body and armature, no friction).  SI units (rad, m, s, N·m, N).
     """
 
     aba: Any
