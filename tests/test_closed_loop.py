@@ -11,6 +11,7 @@ import pytest
 
 import motorcap
 from motorcap.cli import main
+from motorcap.control import default_controller
 from motorcap.dynamics.rigid_body import kinetic_energy, potential_energy
 from motorcap.task import reaching_task
 from motorcap.trials.closed_loop import ServoSettings, closed_loop_trials, compare_modes, simulate
@@ -98,11 +99,29 @@ def test_a_trial_does_not_depend_on_its_batch(puma, task):
         assert np.array_equal(joint_errors(alone)[0], joint_errors(together)[i])
 
 
+def test_several_actual_robots_in_one_call(puma, task):
+    """Trials of robots of different structures (a DH error unfolds the twists) in one call
+    equal the same trials run robot by robot."""
+    from motorcap.robots.dh import with_dh_error
+
+    robots = [puma.with_mass_error(-0.01), with_dh_error(puma, alpha=1e-3), puma.with_mass_error(-0.002)]
+    T = np.array([0.4, 0.6, 0.5, 0.8, 0.45])
+    which = np.array([0, 1, 2, 1, 0])
+    idx = np.array([0, 1, 1, 0, 1])
+    args = (task.q_pre[idx], task.theta_diff[idx], 1 / T, 1 / T**2 / (2 * task.margin), 1.7 * T, 1.7 * T + 1e-3)
+    ctrl = default_controller(puma, task.q_goal)
+    together = simulate(puma, robots, ctrl, *args, ServoSettings(), actual_index=which)
+    for b in range(5):
+        alone = simulate(puma, robots[which[b]], ctrl, *(x[[b]] for x in args), ServoSettings())
+        assert np.array_equal(alone["q"][0], together["q"][b]) and alone["ticks"][0] == together["ticks"][b]
+    with pytest.raises(motorcap.InvalidParameterError, match="actual_index"):
+        simulate(puma, robots, ctrl, *args, ServoSettings(), actual_index=np.array([0, 1, 2, 3, 0]))
+
+
 def test_servo_discretisation_matches_the_matrix_exponential(puma, task):
     """The closed-form ZOH discretisation of the double integrator against scipy's expm."""
     import scipy.linalg
 
-    from motorcap.control import default_controller
     from motorcap.trials.closed_loop import minimum_servo_rate, servo_spectral_radius
 
     ctrl = default_controller(puma, task.q_goal)

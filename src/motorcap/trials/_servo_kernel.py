@@ -84,17 +84,20 @@ def _friction(visc, cpos, cneg, v_eps, v, h):
 
 
 @njit(fastmath=_FAST, cache=True, parallel=True)
-def simulate_batch(aba, aba_P, a_arm, a_visc, a_cpos, a_cneg, rnea, rnea_P, m_visc, m_cpos, m_cneg,
-                   ctrl_kind, kp, kv, tau_lim, vel_lim, v_eps, quant, noise, seed, period, substeps,
+def simulate_batch(aba, aba_P, a_arm, a_visc, a_cpos, a_cneg, tau_lim, vel_lim, group_robot,
+                   rnea, rnea_P, m_visc, m_cpos, m_cneg,
+                   ctrl_kind, kp, kv, v_eps, quant, noise, seed, period, substeps,
                    trial_id, q_pre, theta_diff, rho, accel, t_read, t_stop, q_start, qd_start,
                    out_q, out_qd, out_qref, out_qdref, out_edot, out_sat, out_steps, out_vel, out_tau_ratio,
                    out_fail, traj, traj_every):
     """Run every trial until ``t_stop`` and read the state at ``t_read`` (interpolated).
 
-    ``aba, rnea`` are the lane kernels of the actual robot and of the model (C function
-    pointers, :class:`motorcap.dynamics.lanes.LaneKernels`) with their parameter vectors;
-    ``a_*`` / ``m_*`` (n,) the actual robot's armature and friction and the model's friction.
-    Per trial ``b`` (B a multiple of ``LANES``; group ``g`` is trials ``g L .. g L + L - 1``):
+    ``aba, rnea`` are the lane kernels of the actual robots and of the model (C function
+    pointers, :class:`motorcap.dynamics.lanes.LaneKernels`).  There are R actual robots of
+    one structure: ``aba_P`` (R, p) their parameter vectors, ``a_*`` (R, n) their armature,
+    friction, torque and velocity limits; group ``g`` (trials ``g L .. g L + L - 1``, B a
+    multiple of ``LANES``) drives robot ``group_robot[g]``.  ``rnea_P`` (p,) and ``m_*`` (n,)
+    are the model's parameters and friction.  Per trial ``b``:
     ``trial_id`` (B,) the noise key; ``q_pre, theta_diff`` (B, n) define the reference;
     ``q_start, qd_start`` (B, n) the actual robot's initial state; ``rho, accel, t_read,
     t_stop`` (B,).  The reference's cruise starts at ``rho / accel`` and ends at ``t_read`` (G).
@@ -114,6 +117,8 @@ def simulate_batch(aba, aba_P, a_arm, a_visc, a_cpos, a_cneg, rnea, rnea_P, m_vi
             exact = False
     for grp in prange(B // L):
         g0 = grp * L
+        rob = group_robot[grp]
+        Pa = aba_P[rob]
         Wa = np.zeros((5 * n + 1, L))
         Wr = np.zeros((4 * n, L))
         q = np.empty((n, L))
@@ -199,16 +204,16 @@ def simulate_batch(aba, aba_P, a_arm, a_visc, a_cpos, a_cneg, rnea, rnea_P, m_vi
                             x += m_cneg[i]
                         if ctrl_kind == 0:
                             x += kp[i] * (qr[i, l] - qm[i, l]) + kv[i] * (v - qdm[i, l])
-                    r = abs(x) / tau_lim[i]
+                    r = abs(x) / tau_lim[rob, i]
                     if r > peak[l] and live[l]:
                         peak[l] = r
-                    if x > tau_lim[i]:
-                        x = tau_lim[i]
+                    if x > tau_lim[rob, i]:
+                        x = tau_lim[rob, i]
                         clipped = True
-                    elif x < -tau_lim[i]:
-                        x = -tau_lim[i]
+                    elif x < -tau_lim[rob, i]:
+                        x = -tau_lim[rob, i]
                         clipped = True
-                    r = abs(x) / tau_lim[i]
+                    r = abs(x) / tau_lim[rob, i]
                     if r > applied[l] and live[l]:
                         applied[l] = r
                     tau[i, l] = x
@@ -231,12 +236,12 @@ def simulate_batch(aba, aba_P, a_arm, a_visc, a_cpos, a_cneg, rnea, rnea_P, m_vi
                                 qt = q[i, l] + cst * rk_q[st - 1, i, l]
                                 vt = qd[i, l] + cst * rk_v[st - 1, i, l]
                             rk_q[st, i, l] = vt
-                            f, stiff = _friction(a_visc[i], a_cpos[i], a_cneg[i], v_eps[i], vt, h)
+                            f, stiff = _friction(a_visc[rob, i], a_cpos[rob, i], a_cneg[rob, i], v_eps[i], vt, h)
                             Wa[i, l] = qt
                             Wa[n + i, l] = vt
                             Wa[2 * n + i, l] = tau[i, l] - f
-                            Wa[3 * n + i, l] = a_arm[i] + stiff
-                    aba(aba_P.ctypes, Wa.ctypes)
+                            Wa[3 * n + i, l] = a_arm[rob, i] + stiff
+                    aba(Pa.ctypes, Wa.ctypes)
                     for l in range(L):
                         if not Wa[5 * n, l] > 0.0 and live[l]:
                             fail[l] = 1
@@ -257,7 +262,7 @@ def simulate_batch(aba, aba_P, a_arm, a_visc, a_cpos, a_cneg, rnea, rnea_P, m_vi
                 for i in range(n):
                     if not np.isfinite(q[i, l]) or not np.isfinite(qd[i, l]):
                         fail[l] = 1
-                    if abs(qd[i, l]) > vel_lim[i]:
+                    if abs(qd[i, l]) > vel_lim[rob, i]:
                         velx[l] = 1
                 if fail[l]:
                     live[l] = False

@@ -163,52 +163,85 @@ def _path_accel(task: ReachingTask, idx: np.ndarray, rho: np.ndarray, settings: 
     return a
 
 
-def simulate(model: Robot, actual: Robot, controller: Controller | None, q_pre: FloatArray, theta_diff: FloatArray,
-             rho: FloatArray, accel: FloatArray, t_read: FloatArray, t_stop: FloatArray,
-             settings: ServoSettings, *, record_every: int = 0, start: FloatArray | None = None,
-             start_velocity: FloatArray | None = None, friction: bool = True) -> dict[str, np.ndarray]:
+def simulate(model: Robot, actual: Robot | Sequence[Robot], controller: Controller | None, q_pre: FloatArray,
+             theta_diff: FloatArray, rho: FloatArray, accel: FloatArray, t_read: FloatArray, t_stop: FloatArray,
+             settings: ServoSettings, *, actual_index: ArrayLike | None = None, record_every: int = 0,
+             start: FloatArray | None = None, start_velocity: FloatArray | None = None,
+             friction: bool = True) -> dict[str, np.ndarray]:
     """Low-level batched run (B trials); see :func:`motorcap.trials._servo_kernel.simulate_batch`.
 
-    ``controller=None`` runs the robot passively (no torque).  The actual robot starts at
-    ``start`` (default ``q_pre``) with ``start_velocity`` (default 0).  Returns the kernel's
-    outputs by name; ``trajectory`` (B, k, 2n), the state after every ``record_every``-th tick.
+    ``actual`` is the actual robot, or several, trial ``b`` driving ``actual[actual_index[b]]``
+    (``actual_index`` (B,) ints, default 0).  ``controller=None`` runs the robot passively
+    (no torque).  The actual robot starts at ``start`` (default ``q_pre``) with
+    ``start_velocity`` (default 0).  Returns the kernel's outputs by name (leading axis B);
+    ``trajectory`` (B, k, 2n), the state after every ``record_every``-th tick.
     """
-    n = model.dof
-    B = q_pre.shape[0]
-    a, m = actual.chain, model.chain
+    robots = [actual] if isinstance(actual, Robot) else list(actual)
+    B, n = q_pre.shape
+    which = np.zeros(B, dtype=np.int64) if actual_index is None else np.asarray(actual_index, dtype=np.int64)
+    if which.shape != (B,) or (B and not 0 <= which.min() <= which.max() < len(robots)):
+        raise InvalidParameterError("actual_index", which.shape, f"must be ({B},) indices into {len(robots)} robots")
+    kernels = [lane_kernels(r.chain) for r in robots]
+    structures = {id(k.aba): [i for i, k2 in enumerate(kernels) if k2.aba is k.aba] for k in kernels}
+    if len(structures) > 1:  # the kernel runs robots of one structure together: split
+        parts = [(np.flatnonzero(np.isin(which, idx)), idx) for idx in structures.values()]
+        runs = [simulate(model, [robots[i] for i in idx], controller, q_pre[rows], theta_diff[rows], rho[rows],
+                         accel[rows], t_read[rows], t_stop[rows], settings,
+                         actual_index=np.searchsorted(idx, which[rows]), record_every=record_every,
+                         start=None if start is None else start[rows],
+                         start_velocity=None if start_velocity is None else start_velocity[rows], friction=friction)
+                for rows, idx in parts]
+        merged = {}
+        for name, v in runs[0].items():
+            merged[name] = np.zeros((B, *v.shape[1:]), dtype=v.dtype)
+            for (rows, _), run in zip(parts, runs, strict=True):
+                merged[name][rows] = run[name]
+        return merged
     zeros = np.zeros(n)
     kind = "passive" if controller is None else controller.kind
     kp = zeros if controller is None else np.asarray(controller.kp)
     kv = zeros if controller is None else np.asarray(controller.kv)
     q_first = q_pre if start is None else start
     qd_first = np.zeros((B, n)) if start_velocity is None else start_velocity
-    # groups of LANES trials of similar length run in lock step; pad the last one
+    # groups of LANES trials of one robot and of similar length run in lock step; each
+    # robot's last group is padded with copies of its last trial
     ticks = np.ceil(np.asarray(t_stop) * settings.rate_hz - 1e-9)
-    order = np.argsort(ticks, kind="stable")
-    order = np.concatenate([order, np.full(-B % LANES, order[-1] if B else 0, dtype=order.dtype)])
+    blocks: list[np.ndarray] = []
+    back = np.empty(B, dtype=np.int64)  # where each trial runs
+    for r in range(len(robots)):
+        rows = np.flatnonzero(which == r)
+        rows = rows[np.argsort(ticks[rows], kind="stable")]
+        if rows.size:
+            back[rows] = sum(b.size for b in blocks) + np.arange(rows.size)
+            blocks.append(np.concatenate([rows, np.full(-rows.size % LANES, rows[-1])]))
+    order = np.concatenate(blocks) if blocks else np.zeros(0, dtype=np.int64)
+    group_robot = which[order[::LANES]]
     trials = ro(*(np.ascontiguousarray(np.asarray(x, dtype=np.float64)[order])
                   for x in (q_pre, theta_diff, rho, accel, t_read, t_stop, q_first, qd_first)))
     Bp = order.size
-    k = int(np.ceil(np.max(t_stop) * settings.rate_hz / record_every)) + 1 if record_every else 0
+    k = int(np.ceil(np.max(t_stop) * settings.rate_hz / record_every)) + 1 if record_every and B else 0
     out = {name: np.zeros((Bp, n)) for name in ("q", "qd", "qref", "qdref", "edot")}
     ints = {name: np.zeros(Bp, dtype=np.int64) for name in ("saturated_ticks", "ticks", "velocity_exceeded", "failed")}
     peak = np.zeros((Bp, 2))
     traj = np.zeros((Bp, k, 2 * n))
-    fr = (a.viscous, a.coulomb_pos, a.coulomb_neg) if friction else (zeros, zeros, zeros)
+    m = model.chain
+    chains = [r.chain for r in robots]
+    fr = [np.array([getattr(c, f) for c in chains]) if friction else np.zeros((len(robots), n))
+          for f in ("viscous", "coulomb_pos", "coulomb_neg")]
     frm = (m.viscous, m.coulomb_pos, m.coulomb_neg) if friction else (zeros, zeros, zeros)
-    ka, km = lane_kernels(a), lane_kernels(m)
-    settings_in = ro(kp, kv, np.ascontiguousarray(actual.torque_limits), np.ascontiguousarray(actual.velocity_limits),
-                     np.full(n, settings.friction_smoothing_rad_s), np.full(n, settings.quantization_rad),
+    km = lane_kernels(m)
+    actual_in = ro(np.array([k.aba_params for k in kernels]), np.array([c.armature for c in chains]), *fr,
+                   np.array([r.torque_limits for r in robots]), np.array([r.velocity_limits for r in robots]),
+                   group_robot)
+    settings_in = ro(kp, kv, np.full(n, settings.friction_smoothing_rad_s), np.full(n, settings.quantization_rad),
                      np.full(n, settings.noise_rad))
     with numba.parallel_chunksize(1):  # groups differ in length: hand them out one by one
         K.simulate_batch(
-            ka.aba, ka.aba_params, *ro(a.armature, *fr), km.rnea, km.rnea_params, *ro(*frm),
+            kernels[0].aba, *actual_in, km.rnea, km.rnea_params, *ro(*frm),
             CONTROLLER_CODE[kind], *settings_in, int(settings.seed), 1.0 / settings.rate_hz, int(settings.substeps),
             ro(order.astype(np.int64))[0], *trials,
             out["q"], out["qd"], out["qref"], out["qdref"], out["edot"], ints["saturated_ticks"], ints["ticks"],
             ints["velocity_exceeded"], peak, ints["failed"], traj, max(record_every, 1))
-    back = np.empty(B, dtype=np.int64)
-    back[order[:B]] = np.arange(B)
     out = {name: v[back] for name, v in out.items()}
     ints = {name: v[back] for name, v in ints.items()}
     peak, traj = peak[back], traj[back]
@@ -249,16 +282,20 @@ def closed_loop_trials(model: Robot, task: ReachingTask, mass_errors: Sequence[f
     t_read = t_acc + (1.0 + s_pre - 0.5 * accel * t_acc**2) / rho
     t_stop = t_read + 1.0 / settings.rate_hz
     tau_servo = servo_time_constant(model, ctrl, task.q_goal)
+    actuals = [model.with_mass_error(float(delta)) for delta in mass_errors]
+    J, N = len(actuals), len(speeds)
+    start = np.concatenate([_static_start(model, actual, ctrl, q_pre) for actual in actuals])
+    tiled = [np.tile(x, (J,) + (1,) * (x.ndim - 1)) for x in (q_pre, theta, rho, accel, t_read, t_stop)]
+    res_all = simulate(model, actuals, ctrl, tiled[0], tiled[1], tiled[2], tiled[3], tiled[4], tiled[5], settings,
+                       actual_index=np.repeat(np.arange(J), N), start=start)
+    if res_all["failed"].any():
+        i = int(np.flatnonzero(res_all["failed"])[0]) % N
+        raise InvalidParameterError("simulation", f"T_mt = {T[i]:.4g} s",
+                                    "diverged (non-finite state or singular mass matrix); lower the gains or "
+                                    "raise the servo rate")
     frames = []
-    for j, delta in enumerate(mass_errors):
-        actual = model.with_mass_error(float(delta))
-        start = _static_start(model, actual, ctrl, q_pre)
-        res = simulate(model, actual, ctrl, q_pre, theta, rho, accel, t_read, t_stop, settings, start=start)
-        if res["failed"].any():
-            i = int(np.flatnonzero(res["failed"])[0])
-            raise InvalidParameterError("simulation", f"T_mt = {T[i]:.4g} s",
-                                        "diverged (non-finite state or singular mass matrix); lower the gains or "
-                                        "raise the servo rate")
+    for j, actual in enumerate(actuals):
+        res = {name: v[j * N:(j + 1) * N] for name, v in res_all.items()}
         q_act, q_ref = res["q"], res["qref"]
         d = actual.forward_kinematics(q_act).position - model.forward_kinematics(q_ref).position
         e = q_ref - q_act
