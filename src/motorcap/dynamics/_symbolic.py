@@ -173,6 +173,18 @@ def matmul(A: Mat, B: Mat) -> Mat:
     return [[dot(A[i], [B[0][j], B[1][j], B[2][j]]) for j in range(3)] for i in range(3)]
 
 
+def madd(A: Mat, B: Mat) -> Mat:
+    return [add(a, b) for a, b in zip(A, B, strict=True)]
+
+
+def msub(A: Mat, B: Mat) -> Mat:
+    return [sub(a, b) for a, b in zip(A, B, strict=True)]
+
+
+def outer(a: Vec, b: Vec) -> Mat:
+    return [[x * y for y in b] for x in a]
+
+
 def transpose(A: Mat) -> Mat:
     return [[A[j][i] for j in range(3)] for i in range(3)]
 
