@@ -12,7 +12,7 @@ digital controller that only knows the *model*:
   steps per tick (ABA); Coulomb friction is ``tanh(qd / v_eps)``-smoothed through zero,
   its stiff slope near rest taken implicitly (see ``_friction``).
 
-Trials run in groups of ``LANES`` in lock step: the dynamics of a group's states are
+Trials run in groups of ``LANES`` (``L``) in lock step: the dynamics of a group's states are
 one call of the robot's generated lane kernels (:mod:`motorcap.dynamics.lanes`), passed
 in as C function pointers so this loop compiles once for every robot.  Groups run in
 parallel (``prange``); noise comes from a counter-based hash of (seed, trial, tick,
@@ -25,10 +25,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from motorcap.dynamics.lanes import LANES
-
 _FAST = {"contract"}
-L = LANES
 
 
 @njit(fastmath=_FAST, cache=True, inline="always")
@@ -89,14 +86,14 @@ def simulate_batch(aba, aba_P, a_arm, a_visc, a_cpos, a_cneg, tau_lim, vel_lim, 
                    ctrl_kind, kp, kv, v_eps, quant, noise, seed, period, substeps,
                    trial_id, q_pre, theta_diff, rho, accel, t_read, t_stop, q_start, qd_start,
                    out_q, out_qd, out_qref, out_qdref, out_edot, out_sat, out_steps, out_vel, out_tau_ratio,
-                   out_fail, traj, traj_every):
+                   out_fail, traj, traj_every, L):
     """Run every trial until ``t_stop`` and read the state at ``t_read`` (interpolated).
 
     ``aba, rnea`` are the lane kernels of the actual robots and of the model (C function
     pointers, :class:`motorcap.dynamics.lanes.LaneKernels`).  There are R actual robots of
     one structure: ``aba_P`` (R, p) their parameter vectors, ``a_*`` (R, n) their armature,
     friction, torque and velocity limits; group ``g`` (trials ``g L .. g L + L - 1``, B a
-    multiple of ``LANES``) drives robot ``group_robot[g]``.  ``rnea_P`` (p,) and ``m_*`` (n,)
+    multiple of ``L``, the kernels' lane count) drives robot ``group_robot[g]``.  ``rnea_P`` (p,) and ``m_*`` (n,)
     are the model's parameters and friction.  Per trial ``b``:
     ``trial_id`` (B,) the noise key; ``q_pre, theta_diff`` (B, n) define the reference;
     ``q_start, qd_start`` (B, n) the actual robot's initial state; ``rho, accel, t_read,

@@ -241,7 +241,7 @@ def simulate(model: Robot, actual: Robot | Sequence[Robot], controller: Controll
             CONTROLLER_CODE[kind], *settings_in, int(settings.seed), 1.0 / settings.rate_hz, int(settings.substeps),
             ro(order.astype(np.int64))[0], *trials,
             out["q"], out["qd"], out["qref"], out["qdref"], out["edot"], ints["saturated_ticks"], ints["ticks"],
-            ints["velocity_exceeded"], peak, ints["failed"], traj, max(record_every, 1))
+            ints["velocity_exceeded"], peak, ints["failed"], traj, max(record_every, 1), LANES)
     out = {name: v[back] for name, v in out.items()}
     ints = {name: v[back] for name, v in ints.items()}
     peak, traj = peak[back], traj[back]
