@@ -110,10 +110,13 @@ def test_several_actual_robots_in_one_call(puma, task):
     idx = np.array([0, 1, 1, 0, 1])
     args = (task.q_pre[idx], task.theta_diff[idx], 1 / T, 1 / T**2 / (2 * task.margin), 1.7 * T, 1.7 * T + 1e-3)
     ctrl = default_controller(puma, task.q_goal)
-    together = simulate(puma, robots, ctrl, *args, ServoSettings(), actual_index=which)
+    together = simulate(puma, robots, ctrl, *args, ServoSettings(), actual_index=which, record_every=100)
+    assert together["trajectory"].shape == (5, 15, 12)  # up to 1.7 s + 1 ms, every 0.1 s
     for b in range(5):
-        alone = simulate(puma, robots[which[b]], ctrl, *(x[[b]] for x in args), ServoSettings())
+        alone = simulate(puma, robots[which[b]], ctrl, *(x[[b]] for x in args), ServoSettings(), record_every=100)
         assert np.array_equal(alone["q"][0], together["q"][b]) and alone["ticks"][0] == together["ticks"][b]
+        k = alone["trajectory"].shape[1]
+        assert np.array_equal(alone["trajectory"][0], together["trajectory"][b, :k])
     with pytest.raises(motorcap.InvalidParameterError, match="actual_index"):
         simulate(puma, robots, ctrl, *args, ServoSettings(), actual_index=np.array([0, 1, 2, 3, 0]))
 

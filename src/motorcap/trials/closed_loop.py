@@ -19,7 +19,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from motorcap.capability.constraint import along, quasi_static_error
 from motorcap.control import Controller, ControllerKind, default_controller
-from motorcap.dynamics.lanes import LANES, lane_kernels
+from motorcap.dynamics.lanes import LANES, LaneKernels, lane_kernels
 from motorcap.dynamics.rigid_body import ro
 from motorcap.exceptions import InvalidParameterError
 from motorcap.robots.model import Robot
@@ -178,34 +178,43 @@ def simulate(model: Robot, actual: Robot | Sequence[Robot], controller: Controll
     """
     robots = [actual] if isinstance(actual, Robot) else list(actual)
     B, n = q_pre.shape
+    if n != model.dof or any(r.dof != n for r in robots):
+        raise InvalidParameterError("robots", [model.dof, *(r.dof for r in robots)],
+                                    f"the model, the actual robots and q_pre ({n} columns) must have the same joints")
     which = np.zeros(B, dtype=np.int64) if actual_index is None else np.asarray(actual_index, dtype=np.int64)
     if which.shape != (B,) or (B and not 0 <= which.min() <= which.max() < len(robots)):
         raise InvalidParameterError("actual_index", which.shape, f"must be ({B},) indices into {len(robots)} robots")
+    trials = [np.asarray(x, dtype=np.float64) for x in (
+        q_pre, theta_diff, rho, accel, t_read, t_stop, q_pre if start is None else start,
+        np.zeros((B, n)) if start_velocity is None else start_velocity)]
+    k = int(np.ceil(np.max(t_stop) * settings.rate_hz / record_every)) + 1 if record_every and B else 0
     kernels = [lane_kernels(r.chain) for r in robots]
-    structures = {id(k.aba): [i for i, k2 in enumerate(kernels) if k2.aba is k.aba] for k in kernels}
-    if len(structures) > 1:  # the kernel runs robots of one structure together: split
-        parts = [(np.flatnonzero(np.isin(which, idx)), idx) for idx in structures.values()]
-        runs = [simulate(model, [robots[i] for i in idx], controller, q_pre[rows], theta_diff[rows], rho[rows],
-                         accel[rows], t_read[rows], t_stop[rows], settings,
-                         actual_index=np.searchsorted(idx, which[rows]), record_every=record_every,
-                         start=None if start is None else start[rows],
-                         start_velocity=None if start_velocity is None else start_velocity[rows], friction=friction)
-                for rows, idx in parts]
-        merged = {}
-        for name, v in runs[0].items():
-            merged[name] = np.zeros((B, *v.shape[1:]), dtype=v.dtype)
-            for (rows, _), run in zip(parts, runs, strict=True):
-                merged[name][rows] = run[name]
-        return merged
+    # one kernel call runs robots of one structure: split by structure, then merge
+    merged: dict[str, np.ndarray] = {}
+    for aba in dict.fromkeys(kn.aba for kn in kernels):
+        idx = [i for i, kn in enumerate(kernels) if kn.aba is aba]
+        rows = np.flatnonzero(np.isin(which, idx))
+        part = _simulate_structure(model, [robots[i] for i in idx], [kernels[i] for i in idx], controller,
+                                   [x[rows] for x in trials], rows, np.searchsorted(idx, which[rows]), settings, k,
+                                   max(record_every, 1), friction)
+        for name, v in part.items():
+            merged.setdefault(name, np.zeros((B, *v.shape[1:]), dtype=v.dtype))[rows] = v
+    return merged
+
+
+def _simulate_structure(model: Robot, robots: list[Robot], kernels: list[LaneKernels], controller: Controller | None,
+                        trials: list[FloatArray], ids: np.ndarray, which: np.ndarray, settings: ServoSettings,
+                        k: int, record_every: int, friction: bool) -> dict[str, np.ndarray]:
+    """:func:`simulate` for actual robots that share their lane kernels; ``ids`` (B,) are
+    the trials' indices in the whole batch (their noise keys)."""
+    B, n = trials[0].shape
     zeros = np.zeros(n)
     kind = "passive" if controller is None else controller.kind
     kp = zeros if controller is None else np.asarray(controller.kp)
     kv = zeros if controller is None else np.asarray(controller.kv)
-    q_first = q_pre if start is None else start
-    qd_first = np.zeros((B, n)) if start_velocity is None else start_velocity
     # groups of LANES trials of one robot and of similar length run in lock step; each
     # robot's last group is padded with copies of its last trial
-    ticks = np.ceil(np.asarray(t_stop) * settings.rate_hz - 1e-9)
+    ticks = np.ceil(trials[5] * settings.rate_hz - 1e-9)
     blocks: list[np.ndarray] = []
     back = np.empty(B, dtype=np.int64)  # where each trial runs
     for r in range(len(robots)):
@@ -215,11 +224,7 @@ def simulate(model: Robot, actual: Robot | Sequence[Robot], controller: Controll
             back[rows] = sum(b.size for b in blocks) + np.arange(rows.size)
             blocks.append(np.concatenate([rows, np.full(-rows.size % LANES, rows[-1])]))
     order = np.concatenate(blocks) if blocks else np.zeros(0, dtype=np.int64)
-    group_robot = which[order[::LANES]]
-    trials = ro(*(np.ascontiguousarray(np.asarray(x, dtype=np.float64)[order])
-                  for x in (q_pre, theta_diff, rho, accel, t_read, t_stop, q_first, qd_first)))
     Bp = order.size
-    k = int(np.ceil(np.max(t_stop) * settings.rate_hz / record_every)) + 1 if record_every and B else 0
     out = {name: np.zeros((Bp, n)) for name in ("q", "qd", "qref", "qdref", "edot")}
     ints = {name: np.zeros(Bp, dtype=np.int64) for name in ("saturated_ticks", "ticks", "velocity_exceeded", "failed")}
     peak = np.zeros((Bp, 2))
@@ -230,23 +235,20 @@ def simulate(model: Robot, actual: Robot | Sequence[Robot], controller: Controll
           for f in ("viscous", "coulomb_pos", "coulomb_neg")]
     frm = (m.viscous, m.coulomb_pos, m.coulomb_neg) if friction else (zeros, zeros, zeros)
     km = lane_kernels(m)
-    actual_in = ro(np.array([k.aba_params for k in kernels]), np.array([c.armature for c in chains]), *fr,
+    actual_in = ro(np.array([kn.aba_params for kn in kernels]), np.array([c.armature for c in chains]), *fr,
                    np.array([r.torque_limits for r in robots]), np.array([r.velocity_limits for r in robots]),
-                   group_robot)
+                   which[order[::LANES]])
     settings_in = ro(kp, kv, np.full(n, settings.friction_smoothing_rad_s), np.full(n, settings.quantization_rad),
                      np.full(n, settings.noise_rad))
     with numba.parallel_chunksize(1):  # groups differ in length: hand them out one by one
         K.simulate_batch(
             kernels[0].aba, *actual_in, km.rnea, km.rnea_params, *ro(*frm),
             CONTROLLER_CODE[kind], *settings_in, int(settings.seed), 1.0 / settings.rate_hz, int(settings.substeps),
-            ro(order.astype(np.int64))[0], *trials,
+            ro(ids[order].astype(np.int64))[0], *ro(*(np.ascontiguousarray(x[order]) for x in trials)),
             out["q"], out["qd"], out["qref"], out["qdref"], out["edot"], ints["saturated_ticks"], ints["ticks"],
-            ints["velocity_exceeded"], peak, ints["failed"], traj, max(record_every, 1), LANES)
-    out = {name: v[back] for name, v in out.items()}
-    ints = {name: v[back] for name, v in ints.items()}
-    peak, traj = peak[back], traj[back]
-    return {**out, **ints, "peak_torque_ratio": peak[:, 0], "peak_applied_torque_ratio": peak[:, 1],
-            "trajectory": traj}
+            ints["velocity_exceeded"], peak, ints["failed"], traj, record_every, LANES)
+    return {**{name: v[back] for name, v in (out | ints).items()}, "peak_torque_ratio": peak[back, 0],
+            "peak_applied_torque_ratio": peak[back, 1], "trajectory": traj[back]}
 
 
 def closed_loop_trials(model: Robot, task: ReachingTask, mass_errors: Sequence[float], speeds: pd.DataFrame, *,
