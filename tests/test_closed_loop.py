@@ -121,6 +121,28 @@ def test_several_actual_robots_in_one_call(puma, task):
         simulate(puma, robots, ctrl, *args, ServoSettings(), actual_index=np.array([0, 1, 2, 3, 0]))
 
 
+def test_a_diverging_trial_is_flagged_and_stops_alone(puma, task):
+    """A trial that blows up is flagged failed; its lane neighbour is untouched."""
+    from motorcap.control import controller_with_gains
+
+    ctrl = default_controller(puma, task.q_goal)
+    T = np.array([0.5, 0.5])
+    args = (task.q_pre[[0, 0]], task.theta_diff[[0, 0]], 1 / T, 1 / T**2 / (2 * task.margin), 1.7 * T, 1.7 * T + 1e-3)
+    wild_start = np.zeros((2, 6))
+    wild_start[1] = 1e200
+    res = simulate(puma, puma, ctrl, *args, ServoSettings(), start_velocity=wild_start)
+    alone = simulate(puma, puma, ctrl, *(x[:1] for x in args), ServoSettings())
+    assert res["failed"].tolist() == [0, 1]
+    assert np.array_equal(res["q"][0], alone["q"][0])
+    # gains far beyond the stable ones chatter at the torque limits: bounded, not failed
+    wild = controller_with_gains(puma, task.q_goal, "pd-feedforward", np.full(6, 1e9), None)
+    chatter = simulate(puma, puma, wild, *args, ServoSettings())
+    assert chatter["failed"].tolist() == [0, 0] and (chatter["saturated_ticks"] > 0.9 * chatter["ticks"]).all()
+    assert np.isfinite(chatter["q"]).all() and (chatter["peak_applied_torque_ratio"] <= 1.0).all()
+    with pytest.raises(motorcap.InvalidParameterError, match="same joints"):
+        simulate(puma, puma, None, np.zeros((1, 5)), *args[1:], ServoSettings())
+
+
 def test_servo_discretisation_matches_the_matrix_exponential(puma, task):
     """The closed-form ZOH discretisation of the double integrator against scipy's expm."""
     import scipy.linalg
