@@ -19,6 +19,11 @@ from collections.abc import Sequence
 _NAME = re.compile(r"[A-Za-z_][A-Za-z_0-9]*")
 
 
+def identifiers(text: str) -> set[str]:
+    """The names a line of code mentions."""
+    return set(_NAME.findall(text))
+
+
 class Sym:
     """A scalar of a :class:`Graph`: a constant (``const`` set) or a named variable."""
 
@@ -92,7 +97,7 @@ class Graph:
         for name, expr in reversed(self.lines):
             if name in live:
                 keep.append(f"{name} = {expr}")
-                live.update(_NAME.findall(expr))
+                live.update(identifiers(expr))
         return keep[::-1] + [f"{target} = {v.text}" for target, v in outputs]
 
     def binary(self, op: str, a: Sym | float, b: Sym | float) -> Sym:

@@ -42,7 +42,7 @@ from numpy.typing import NDArray
 
 from motorcap.dynamics import _symbolic as S
 from motorcap.dynamics._kernels import run_lane_kernel
-from motorcap.dynamics._symbolic import _NAME, Graph, Mat, Sym, Vec
+from motorcap.dynamics._symbolic import Graph, Mat, Sym, Vec, identifiers
 from motorcap.dynamics.chain import Chain
 
 LANES = 8  # states per call: one AVX-512 register of doubles, two AVX2 ones
@@ -334,7 +334,7 @@ _SIG = types.void(types.CPointer(types.float64), types.CPointer(types.float64))
 
 def _function(name: str, g: Graph, P: _Params, n_in: int, outs: list[tuple[str, Sym]]) -> str:
     body = g.body(outs)
-    used = set(_NAME.findall(" ".join(body)))
+    used = identifiers(" ".join(body))
     lines = ['@cfunc(_SIG, cache=True, fastmath={"contract"}, error_model="numpy")',
              f"def {name}(p_ptr, w_ptr):",
              f"    P = carray(p_ptr, ({max(len(P.slots), 1)},))",
