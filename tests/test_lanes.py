@@ -45,7 +45,7 @@ def test_cache_file_rewritten_when_corrupt(tmp_path, monkeypatch, puma):
     lanes._BY_STRUCTURE.clear()
     lanes.lane_kernels(puma.chain)
     assert k.source.read_text() == good
-    assert not list((tmp_path / "kernels").glob(".*tmp"))  # written atomically
+    assert not list((tmp_path / "kernels").glob(".*"))  # written atomically: no temporary left
 
 
 def test_unwritable_cache_falls_back_to_temp(tmp_path, monkeypatch, puma):

@@ -58,6 +58,23 @@ def test_forward_dynamics_inverts_inverse_dynamics_with_friction(puma):
     np.testing.assert_allclose(puma.forward_dynamics(q, qd, tau), qdd, rtol=1e-9, atol=1e-9)
 
 
+def test_forward_dynamics_options_against_the_mass_matrix(arm6):
+    """Without gravity or motor inertia: qdd = M⁻¹ (τ - h) with the composite-body M."""
+    q, qd, qdd = random_states(arm6, 50, seed=6)
+    tau = 10.0 * qdd
+    M = arm6.mass_matrix(q, motor_inertia=False)
+    want = np.linalg.solve(M, (tau - arm6.velocity_product_torques(q, qd))[..., None])[..., 0]
+    got = arm6.forward_dynamics(q, qd, tau, gravity=False, motor_inertia=False, friction=False)
+    np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-9)
+
+
+def test_forward_dynamics_refuses_a_massless_chain_end(puma):
+    tip = puma.links[-1]
+    bare = puma.replace(links=(*puma.links[:-1], dataclasses.replace(tip, mass=0.0, inertia=np.zeros((3, 3)))))
+    with pytest.raises(motorcap.InvalidParameterError, match="not positive definite"):
+        bare.forward_dynamics(np.zeros(6), np.zeros(6), np.zeros(6), motor_inertia=False)
+
+
 @pytest.mark.parametrize("name", ["puma", "arm6"])
 def test_mass_matrix_symmetric_positive_definite(name, request):
     robot = request.getfixturevalue(name)

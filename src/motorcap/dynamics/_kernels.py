@@ -272,13 +272,6 @@ def _mass_matrix_one(kind, place_R, place_p, axis, mass, com, inertia, armature,
         M[k, k] += armature[k]
 
 
-@njit(fastmath=_FAST, error_model="numpy", cache=_CACHE, inline="always")
-def rnea_scratch(n):
-    """The per-state scratch of :func:`_rnea_one` for ``n`` joints: R (n, 3, 3) and six (n, 3)."""
-    return (np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)),
-            np.empty((n, 3)), np.empty((n, 3)))
-
-
 @njit(fastmath=_FAST, error_model="numpy", cache=_CACHE, parallel=True)
 def rnea_batch(kind, place_R, place_p, axis, mass, com, inertia, a0, armature, visc,
                coul_pos, coul_neg, q, qd, qdd, tau):
@@ -286,7 +279,13 @@ def rnea_batch(kind, place_R, place_p, axis, mass, com, inertia, a0, armature, v
     B, n = q.shape
     nchunk = min(B, 64)
     for c in prange(nchunk):
-        R, p, w, dw, acc, F, N = rnea_scratch(n)
+        R = np.empty((n, 3, 3))
+        p = np.empty((n, 3))
+        w = np.empty((n, 3))
+        dw = np.empty((n, 3))
+        acc = np.empty((n, 3))
+        F = np.empty((n, 3))
+        N = np.empty((n, 3))
         for b in range(c * B // nchunk, (c + 1) * B // nchunk):
             _rnea_one(kind, place_R, place_p, axis, mass, com, inertia, a0, armature, visc,
                       coul_pos, coul_neg, q[b], qd[b], qdd[b], tau[b], R, p, w, dw, acc, F, N)
@@ -321,242 +320,6 @@ def frames_batch(kind, place_R, place_p, axis, base_R, base_p, q, Rw, ow):
         p = np.empty((n, 3))
         for b in range(c * B // nchunk, (c + 1) * B // nchunk):
             _world_frames(kind, place_R, place_p, axis, base_R, base_p, q[b], Rw[b], ow[b], R, p)
-
-
-@njit(fastmath=_FAST, error_model="numpy", cache=_CACHE, inline="always")
-def _rotate(R, X, T, out):
-    """``out = R X Rᵀ`` for 3×3 blocks (``T`` is scratch)."""
-    for x in range(3):
-        for y in range(3):
-            T[x, y] = X[x, 0] * R[y, 0] + X[x, 1] * R[y, 1] + X[x, 2] * R[y, 2]
-    for x in range(3):
-        for y in range(3):
-            out[x, y] = R[x, 0] * T[0, y] + R[x, 1] * T[1, y] + R[x, 2] * T[2, y]
-
-
-@njit(fastmath=_FAST, error_model="numpy", cache=_CACHE, inline="always")
-def _aba_one(kind, place_R, place_p, axis, mass, com, inertia, a0, armature, q, qd, tau, qdd,
-             E, r, v, c, A, Bm, C, pA, U, D, u, a, W, pa):
-    """Articulated-body forward dynamics for one state (Featherstone, joint frames).
-
-    Spatial vectors are (angular, linear) at the joint origin.  ``tau`` are the net
-    joint torques (friction already removed); ``armature`` adds to each joint's
-    articulated inertia.  ``a0`` (3,) is the base's linear acceleration (``-g``).
-    ``W`` (7, 3, 3) and ``pa`` (6,) are scratch.  Returns False if an articulated
-    inertia is not positive.
-    """
-    n = kind.shape[0]
-    A1, B1, C1, T, rC, Brx, rCr = W[0], W[1], W[2], W[3], W[4], W[5], W[6]
-    # pass 1: poses, velocities, bias accelerations, body inertias and bias forces
-    for i in range(n):
-        _joint_pose(kind[i], place_R[i], place_p[i], axis[i], q[i], E[i], r[i])  # E holds R (parent <- i) here
-        Ri = E[i]
-        ri = r[i]
-        if i == 0:
-            w0 = w1 = w2 = 0.0
-            l0 = l1 = l2 = 0.0
-        else:
-            pw0, pw1, pw2 = v[i - 1, 0], v[i - 1, 1], v[i - 1, 2]
-            x0, x1, x2 = _cross(ri[0], ri[1], ri[2], pw0, pw1, pw2)
-            t0 = v[i - 1, 3] - x0
-            t1 = v[i - 1, 4] - x1
-            t2 = v[i - 1, 5] - x2
-            w0 = Ri[0, 0] * pw0 + Ri[1, 0] * pw1 + Ri[2, 0] * pw2
-            w1 = Ri[0, 1] * pw0 + Ri[1, 1] * pw1 + Ri[2, 1] * pw2
-            w2 = Ri[0, 2] * pw0 + Ri[1, 2] * pw1 + Ri[2, 2] * pw2
-            l0 = Ri[0, 0] * t0 + Ri[1, 0] * t1 + Ri[2, 0] * t2
-            l1 = Ri[0, 1] * t0 + Ri[1, 1] * t1 + Ri[2, 1] * t2
-            l2 = Ri[0, 2] * t0 + Ri[1, 2] * t1 + Ri[2, 2] * t2
-        s0, s1, s2 = axis[i, 0] * qd[i], axis[i, 1] * qd[i], axis[i, 2] * qd[i]
-        if kind[i] == 0:
-            c[i, 0], c[i, 1], c[i, 2] = _cross(w0, w1, w2, s0, s1, s2)
-            c[i, 3], c[i, 4], c[i, 5] = _cross(l0, l1, l2, s0, s1, s2)
-            w0 += s0
-            w1 += s1
-            w2 += s2
-        else:
-            c[i, 0], c[i, 1], c[i, 2] = 0.0, 0.0, 0.0
-            c[i, 3], c[i, 4], c[i, 5] = _cross(w0, w1, w2, s0, s1, s2)
-            l0 += s0
-            l1 += s1
-            l2 += s2
-        v[i, 0], v[i, 1], v[i, 2], v[i, 3], v[i, 4], v[i, 5] = w0, w1, w2, l0, l1, l2
-        m = mass[i]
-        cx, cy, cz = com[i, 0], com[i, 1], com[i, 2]
-        c2 = cx * cx + cy * cy + cz * cz
-        for x in range(3):
-            for y in range(3):
-                A[i, x, y] = inertia[i, x, y] - m * com[i, x] * com[i, y]
-                C[i, x, y] = 0.0
-            A[i, x, x] += m * c2
-            C[i, x, x] = m
-        # B = m [c]x
-        Bm[i, 0, 0], Bm[i, 0, 1], Bm[i, 0, 2] = 0.0, -m * cz, m * cy
-        Bm[i, 1, 0], Bm[i, 1, 1], Bm[i, 1, 2] = m * cz, 0.0, -m * cx
-        Bm[i, 2, 0], Bm[i, 2, 1], Bm[i, 2, 2] = -m * cy, m * cx, 0.0
-        # momentum h = I v: (A w + B l, B^T w + C l); bias force pA = v x* h
-        hn0 = A[i, 0, 0] * w0 + A[i, 0, 1] * w1 + A[i, 0, 2] * w2 + Bm[i, 0, 0] * l0 + Bm[i, 0, 1] * l1 + Bm[i, 0, 2] * l2
-        hn1 = A[i, 1, 0] * w0 + A[i, 1, 1] * w1 + A[i, 1, 2] * w2 + Bm[i, 1, 0] * l0 + Bm[i, 1, 1] * l1 + Bm[i, 1, 2] * l2
-        hn2 = A[i, 2, 0] * w0 + A[i, 2, 1] * w1 + A[i, 2, 2] * w2 + Bm[i, 2, 0] * l0 + Bm[i, 2, 1] * l1 + Bm[i, 2, 2] * l2
-        hf0 = Bm[i, 0, 0] * w0 + Bm[i, 1, 0] * w1 + Bm[i, 2, 0] * w2 + m * l0
-        hf1 = Bm[i, 0, 1] * w0 + Bm[i, 1, 1] * w1 + Bm[i, 2, 1] * w2 + m * l1
-        hf2 = Bm[i, 0, 2] * w0 + Bm[i, 1, 2] * w1 + Bm[i, 2, 2] * w2 + m * l2
-        x0, x1, x2 = _cross(w0, w1, w2, hn0, hn1, hn2)
-        y0, y1, y2 = _cross(l0, l1, l2, hf0, hf1, hf2)
-        pA[i, 0], pA[i, 1], pA[i, 2] = x0 + y0, x1 + y1, x2 + y2
-        pA[i, 3], pA[i, 4], pA[i, 5] = _cross(w0, w1, w2, hf0, hf1, hf2)
-    # pass 2: articulated inertias, from the tip
-    for i in range(n - 1, -1, -1):
-        s0, s1, s2 = axis[i, 0], axis[i, 1], axis[i, 2]
-        if kind[i] == 0:
-            U0 = A[i, 0, 0] * s0 + A[i, 0, 1] * s1 + A[i, 0, 2] * s2
-            U1 = A[i, 1, 0] * s0 + A[i, 1, 1] * s1 + A[i, 1, 2] * s2
-            U2 = A[i, 2, 0] * s0 + A[i, 2, 1] * s1 + A[i, 2, 2] * s2
-            U3 = Bm[i, 0, 0] * s0 + Bm[i, 1, 0] * s1 + Bm[i, 2, 0] * s2
-            U4 = Bm[i, 0, 1] * s0 + Bm[i, 1, 1] * s1 + Bm[i, 2, 1] * s2
-            U5 = Bm[i, 0, 2] * s0 + Bm[i, 1, 2] * s1 + Bm[i, 2, 2] * s2
-            Di = s0 * U0 + s1 * U1 + s2 * U2
-            ui = tau[i] - (s0 * pA[i, 0] + s1 * pA[i, 1] + s2 * pA[i, 2])
-        else:
-            U0 = Bm[i, 0, 0] * s0 + Bm[i, 0, 1] * s1 + Bm[i, 0, 2] * s2
-            U1 = Bm[i, 1, 0] * s0 + Bm[i, 1, 1] * s1 + Bm[i, 1, 2] * s2
-            U2 = Bm[i, 2, 0] * s0 + Bm[i, 2, 1] * s1 + Bm[i, 2, 2] * s2
-            U3 = C[i, 0, 0] * s0 + C[i, 0, 1] * s1 + C[i, 0, 2] * s2
-            U4 = C[i, 1, 0] * s0 + C[i, 1, 1] * s1 + C[i, 1, 2] * s2
-            U5 = C[i, 2, 0] * s0 + C[i, 2, 1] * s1 + C[i, 2, 2] * s2
-            Di = s0 * U3 + s1 * U4 + s2 * U5
-            ui = tau[i] - (s0 * pA[i, 3] + s1 * pA[i, 4] + s2 * pA[i, 5])
-        Di += armature[i]
-        if not Di > 0.0:
-            return False
-        U[i, 0], U[i, 1], U[i, 2], U[i, 3], U[i, 4], U[i, 5] = U0, U1, U2, U3, U4, U5
-        D[i] = Di
-        u[i] = ui
-        if i == 0:
-            continue
-        inv = 1.0 / Di
-        Ui = U[i]
-        for x in range(3):
-            for y in range(3):
-                A[i, x, y] -= Ui[x] * Ui[y] * inv
-                Bm[i, x, y] -= Ui[x] * Ui[3 + y] * inv
-                C[i, x, y] -= Ui[3 + x] * Ui[3 + y] * inv
-        # pa = pA + Ia c + U u / D
-        ci = c[i]
-        k = ui * inv
-        for x in range(3):
-            pa[x] = (pA[i, x] + A[i, x, 0] * ci[0] + A[i, x, 1] * ci[1] + A[i, x, 2] * ci[2]
-                     + Bm[i, x, 0] * ci[3] + Bm[i, x, 1] * ci[4] + Bm[i, x, 2] * ci[5] + Ui[x] * k)
-            pa[3 + x] = (pA[i, 3 + x] + Bm[i, 0, x] * ci[0] + Bm[i, 1, x] * ci[1] + Bm[i, 2, x] * ci[2]
-                         + C[i, x, 0] * ci[3] + C[i, x, 1] * ci[4] + C[i, x, 2] * ci[5] + Ui[3 + x] * k)
-        # to the parent: with R = parent <- i, rotate blocks A1 = R A R^T etc., then shift by r
-        R = E[i]
-        _rotate(R, A[i], T, A1)
-        _rotate(R, Bm[i], T, B1)
-        _rotate(R, C[i], T, C1)
-        rx0, rx1, rx2 = r[i, 0], r[i, 1], r[i, 2]
-        # Xs = [[1, rx], [0, 1]]^... : A' = A1 - B1 rx + rx B1^T - rx C1 rx ; B' = B1 + rx C1 ; C' = C1
-        # rx Y = r x (columns of Y); Y rx = -(rx^T Y^T)^T = (r x rows)...
-        for y in range(3):  # rC = rx C1
-            rC[0, y], rC[1, y], rC[2, y] = _cross(rx0, rx1, rx2, C1[0, y], C1[1, y], C1[2, y])
-        for x in range(3):  # Brx = B1 rx = -(rx B1^T)^T
-            t0, t1, t2 = _cross(rx0, rx1, rx2, B1[x, 0], B1[x, 1], B1[x, 2])
-            Brx[x, 0], Brx[x, 1], Brx[x, 2] = -t0, -t1, -t2
-        for x in range(3):  # rCr = rx C1 rx = -(rx (rx C1)^T)^T
-            t0, t1, t2 = _cross(rx0, rx1, rx2, rC[x, 0], rC[x, 1], rC[x, 2])
-            rCr[x, 0], rCr[x, 1], rCr[x, 2] = -t0, -t1, -t2
-        P = i - 1
-        for x in range(3):
-            for y in range(3):
-                A[P, x, y] += A1[x, y] - Brx[x, y] - Brx[y, x] - rCr[x, y]
-                Bm[P, x, y] += B1[x, y] + rC[x, y]
-                C[P, x, y] += C1[x, y]
-        # pA_parent += X^T pa: f_p = R f ; n_p = R n + r x f_p
-        fn0 = R[0, 0] * pa[0] + R[0, 1] * pa[1] + R[0, 2] * pa[2]
-        fn1 = R[1, 0] * pa[0] + R[1, 1] * pa[1] + R[1, 2] * pa[2]
-        fn2 = R[2, 0] * pa[0] + R[2, 1] * pa[1] + R[2, 2] * pa[2]
-        ff0 = R[0, 0] * pa[3] + R[0, 1] * pa[4] + R[0, 2] * pa[5]
-        ff1 = R[1, 0] * pa[3] + R[1, 1] * pa[4] + R[1, 2] * pa[5]
-        ff2 = R[2, 0] * pa[3] + R[2, 1] * pa[4] + R[2, 2] * pa[5]
-        x0, x1, x2 = _cross(rx0, rx1, rx2, ff0, ff1, ff2)
-        pA[P, 0] += fn0 + x0
-        pA[P, 1] += fn1 + x1
-        pA[P, 2] += fn2 + x2
-        pA[P, 3] += ff0
-        pA[P, 4] += ff1
-        pA[P, 5] += ff2
-    # pass 3: accelerations, from the base
-    for i in range(n):
-        R = E[i]
-        ri = r[i]
-        if i == 0:
-            aw0 = aw1 = aw2 = 0.0
-            al0, al1, al2 = a0[0], a0[1], a0[2]
-        else:
-            aw0, aw1, aw2 = a[i - 1, 0], a[i - 1, 1], a[i - 1, 2]
-            al0, al1, al2 = a[i - 1, 3], a[i - 1, 4], a[i - 1, 5]
-        x0, x1, x2 = _cross(ri[0], ri[1], ri[2], aw0, aw1, aw2)
-        t0, t1, t2 = al0 - x0, al1 - x1, al2 - x2
-        b0 = R[0, 0] * aw0 + R[1, 0] * aw1 + R[2, 0] * aw2 + c[i, 0]
-        b1 = R[0, 1] * aw0 + R[1, 1] * aw1 + R[2, 1] * aw2 + c[i, 1]
-        b2 = R[0, 2] * aw0 + R[1, 2] * aw1 + R[2, 2] * aw2 + c[i, 2]
-        b3 = R[0, 0] * t0 + R[1, 0] * t1 + R[2, 0] * t2 + c[i, 3]
-        b4 = R[0, 1] * t0 + R[1, 1] * t1 + R[2, 1] * t2 + c[i, 4]
-        b5 = R[0, 2] * t0 + R[1, 2] * t1 + R[2, 2] * t2 + c[i, 5]
-        acc = (u[i] - (U[i, 0] * b0 + U[i, 1] * b1 + U[i, 2] * b2 + U[i, 3] * b3 + U[i, 4] * b4 + U[i, 5] * b5)) / D[i]
-        qdd[i] = acc
-        s0, s1, s2 = axis[i, 0] * acc, axis[i, 1] * acc, axis[i, 2] * acc
-        if kind[i] == 0:
-            b0 += s0
-            b1 += s1
-            b2 += s2
-        else:
-            b3 += s0
-            b4 += s1
-            b5 += s2
-        a[i, 0], a[i, 1], a[i, 2], a[i, 3], a[i, 4], a[i, 5] = b0, b1, b2, b3, b4, b5
-    return True
-
-
-@njit(fastmath=_FAST, error_model="numpy", cache=_CACHE, parallel=True)
-def aba_batch(kind, place_R, place_p, axis, mass, com, inertia, a0, armature, visc, coul_pos, coul_neg, q, qd, tau,
-              qdd):
-    """Forward dynamics by ABA for ``(B, n)`` states; friction is subtracted from ``tau``.
-    Returns the number of states whose articulated inertia was not positive (qdd NaN)."""
-    B, n = q.shape
-    nchunk = min(B, 64)
-    bad = np.zeros(nchunk, dtype=np.int64)
-    for ch in prange(nchunk):
-        E = np.empty((n, 3, 3))
-        r = np.empty((n, 3))
-        v = np.empty((n, 6))
-        c = np.empty((n, 6))
-        A = np.empty((n, 3, 3))
-        Bm = np.empty((n, 3, 3))
-        C = np.empty((n, 3, 3))
-        pA = np.empty((n, 6))
-        U = np.empty((n, 6))
-        D = np.empty(n)
-        u = np.empty(n)
-        a = np.empty((n, 6))
-        W = np.empty((7, 3, 3))
-        pa = np.empty(6)
-        net = np.empty(n)
-        for b in range(ch * B // nchunk, (ch + 1) * B // nchunk):
-            for i in range(n):
-                w = qd[b, i]
-                f = visc[i] * w
-                if w > 0.0:
-                    f += coul_pos[i]
-                elif w < 0.0:
-                    f += coul_neg[i]
-                net[i] = tau[b, i] - f
-            if not _aba_one(kind, place_R, place_p, axis, mass, com, inertia, a0, armature, q[b], qd[b], net,
-                            qdd[b], E, r, v, c, A, Bm, C, pA, U, D, u, a, W, pa):
-                bad[ch] += 1
-                for i in range(n):
-                    qdd[b, i] = np.nan
-    return bad.sum()
 
 
 @njit(cache=_CACHE)

@@ -40,6 +40,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from motorcap._io import atomic_write_text
 from motorcap.dynamics import _symbolic as S
 from motorcap.dynamics._kernels import run_lane_kernel
 from motorcap.dynamics._symbolic import Graph, Mat, Sym, Vec, identifiers
@@ -83,10 +84,10 @@ def _folded(name: str, x: float) -> float | None:
 _FOLD_CODE: dict[float | None, int] = {0.0: 0, 1.0: 1, -1.0: 2}
 
 
-def _structure(ch: Chain) -> bytes:
+def _structure(ch: Chain, src: dict[str, FloatArray]) -> bytes:
     """What the generated code depends on: the joint kinds and where parameters fold."""
     codes = [np.asarray(ch.kind, dtype=np.int8).tobytes()]
-    for name, a in _sources(ch).items():
+    for name, a in src.items():
         codes.append(bytes(_FOLD_CODE.get(_folded(name, float(x)), 3) for x in np.ravel(a)))
     return b"|".join(codes)
 
@@ -166,15 +167,16 @@ def _body_inertia(P: _Params, i: int) -> tuple[Mat, Vec, Sym]:
     return S.symmetric(P.mat("Io", i)), P.vec("mc", i), P("m", i)
 
 
-def _aba(ch: Chain) -> tuple[Graph, _Params, int, list[tuple[str, Sym]]]:
+def _start(ch: Chain, src: dict[str, FloatArray], rows: int) -> tuple[Graph, _Params, list[list[Sym]]]:
+    """A kernel's graph, its parameters, and its ``rows`` inputs of n joints each (rows of ``W``)."""
+    g = Graph()
+    return g, _Params(g, src), [[g.name(f"x{k * ch.n + i}") for i in range(ch.n)] for k in range(rows)]
+
+
+def _aba(ch: Chain, src: dict[str, FloatArray]) -> tuple[Graph, _Params, int, list[tuple[str, Sym]]]:
     """Articulated-body algorithm; inputs ``X`` rows q, qd, τ (net of friction), armature."""
     n = ch.n
-    g = Graph()
-    P = _Params(g, _sources(ch))
-    q = [g.name(f"x{i}") for i in range(n)]
-    qd = [g.name(f"x{n + i}") for i in range(n)]
-    tau = [g.name(f"x{2 * n + i}") for i in range(n)]
-    arm = [g.name(f"x{3 * n + i}") for i in range(n)]
+    g, P, (q, qd, tau, arm) = _start(ch, src, 4)
     zero = [g.const(0.0)] * 3
     Rs: list[Mat] = []
     rs: list[Vec] = []
@@ -277,7 +279,7 @@ def _aba(ch: Chain) -> tuple[Graph, _Params, int, list[tuple[str, Sym]]]:
     return g, P, 4 * n, outs
 
 
-def _rnea(ch: Chain) -> tuple[Graph, _Params, int, list[tuple[str, Sym]]]:
+def _rnea(ch: Chain, src: dict[str, FloatArray]) -> tuple[Graph, _Params, int, list[tuple[str, Sym]]]:
     """Newton-Euler without friction: ``τ = M(q) qdd + h(q, qd) + g(q)`` with armature; X rows q, qd, qdd.
 
     In joint frames, body ``i``'s inertial force and moment about its joint origin are
@@ -285,11 +287,7 @@ def _rnea(ch: Chain) -> tuple[Graph, _Params, int, list[tuple[str, Sym]]]:
     the origin's linear acceleration (gravity folded in as the base's ``a0``).
     """
     n = ch.n
-    g = Graph()
-    P = _Params(g, _sources(ch))
-    q = [g.name(f"x{i}") for i in range(n)]
-    qd = [g.name(f"x{n + i}") for i in range(n)]
-    qdd = [g.name(f"x{2 * n + i}") for i in range(n)]
+    g, P, (q, qd, qdd) = _start(ch, src, 3)
     zero = [g.const(0.0)] * 3
     w, dw, a = zero, zero, P.vec("a0")
     Rs, rs, fs, ns = [], [], [], []
@@ -377,9 +375,7 @@ def _load(source: str) -> tuple[Any, Path]:
         try:
             if not path.exists() or path.read_text() != source:
                 folder.mkdir(parents=True, exist_ok=True)
-                tmp = folder / f".{name}.{os.getpid()}.tmp"
-                tmp.write_text(source)
-                os.replace(tmp, path)
+                atomic_write_text(path, source)
             break
         except OSError:
             continue
@@ -398,15 +394,15 @@ def _load(source: str) -> tuple[Any, Path]:
 def lane_kernels(chain: Chain) -> LaneKernels:
     """The lane kernels of ``chain``: generated and compiled once per structure, so a
     robot with other masses (a mass error) reuses them with its own parameter vectors."""
-    key = _structure(chain)
+    src = _sources(chain)
+    key = _structure(chain, src)
     if key not in _BY_STRUCTURE:
-        ga, Pa, na, oa = _aba(chain)
-        gr, Pr, nr, orr = _rnea(chain)
+        ga, Pa, na, oa = _aba(chain, src)
+        gr, Pr, nr, orr = _rnea(chain, src)
         source = _HEADER + "\n\n" + _function("aba", ga, Pa, na, oa) + "\n\n" + _function("rnea", gr, Pr, nr, orr)
         module, path = _load(source)
         _BY_STRUCTURE[key] = (module, Pa.slots, Pr.slots, path)
     module, aba_slots, rnea_slots, path = _BY_STRUCTURE[key]
-    src = _sources(chain)
     return LaneKernels(module.aba, _values(aba_slots, src), module.rnea, _values(rnea_slots, src), path)
 
 

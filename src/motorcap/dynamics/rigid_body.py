@@ -2,7 +2,8 @@
 
 Every function takes arrays of shape ``(..., n)`` (broadcast against each other)
 and returns ``(..., n)`` or ``(..., n, n)``.  SI units: rad, rad/s, rad/s², N·m.
-The work is done by the numba kernels in :mod:`motorcap.dynamics._kernels`.
+The work is done by the numba kernels in :mod:`motorcap.dynamics._kernels`, forward
+dynamics by the generated lane kernels of :mod:`motorcap.dynamics.lanes`.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from motorcap.dynamics import _kernels as K
+from motorcap.dynamics.lanes import lane_forward_dynamics
 from motorcap.exceptions import InvalidParameterError
 
 if TYPE_CHECKING:
@@ -136,19 +138,18 @@ def mass_matrix(robot: Robot, q: ArrayLike, *, motor_inertia: bool = True) -> Fl
 def forward_dynamics(robot: Robot, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, *, gravity: bool = True,
                      motor_inertia: bool = True, friction: bool = True) -> FloatArray:
     """Joint accelerations ``qdd = M⁻¹ (tau - h - g - F)``, (..., n) rad/s², by the
-    articulated-body algorithm (O(n))."""
+    articulated-body algorithm (O(n)) of the generated lane kernels
+    (:mod:`motorcap.dynamics.lanes`, compiled once per robot structure)."""
     c = robot.chain
     batch, (Q, QD, TAU) = as_states(robot, q, qd, tau, names=("q", "qd", "tau"))
-    zeros = np.zeros(c.n)
-    a0 = -(c.base_R.T @ c.gravity) if gravity else np.zeros(3)
-    qdd = np.empty_like(Q)
-    bad = K.aba_batch(*ro(c.kind, c.place_R, c.place_p, c.axis, c.mass, c.com, c.inertia, a0,
-                          c.armature if motor_inertia else zeros,
-                          c.viscous if friction else zeros,
-                          c.coulomb_pos if friction else zeros,
-                          c.coulomb_neg if friction else zeros,
-                          Q, QD, TAU), qdd)
+    net = TAU
+    if friction:
+        net = net - friction_torques(robot, QD)
+    if not gravity:  # M qdd + h + g = (tau + g) - g - ...: the kernel's gravity cancels
+        net = net + gravity_torques(robot, Q)
+    qdd = lane_forward_dynamics(c, Q, QD, net, None if motor_inertia else np.zeros_like(Q))
+    bad = int(np.isnan(qdd).any(axis=-1).sum())
     if bad:
-        raise InvalidParameterError("mass matrix", int(bad), "not positive definite at some states "
+        raise InvalidParameterError("mass matrix", bad, "not positive definite at some states "
                                     "(a massless chain end without motor inertia?)")
     return qdd.reshape(*batch, c.n)
