@@ -35,7 +35,8 @@ BAD_URDFS = {
                          + JOINT.format(n="l", p="c", c="b")), "two parent joints"),
     "cycle": (urdf(LINK.format(n="a", m=1, i=0.1) + LINK.format(n="b", m=1, i=0.1)
                    + JOINT.format(n="j", p="a", c="b") + JOINT.format(n="k", p="b", c="a")), "no root link"),
-    "negative_mass": (urdf(GOOD.replace('<mass value="1"/>', '<mass value="-2"/>', 1)), "mass"),
+    "negative_mass": (urdf(LINK.format(n="a", m=1, i=0.1) + LINK.format(n="b", m=-2, i=0.1)
+                           + JOINT.format(n="j", p="a", c="b")), "mass.*moves with joint 'j'"),
     "nan_mass": (urdf(GOOD.replace('<mass value="1"/>', '<mass value="nan"/>', 1)), "finite"),
     "not_psd": (urdf(LINK.format(n="a", m=1, i=0.1) + LINK.format(n="b", m=1, i=-0.5)
                      + JOINT.format(n="j", p="a", c="b")), "positive semi-definite"),

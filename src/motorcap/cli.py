@@ -6,11 +6,12 @@ Every failure the user can fix prints one line on stderr and exits with status 2
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import os
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any, NoReturn
 
 import numpy as np
@@ -59,6 +60,10 @@ def print_json(obj: Any) -> None:
     print(json.dumps(_finite_json(obj), indent=2, allow_nan=False))
 
 
+EE_HELP = ("end-effector link (default: the end of the arm: the deepest link before any gripper or hand joint, "
+           "preferring a tool frame or flange; `motorcap info ROBOT` lists the candidates)")
+
+
 # --- commands ----------------------------------------------------------------------------------
 def cmd_robots(args: argparse.Namespace) -> None:
     from motorcap.robots import builtin_robots
@@ -75,7 +80,7 @@ def cmd_info(args: argparse.Namespace) -> None:
     from motorcap.report.info import format_info, robot_info
     from motorcap.robots import load_robot
 
-    robot = load_robot(args.robot, end_effector=args.ee)
+    robot = load_robot(args.robot, end_effector=args.ee)  # info shows every note itself
     info = robot_info(robot)
     if args.json:
         print_json(info)
@@ -88,6 +93,56 @@ def _configuration(robot: Any, text: str) -> np.ndarray:
     if text and (text[0].isalpha() or text[0] == "_"):
         return np.asarray(robot.configuration(text), dtype=np.float64)
     return parse_floats(text, "--q", robot.dof)
+
+
+_SAID: list[str] = []
+
+
+def _say(text: str) -> None:
+    """Tell the user what motorcap chose: a line on stderr once the command succeeds (stdout
+    stays results only; a failing command prints its one error line and nothing else)."""
+    _SAID.append(f"motorcap: {text}")
+
+
+def _load(args: argparse.Namespace, name: str | None = None) -> Any:
+    """The robot of ``args`` (or ``name``) with ``--ee``; says which end-effector it chose and warns."""
+    from motorcap.robots import load_robot
+
+    robot = load_robot(name or args.robot, end_effector=getattr(args, "ee", None))
+    for note in robot.notes:
+        if note.startswith(("end-effector", "warning:")):
+            _say(f"{robot.name}: {note}")
+    return robot
+
+
+def _task_choice(args: argparse.Namespace, robot: Any) -> Any:
+    """The reaching task from ``--q``, ``--direction`` and ``--distances-in``, choosing what is not
+    given (:func:`motorcap.task.choose_task`) and saying what it chose."""
+    from motorcap.task import choose_task
+    from motorcap.units import INCH
+
+    q = _configuration(robot, args.q) if args.q else None
+    distances = parse_floats(args.distances_in, "--distances-in") * INCH if args.distances_in else None
+    direction = _direction_arg(args.direction) if args.direction else None
+    choice = choose_task(robot, q, direction, distances)
+    for note in choice.notes:
+        _say(f"{robot.name}: chose {note}")
+    return choice
+
+
+@contextlib.contextmanager
+def _progress_bar(desc: str, unit: str) -> Iterator[Callable[[int, int], None]]:
+    """A ``progress(done, total)`` callback drawing a bar on a terminal (quiet in CI and pipes)."""
+    from tqdm import tqdm
+
+    quiet = not sys.stderr.isatty() or bool(os.environ.get("CI"))
+    with tqdm(desc=desc, unit=unit, disable=quiet, file=sys.stderr) as bar:
+        def progress(done: int, total: int) -> None:
+            bar.total = total
+            bar.n = done
+            bar.refresh()
+
+        yield progress
 
 
 def _mass_errors(text: str) -> list[float]:
@@ -109,9 +164,8 @@ def _controller(args: argparse.Namespace, robot: Any, q_ref: np.ndarray) -> Any:
 def cmd_pip(args: argparse.Namespace) -> None:
     from motorcap.capability.constraint import pseudo_index, unit_direction
     from motorcap.report.pip import format_pip, pip_summary
-    from motorcap.robots import load_robot
 
-    robot = load_robot(args.robot, end_effector=args.ee)
+    robot = _load(args)
     q = _configuration(robot, args.q)
     qdot0 = parse_floats(args.qdot0, "--qdot0", robot.dof)
     delta = float(parse_floats(args.mass_error, "--mass-error", 1)[0])
@@ -145,16 +199,14 @@ def _speeds_args(args: argparse.Namespace) -> tuple[float, float, float]:
 def cmd_trials(args: argparse.Namespace) -> None:
     from motorcap._io import atomic_write_text
     from motorcap.human.datasets import load_dataset
-    from motorcap.robots import load_robot
-    from motorcap.task import reaching_task, tmt_sweep
+    from motorcap.task import tmt_sweep
     from motorcap.trials.quasi_static import fitts_grid, quasi_static_trials, speeds_grid
-    from motorcap.units import INCH
 
-    robot = load_robot(args.robot, end_effector=args.ee)
-    q_goal = _configuration(robot, args.q)
-    distances = parse_floats(args.distances_in, "--distances-in") * INCH
+    robot = _load(args)
     mass_errors = _mass_errors(args.mass_errors)
-    task = reaching_task(robot, q_goal, distances, _direction_arg(args.direction))
+    choice = _task_choice(args, robot)
+    task = choice.task
+    q_goal = task.q_goal
     if args.fitts_speeds:
         speeds = fitts_grid(task, load_dataset(args.fitts_speeds))
     else:
@@ -162,19 +214,28 @@ def cmd_trials(args: argparse.Namespace) -> None:
     controller = _controller(args, robot, q_goal)
     summary: dict[str, Any] = {"out": str(args.out), "mode": args.mode, "robot": robot.name,
                                "mass_errors": mass_errors, "distances_m": task.distances_m.tolist(),
-                               "q_goal": task.q_goal.tolist(), "direction": task.direction.tolist()}
+                               "q_goal": task.q_goal.tolist(), "direction": task.direction.tolist(),
+                               "chosen": list(choice.chosen), "choice_notes": list(choice.notes)}
     if args.mode == "quasi-static":
         table = quasi_static_trials(robot, task, mass_errors, speeds, controller=controller)
     else:
-        from motorcap.trials.closed_loop import ServoSettings, closed_loop_trials, compare_modes
+        from motorcap.trials.closed_loop import ServoSettings, choose_servo, closed_loop_trials, compare_modes
 
         settings = ServoSettings(rate_hz=args.servo_rate, substeps=args.substeps, accel_per_s2=args.accel,
                                  quantization_rad=args.quantization, noise_rad=args.noise, seed=args.seed)
-        table = closed_loop_trials(robot, task, mass_errors, speeds, controller=controller, settings=settings)
+        choice = choose_servo(robot, controller, task.q_goal, settings,
+                              [robot.with_mass_error(d) for d in mass_errors])
+        for note in choice.notes:
+            _say(f"{robot.name}: chose {note}")
+        with _progress_bar("closed loop", "trial") as bar:
+            table = closed_loop_trials(robot, task, mass_errors, speeds, controller=controller,
+                                       settings=choice.settings, progress=bar)
         cmp = compare_modes(table)
         table = table.assign(joint_error_rel_diff=cmp["joint_error_rel_diff"], qs_holds=cmp["holds"],
                              qs_breaks_because=cmp["reason"])
-        summary.update(servo_rate_hz=args.servo_rate, quasi_static_holds=int(cmp["holds"].sum()),
+        summary.update(servo_rate_hz=choice.settings.rate_hz, substeps=choice.settings.substeps,
+                       servo_notes=list(choice.notes), diverged_trials=int(table["diverged"].sum()),
+                       quasi_static_holds=int(cmp["holds"].sum()),
                        reasons={k: int(v) for k, v in cmp["reason"][cmp["reason"] != ""].value_counts().items()},
                        saturated_trials=int(table["saturated"].sum()))
     summary["trials"] = len(table)
@@ -187,15 +248,17 @@ def cmd_trials(args: argparse.Namespace) -> None:
             why = ", ".join(f"{k}: {v}" for k, v in summary["reasons"].items()) or "-"
             print(f"quasi-static prediction within 5 % of the joint error at G in {summary['quasi_static_holds']} "
                   f"of {len(table)} trials; elsewhere {why}")
+            if summary["diverged_trials"]:
+                print(f"{summary['diverged_trials']} trials diverged (flagged in column 'diverged', errors NaN): "
+                      "raise --substeps or --servo-rate, or lower --kp/--kv")
 
 
 def cmd_convert_log(args: argparse.Namespace) -> None:
     from motorcap._io import atomic_write_text
-    from motorcap.robots import load_robot
     from motorcap.trials.io import read_csv
     from motorcap.trials.measured import errors_from_joint_log
 
-    robot = load_robot(args.robot, end_effector=args.ee)
+    robot = _load(args)
     q_goal = _configuration(robot, args.q)
     table = errors_from_joint_log(robot, read_csv(args.log), q_goal, source=str(args.log))
     atomic_write_text(args.out, table.to_csv(index=False, float_format="%.17g"))
@@ -240,14 +303,24 @@ def cmd_fitts(args: argparse.Namespace) -> None:
 def cmd_feasibility(args: argparse.Namespace) -> None:
     from motorcap.compare import feasibility
     from motorcap.report.human import feasibility_summary, format_feasibility
-    from motorcap.robots import load_robot
+    from motorcap.units import INCH
 
-    robot = load_robot(args.robot, end_effector=args.ee)
+    robot = _load(args)
     conditions, _ = _human_conditions(args)
-    q_goal = _configuration(robot, args.q)
     delta = float(parse_floats(args.mass_error, "--mass-error", 1)[0])
-    table = feasibility(robot, conditions, mass_error=delta, q_goal=q_goal, controller=_controller(args, robot, q_goal),
-                        direction=_direction_arg(args.direction), mode=args.mode)
+    if not args.distances_in and not args.q and not args.direction and "qg" in robot.configurations:
+        args.distances_in = ",".join(f"{d / INCH:.12g}" for d in sorted(set(conditions["distance_m"])))
+    task = _task_choice(args, robot).task
+    kept = np.isin(np.round(conditions["distance_m"].to_numpy(), 9), np.round(task.distances_m, 9))
+    if not kept.all():
+        dropped = sorted({float(d) / INCH for d in conditions["distance_m"][~kept]})
+        _say(f"{robot.name}: human conditions at {', '.join(f'{d:g}' for d in dropped)} in left out "
+             "(not distances of the task)")
+    if not kept.any():
+        raise InvalidParameterError("--distances-in", args.distances_in,
+                                    "no human condition is at one of the task's distances")
+    table = feasibility(robot, conditions[kept].reset_index(drop=True), mass_error=delta, task=task,
+                        controller=_controller(args, robot, task.q_goal), mode=args.mode)
     if args.json:
         print_json(feasibility_summary(table, robot.name, delta, args.mode))
     else:
@@ -256,27 +329,32 @@ def cmd_feasibility(args: argparse.Namespace) -> None:
 
 def cmd_compare(args: argparse.Namespace) -> None:
     from motorcap.compare import RankEntry, rank_robots
+    from motorcap.control import controller_with_gains
     from motorcap.report.human import format_ranking
-    from motorcap.robots import load_robot
-    from motorcap.task import reaching_task
     from motorcap.units import INCH
 
+    kinds = args.controllers.split(",")
+    for kind in kinds:
+        if kind not in ("pd-feedforward", "computed-torque"):
+            raise InvalidParameterError("--controllers", kind, "must be pd-feedforward or computed-torque")
+    if not args.distances_in:
+        args.distances_in = "2"
     entries = []
     for name in args.robots:
-        robot = load_robot(name)
-        q_goal = _configuration(robot, args.q)
-        task = reaching_task(robot, q_goal, [float(parse_floats(args.distance_in, "--distance-in", 1)[0]) * INCH],
-                             _direction_arg(args.direction))
-        for kind in args.controllers.split(","):
-            if kind not in ("pd-feedforward", "computed-torque"):
-                raise InvalidParameterError("--controllers", kind, "must be pd-feedforward or computed-torque")
-            from motorcap.control import default_controller
-
-            ctrl = default_controller(robot, q_goal, kind)  # type: ignore[arg-type]
-            for delta in _mass_errors(args.mass_errors):
-                entries.append(RankEntry(f"{robot.name} {kind} δ={delta:+.2%}", robot, robot.with_mass_error(delta),
-                                         ctrl, q_goal, task.theta_diff[0]))
-    table = rank_robots(entries, _direction_arg(args.direction))
+        robot = _load(args, name)
+        task = _task_choice(args, robot).task
+        kp = parse_floats(args.kp, "--kp", robot.dof) if args.kp else None
+        kv = parse_floats(args.kv, "--kv", robot.dof) if args.kv else None
+        for kind in kinds:
+            ctrl = controller_with_gains(robot, task.q_goal, kind, kp, kv)  # type: ignore[arg-type]
+            for k, D in enumerate(task.distances_m):
+                for delta in _mass_errors(args.mass_errors):
+                    label = f"{robot.name} {kind} δ={delta:+.2%}"
+                    if task.distances_m.size > 1:
+                        label += f" D={D / INCH:g} in"
+                    entries.append(RankEntry(label, robot, robot.with_mass_error(delta), ctrl, task.q_goal,
+                                             task.theta_diff[k], task.direction))
+    table = rank_robots(entries)
     if args.json:
         print_json({"ranking": table.to_dict(orient="records"),
                     "units": {"pIp": "1/(m·s²) with rho = 1/T_mt", "quadratic_m": "m·s²", "intercept_m": "m"}})
@@ -353,22 +431,27 @@ def cmd_map(args: argparse.Namespace) -> None:
 
     from motorcap._io import atomic_write_text
     from motorcap.report.maps import map_figures
-    from motorcap.robots import load_robot
     from motorcap.sweep import MapSpec, assemble_map, compute_map_chunk, map_table, parse_axes, write_netcdf
     from motorcap.units import INCH
 
-    robot = load_robot(args.robot, end_effector=args.ee)
+    robot = _load(args)
     if bool(args.joints) == bool(args.cartesian):
         raise InvalidParameterError("--joints/--cartesian", (args.joints, args.cartesian), "give exactly one grid")
     axes = parse_axes(args.joints or args.cartesian, bool(args.cartesian), robot)
+    if args.distances_in:
+        raise InvalidParameterError("--distances-in", args.distances_in, "a map has no distances; its task is --task")
+    base_q = _configuration(robot, args.q) if args.q else _task_choice(args, robot).task.q_goal
+    direction = args.direction or "x"
+    kp = tuple(parse_floats(args.kp, "--kp", robot.dof)) if args.kp else None
+    kv = tuple(parse_floats(args.kv, "--kv", robot.dof)) if args.kv else None
     task = None
     if args.task:
         D, W, MT = parse_floats(args.task, "--task", 3)
         task = (D * INCH, W * INCH, MT)
     name = args.robot if not Path(args.robot).exists() else str(Path(args.robot).resolve())
-    spec = MapSpec(name, axes, tuple(float(x) for x in _configuration(robot, args.q)), bool(args.cartesian),
+    spec = MapSpec(name, axes, tuple(float(x) for x in base_q), bool(args.cartesian),
                    args.ee, float(parse_floats(args.mass_error, "--mass-error", 1)[0]), args.controller,
-                   _direction3(args.direction), task, args.chunk_size)
+                   _direction3(direction), task, args.chunk_size, kp, kv)
     out = Path(args.out)
     store, computed = _chunked(args, compute_map_chunk, spec, out)
     ds = assemble_map(spec, store)
@@ -398,19 +481,22 @@ def cmd_sweep(args: argparse.Namespace) -> None:
 
     from motorcap._io import atomic_write_text
     from motorcap.report.maps import sweep_figure
-    from motorcap.robots import load_robot
     from motorcap.sweep import SweepSpec, compute_sweep_chunk, summarize_sweep, write_netcdf
     from motorcap.units import INCH
 
-    robot = load_robot(args.robot, end_effector=args.ee)
+    robot = _load(args)
     conditions, _ = _human_conditions(args)
-    distances = parse_floats(args.distances_in, "--distances-in") * INCH
+    task = _task_choice(args, robot).task
+    distances = task.distances_m
     cond = tuple((float(r.distance_m), float(r.width_m), float(r.mt_s)) for r in conditions.itertuples()
                  if np.isclose(distances, r.distance_m).any())
+    kp = tuple(parse_floats(args.kp, "--kp", robot.dof)) if args.kp else None
+    kv = tuple(parse_floats(args.kv, "--kv", robot.dof)) if args.kv else None
     name = args.robot if not Path(args.robot).exists() else str(Path(args.robot).resolve())
-    spec = SweepSpec(name, tuple(float(x) for x in _configuration(robot, args.q)), tuple(float(d) for d in distances),
+    spec = SweepSpec(name, tuple(float(x) for x in task.q_goal), tuple(float(d) for d in distances),
                      cond, args.samples, args.seed, args.ee, args.mass_sd, args.friction_sd, args.dh_sd_m,
-                     args.dh_sd_rad, args.controller, _direction3(args.direction), args.chunk_size)
+                     args.dh_sd_rad, args.controller, tuple(float(x) for x in task.direction),  # type: ignore[arg-type]
+                     args.chunk_size, kp, kv)
     out = Path(args.out)
     store, computed = _chunked(args, compute_sweep_chunk, spec, out)
     ds, summary = summarize_sweep(spec, store)
@@ -460,25 +546,34 @@ def get_argument_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("info", help="joints, limits, masses and end-effector positions of a robot")
     s.add_argument("robot", help="built-in name (see `motorcap robots`) or a .urdf / DH .toml path")
-    s.add_argument("--ee", metavar="FRAME", help="end-effector frame name (default: last frame of the chain)")
+    s.add_argument("--ee", metavar="LINK", help=EE_HELP)
     s.add_argument("--json", action="store_true", help="machine-readable output (SI units in key names)")
     s.set_defaults(func=cmd_info)
 
-    def robot_args(s: argparse.ArgumentParser, q_help: str, q_default: str | None) -> None:
-        s.add_argument("robot", help="built-in name or a .urdf / DH .toml path")
-        s.add_argument("--q", required=q_default is None, default=q_default, metavar="Q",
-                       help=f"{q_help}: a named configuration (e.g. qn) or radians, --q=-0.3,1.1,...")
-        s.add_argument("--ee", metavar="FRAME", help="end-effector frame (default: last frame of the chain)")
-        s.add_argument("--controller", choices=["pd-feedforward", "computed-torque"], default="pd-feedforward",
-                       help="controller whose compliance K turns torque errors into joint errors")
+    def robot_args(s: argparse.ArgumentParser, q_help: str, task: bool, many: bool = False) -> None:
+        if many:
+            s.add_argument("robots", nargs="+", metavar="ROBOT", help="built-in names or robot files")
+        else:
+            s.add_argument("robot", help="built-in name or a .urdf / DH .toml path")
+        s.add_argument("--q", required=not task, default=None, metavar="Q",
+                       help=f"{q_help}: a named configuration (e.g. qn) or radians, --q=-0.3,1.1,..."
+                       + (" (default: the robot's qg, else a well-conditioned target chosen and named)" if task else ""))
+        s.add_argument("--ee", metavar="LINK", help=EE_HELP)
+        if not many:
+            s.add_argument("--controller", choices=["pd-feedforward", "computed-torque"], default="pd-feedforward",
+                           help="controller whose compliance K turns torque errors into joint errors")
         s.add_argument("--kp", metavar="KP", help="per-joint Kp, --kp=k1,...,kn (default: ωn=30 rad/s rule)")
         s.add_argument("--kv", metavar="KV", help="per-joint Kv, --kv=k1,...,kn")
-        s.add_argument("--direction", default=None if q_default is None else "x", metavar="U",
-                       help="x, y, z, -x... or --direction=ux,uy,uz")
+        s.add_argument("--direction", default=None, metavar="U",
+                       help="x, y, z, -x... or --direction=ux,uy,uz" + (" (default: x at qg, else chosen)" if task else ""))
+        if task:
+            s.add_argument("--distances-in", default=None, metavar="D",
+                           help="distances S to G in inches, --distances-in=2,4,8,16 (default: those of 2, 4, 8, "
+                                "16 that fit)")
         s.add_argument("--json", action="store_true", help="machine-readable output (SI units in key names)")
 
     s = sub.add_parser("pip", help="speed-accuracy constraint terms and pI_p at one configuration")
-    robot_args(s, "target configuration", None)
+    robot_args(s, "target configuration", task=False)
     s.add_argument("--qdot0", required=True, metavar="V", help="reference joint velocity (rad/s), --qdot0=v1,...,vn")
     s.add_argument("--mass-error", default="-0.01", metavar="DELTA",
                    help="relative mass error of the actual robot (default -0.01 = -1 %%)")
@@ -486,17 +581,18 @@ def get_argument_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_pip)
 
     s = sub.add_parser("trials", help="run the reaching-task trials and write the trials table (CSV)")
-    robot_args(s, "target configuration G", "qg")
+    robot_args(s, "target configuration G", task=True)
     s.add_argument("--mode", choices=["quasi-static", "closed-loop"], default="quasi-static",
                    help="quasi-static (the paper's simulation) or closed-loop (time-domain servo simulation)")
-    s.add_argument("--servo-rate", type=float, default=1000.0, metavar="HZ", help="closed-loop servo rate (Hz)")
-    s.add_argument("--substeps", type=int, default=1, help="closed-loop RK4 steps per servo tick")
+    s.add_argument("--servo-rate", type=float, default=None, metavar="HZ",
+                   help="closed-loop servo rate (Hz; default 1000, more when the gains need it, said when chosen)")
+    s.add_argument("--substeps", type=int, default=None,
+                   help="closed-loop RK4 steps per servo tick (default: what the joints' own damping needs)")
     s.add_argument("--accel", type=float, default=None, metavar="A",
                    help="closed-loop path acceleration (1/s²; default: reach cruise exactly at S)")
     s.add_argument("--quantization", type=float, default=0.0, metavar="RAD", help="encoder resolution (rad)")
     s.add_argument("--noise", type=float, default=0.0, metavar="RAD", help="position noise std (rad)")
     s.add_argument("--seed", type=int, default=0, help="noise seed (same seed, same table)")
-    s.add_argument("--distances-in", default="2,4,8,16", metavar="D", help="distances S to G in inches")
     s.add_argument("--mass-errors", default="-0.01,-0.006,-0.002", metavar="DELTAS",
                    help="relative mass errors, --mass-errors=-0.01,-0.006")
     speeds = s.add_mutually_exclusive_group()
@@ -523,7 +619,7 @@ def get_argument_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_fitts)
 
     s = sub.add_parser("feasibility", help="can the robot reproduce the human's movements? (paper Fig. 9)")
-    robot_args(s, "target configuration G", "qg")
+    robot_args(s, "target configuration G", task=True)
     s.add_argument("--human", metavar="CSV", help="human data (default: the dataset)")
     s.add_argument("--dataset", metavar="NAME", help="a built-in dataset (default fitts1954-1oz)")
     s.add_argument("--mass-error", default="-0.01", metavar="DELTA", help="relative mass error (default -0.01)")
@@ -531,14 +627,10 @@ def get_argument_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_feasibility)
 
     s = sub.add_parser("compare", help="rank robots, controllers and mass errors by pI_p (paper Fig. 3)")
-    s.add_argument("robots", nargs="+", metavar="ROBOT", help="built-in names or robot files")
-    s.add_argument("--q", default="qg", metavar="Q", help="target configuration (name or radians), for every robot")
-    s.add_argument("--distance-in", default="2", metavar="D", help="the task distance in inches (default 2)")
+    robot_args(s, "target configuration G, for every robot", task=True, many=True)
     s.add_argument("--mass-errors", default="-0.01,-0.006,-0.002", metavar="DELTAS", help="mass errors to compare")
     s.add_argument("--controllers", default="pd-feedforward", metavar="KINDS",
-                   help="comma-separated: pd-feedforward,computed-torque")
-    s.add_argument("--direction", default="x", metavar="U", help="x, y, z or --direction=ux,uy,uz")
-    s.add_argument("--json", action="store_true", help="machine-readable output")
+                   help="comma-separated: pd-feedforward,computed-torque (each with --kp/--kv if given)")
     s.set_defaults(func=cmd_compare)
 
     def chunk_args(s: argparse.ArgumentParser, size: int) -> None:
@@ -550,7 +642,7 @@ def get_argument_parser() -> argparse.ArgumentParser:
         s.add_argument("--force", action="store_true", help="discard chunks of a different earlier run in DIR")
 
     s = sub.add_parser("map", help="pI_p, intercept and feasibility margin over a grid of configurations/targets")
-    robot_args(s, "base configuration (fixed joints, IK start, orientation, gains)", "qg")
+    robot_args(s, "base configuration (fixed joints, IK start, orientation, gains)", task=True)
     s.add_argument("--joints", metavar="GRID", help="joint grid, --joints=j2=0.5:2.0:41,j3=-3:-1.5:41 (rad)")
     s.add_argument("--cartesian", metavar="GRID", help="target grid, --cartesian=x=0.3:0.8:41,z=0.8:1.4:41 (m)")
     s.add_argument("--mass-error", default="-0.01", metavar="DELTA", help="relative mass error (default -0.01)")
@@ -559,8 +651,7 @@ def get_argument_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=cmd_map)
 
     s = sub.add_parser("sweep", help="Monte-Carlo model errors: distribution of pI_p and feasibility probability")
-    robot_args(s, "target configuration G", "qg")
-    s.add_argument("--distances-in", default="2,4,8,16", metavar="D", help="task distances in inches")
+    robot_args(s, "target configuration G", task=True)
     s.add_argument("--mass-sd", type=float, default=0.01, help="per-link relative mass/inertia error SD")
     s.add_argument("--friction-sd", type=float, default=0.0, help="relative friction error SD")
     s.add_argument("--dh-sd-m", type=float, default=0.0, help="DH length (d, a) error SD, m")
@@ -580,24 +671,46 @@ def get_argument_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _join_negative_values(argv: Sequence[str]) -> list[str]:
+    """``--q -0.1,0.2`` as ``--q=-0.1,0.2``: argparse takes a value starting with ``-`` for an option."""
+    out: list[str] = []
+    it = iter(argv)
+    for tok in it:
+        if tok.startswith("--") and "=" not in tok and tok != "--":
+            out.append(tok)
+            nxt = next(it, None)
+            if nxt is None:
+                break
+            if len(nxt) > 1 and nxt[0] == "-" and (nxt[1].isdigit() or nxt[1] == "."):
+                out[-1] = f"{tok}={nxt}"
+            else:
+                out.append(nxt)
+        else:
+            out.append(tok)
+    return out
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the exit status (0 on success, 2 for errors the user can fix)."""
     parser = get_argument_parser()
-    args = parser.parse_args(argv)
+    args = parser.parse_args(_join_negative_values(sys.argv[1:] if argv is None else argv))
     func: Callable[[argparse.Namespace], None] = args.func
+    _SAID.clear()
     try:
         func(args)
+        for line in dict.fromkeys(_SAID):
+            print(line, file=sys.stderr)
     except MotorcapError as exc:
         print(f"motorcap: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
+    except BrokenPipeError:  # the reader went away (| head): not an error
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
     except OSError as exc:
         where = f" {exc.filename}" if exc.filename else ""
         print(f"motorcap: error: cannot write or read{where}: {exc.strerror or exc}", file=sys.stderr)
         return EXIT_USAGE
-    except BrokenPipeError:
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
-        return 0
     except KeyboardInterrupt:
         print("motorcap: interrupted; nothing half-written was left", file=sys.stderr)
         return 130

@@ -57,11 +57,11 @@ def limit_check(actual: Robot, task: ReachingTask, k: int, rho: np.ndarray) -> t
     for i in range(ratio.size):
         if worst_v[i].max() > 1:
             j = int(np.argmax(worst_v[i]))
-            names.append(f"velocity of {actual.joints[j].name} ({worst_v[i, j] * actual.velocity_limits[j]:.3g} "
+            names.append(f"velocity of {actual.joint_names[j]} ({worst_v[i, j] * actual.velocity_limits[j]:.3g} "
                          f"> {actual.velocity_limits[j]:.3g} rad/s)")
         elif worst_t[i].max() > 1:
             j = int(np.argmax(worst_t[i]))
-            names.append(f"torque of {actual.joints[j].name} ({worst_t[i, j] * actual.torque_limits[j]:.3g} "
+            names.append(f"torque of {actual.joint_names[j]} ({worst_t[i, j] * actual.torque_limits[j]:.3g} "
                          f"> {actual.torque_limits[j]:.3g} N·m)")
         else:
             names.append("")
@@ -70,13 +70,16 @@ def limit_check(actual: Robot, task: ReachingTask, k: int, rho: np.ndarray) -> t
 
 def feasibility(model: Robot, conditions: pd.DataFrame, *, mass_error: float = -0.01, q_goal: np.ndarray | None = None,
                 controller: Controller | None = None, direction: ArrayLike | str = "x", mode: str = "quasi-static",
-                trials: pd.DataFrame | None = None) -> pd.DataFrame:
+                trials: pd.DataFrame | None = None, task: ReachingTask | None = None) -> pd.DataFrame:
     """Per human condition (``distance_m, width_m, mt_s``): the robot's error at the human's
     speed D/MT, ``robot_ip_bits_per_s`` (I_p^r with ε = |d|) against ``human_ip_bits_per_s``,
     verdicts under both conventions, and ``binding_limit`` where the motion exceeds the
-    robot's limits (then the verdict is ``cannot``)."""
-    q_goal = model.configuration("qg") if q_goal is None else q_goal
-    task = reaching_task(model, q_goal, np.unique(conditions["distance_m"].to_numpy()), direction)
+    robot's limits (then the verdict is ``cannot``).  The task is ``task`` if given (its
+    distances must cover the conditions'), else built at ``q_goal`` (default ``qg``) along
+    ``direction`` for the conditions' distances."""
+    if task is None:
+        q_goal = model.configuration("qg") if q_goal is None else q_goal
+        task = reaching_task(model, q_goal, np.unique(conditions["distance_m"].to_numpy()), direction)
     ctrl = controller or default_controller(model, task.q_goal)
     if trials is None:
         grid = fitts_grid(task, conditions)
@@ -187,6 +190,7 @@ class RankEntry:
     controller: Controller
     q: np.ndarray
     qd0: np.ndarray
+    direction: ArrayLike | str | None = None  # this entry's task direction (default: rank_robots')
 
 
 def rank_robots(entries: Sequence[RankEntry], direction: ArrayLike | str = "x", rho: float = 1.0) -> pd.DataFrame:
@@ -195,7 +199,7 @@ def rank_robots(entries: Sequence[RankEntry], direction: ArrayLike | str = "x", 
     rows = []
     for e in entries:
         pi = pseudo_index(e.model, e.actual, e.controller, e.q, e.qd0)
-        u = unit_direction(direction)
+        u = unit_direction(direction if e.direction is None else e.direction)
         a, c = float(along(pi.intercept, u)), float(along(pi.quadratic, u))
         rows.append({"label": e.label, "pIp": float(np.inf if c == 0 else 1 / abs(c)), "quadratic_m": c,
                      "intercept_m": a, "error_at_rho_m": abs(a + c * rho**2)})

@@ -72,12 +72,22 @@ def default_controller(model: Robot, q_ref: ArrayLike, kind: ControllerKind = "p
         ones = np.ones(model.dof)
         return Controller(kind, ones * omega_n**2, ones * 2 * zeta * omega_n)
     m = np.diagonal(model.mass_matrix(np.asarray(q_ref, dtype=np.float64)))
+    bad = np.flatnonzero(~(m > 0))
+    if bad.size:
+        names = ", ".join(model.joint_names[j] for j in bad)
+        raise InvalidParameterError("default gains", [float(m[j]) for j in bad],
+                                    f"joint {names} moves no inertia (massless links, no motor inertia), so the "
+                                    "M_ii ωn² rule gives no gain: give --kp/--kv, or armature_kgm2 in the sidecar")
     return Controller(kind, m * omega_n**2, 2 * zeta * m * omega_n)
 
 
 def controller_with_gains(model: Robot, q_ref: ArrayLike, kind: ControllerKind, kp: ArrayLike | None,
                           kv: ArrayLike | None) -> Controller:
     """The default controller with any of its gains replaced (per joint, (n,))."""
+    for name, gains in (("kp", kp), ("kv", kv)):
+        if gains is not None and np.shape(gains) != (model.dof,):
+            raise InvalidParameterError(name, gains, f"need one gain per joint: {model.dof} for {model.name}, "
+                                                     f"got {np.size(gains)}")
     base = default_controller(model, q_ref, kind)
     return Controller(kind, base.kp if kp is None else np.asarray(kp, dtype=np.float64),
                       base.kv if kv is None else np.asarray(kv, dtype=np.float64))

@@ -106,6 +106,14 @@ def _short(value: object) -> str:
     """A compact, one-line rendering of a value for messages."""
     import numpy as np
 
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    if isinstance(value, list | tuple) and all(isinstance(v, int | float | np.generic) for v in value):
+        value = np.asarray(value, dtype=float)
+    if isinstance(value, np.ndarray) and value.ndim == 1 and value.size <= 12 and value.dtype.kind in "fiu":
+        return "[" + ", ".join(f"{float(v):.6g}" for v in value) + "]"
     if isinstance(value, np.ndarray):
         return np.array2string(value, precision=4, separator=",", threshold=12).replace("\n", "")
     text = repr(value)

@@ -18,8 +18,8 @@ Schema (every key optional unless marked; unknown keys are errors naming the key
     dataset = "fitts1954-1oz"         # or csv = "path/to/human.csv" (relative to this file)
     [closed_loop]
     enabled = true
-    servo_rate_hz = 1000.0
-    substeps = 1
+    servo_rate_hz = 1000.0             # default: 1 kHz, more when the gains need it (said in the report)
+    substeps = 1                       # default: what the joints' own damping needs
     quantization_rad = 0.0
     noise_rad = 0.0
     seed = 0
@@ -61,8 +61,8 @@ class Study:
     human_dataset: str | None = "fitts1954-1oz"
     human_csv: str | None = None
     closed_loop: bool = True
-    servo_rate_hz: float = 1000.0
-    substeps: int = 1
+    servo_rate_hz: float | None = None  # None: 1 kHz, more when the gains need it
+    substeps: int | None = None  # None: what the plant's stiffness needs
     quantization_rad: float = 0.0
     noise_rad: float = 0.0
     seed: int = 0
@@ -154,11 +154,17 @@ def load_study(path: str | Path) -> Study:
     if not isinstance(enabled, bool):
         cl.fail(cl.key("enabled"), "must be true or false")
     kw["closed_loop"] = enabled
-    kw["servo_rate_hz"] = cl.number("servo_rate_hz", 1000.0, positive=True)
-    substeps = cl.number("substeps", 1, positive=True)
-    if substeps != int(substeps):
-        cl.fail(cl.key("substeps"), "must be a whole number")
-    kw["substeps"] = int(substeps)
+    if cl.has("servo_rate_hz"):
+        kw["servo_rate_hz"] = cl.number("servo_rate_hz", positive=True)
+    else:
+        cl.raw("servo_rate_hz")
+    if cl.has("substeps"):
+        substeps = cl.number("substeps", positive=True)
+        if substeps != int(substeps):
+            cl.fail(cl.key("substeps"), "must be a whole number")
+        kw["substeps"] = int(substeps)
+    else:
+        cl.raw("substeps")
     kw["quantization_rad"] = cl.number("quantization_rad", 0.0, minimum=0.0)
     kw["noise_rad"] = cl.number("noise_rad", 0.0, minimum=0.0)
     seed = cl.number("seed", 0, minimum=0)

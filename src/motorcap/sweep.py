@@ -34,7 +34,7 @@ import pandas as pd
 
 from motorcap._io import atomic_write_bytes, atomic_write_text
 from motorcap.capability.constraint import SINGULAR_CONDITION, along, pseudo_index, unit_direction
-from motorcap.control import default_controller
+from motorcap.control import controller_with_gains
 from motorcap.exceptions import InvalidParameterError, MotorcapError, OutputExistsError
 from motorcap.robots import load_robot
 from motorcap.robots.model import Robot
@@ -76,6 +76,8 @@ class MapSpec:
     direction: tuple[float, float, float] = (1.0, 0.0, 0.0)
     task: tuple[float, float, float] | None = None  # distance m, width m, movement time s
     chunk_size: int = 10_000
+    kp: tuple[float, ...] | None = None  # per-joint gains (default: the ωn = 30 rad/s rule at base_q)
+    kv: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         if not self.axes:
@@ -125,6 +127,8 @@ class SweepSpec:
     controller: str = "pd-feedforward"
     direction: tuple[float, float, float] = (1.0, 0.0, 0.0)
     chunk_size: int = 100
+    kp: tuple[float, ...] | None = None  # per-joint gains (default: the ωn = 30 rad/s rule at the target)
+    kv: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         for name in ("mass_sd", "friction_sd", "dh_sd_m", "dh_sd_rad"):
@@ -185,7 +189,7 @@ def compute_map_chunk(spec: MapSpec, chunk: int) -> dict[str, np.ndarray]:
             q[:, model.joint_names.index(ax.name)] = coords[:, j]
         reachable = np.all((q >= model.lower_limits) & (q <= model.upper_limits), axis=-1)
     actual = model.with_mass_error(spec.mass_error)
-    ctrl = default_controller(model, base, spec.controller)  # type: ignore[arg-type]
+    ctrl = controller_with_gains(model, base, spec.controller, spec.kp, spec.kv)  # type: ignore[arg-type]
     u = unit_direction(np.asarray(spec.direction))
     J = model.jacobian(q)[:, :3, :]
     qd0 = np.einsum("bji,i->bj", np.linalg.pinv(J), u)  # joint velocity for 1 m/s along u
@@ -221,7 +225,7 @@ def compute_sweep_chunk(spec: SweepSpec, chunk: int) -> dict[str, np.ndarray]:
     rng = np.random.default_rng(np.random.SeedSequence(spec.seed, spawn_key=(chunk,)))
     count = min(spec.chunk_size, spec.samples - chunk * spec.chunk_size)
     task = reaching_task(model, np.asarray(spec.target), np.asarray(spec.distances_m), np.asarray(spec.direction))
-    ctrl = default_controller(model, task.q_goal, spec.controller)  # type: ignore[arg-type]
+    ctrl = controller_with_gains(model, task.q_goal, spec.controller, spec.kp, spec.kv)  # type: ignore[arg-type]
     k, n = task.distances_m.size, model.dof
     pip = np.empty((count, k))
     intercept = np.empty((count, k))

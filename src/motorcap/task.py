@@ -9,6 +9,7 @@ the trapezoid reaches cruise by S and stops at ``E = θ_G + margin θ_diff``.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -78,7 +79,7 @@ def reaching_task(robot: Robot, q_goal: ArrayLike, distances_m: ArrayLike | None
     for Di in np.sort(D):  # continuation from the nearest start outward
         res = solve_ik(robot, goal.position - Di * u, goal.rotation if keep else None, q0=guess)
         if not bool(res.converged):
-            pinned = [robot.joints[j].name for j in np.flatnonzero(res.at_limit)]
+            pinned = [robot.joint_names[j] for j in np.flatnonzero(res.at_limit)]
             why = f"joint limit of {', '.join(pinned)}" if pinned else "outside the workspace"
             raise UnreachableTargetError(goal.position - Di * u, float(res.position_error_m),
                                          float(res.rotation_error_rad),
@@ -102,7 +103,7 @@ def reaching_task(robot: Robot, q_goal: ArrayLike, distances_m: ArrayLike | None
                 j = int(bad[0])
                 raise InvalidParameterError(
                     f"motion for D = {Di:.4g} m", np.degrees(q[j]),
-                    f"joint {robot.joints[j].name} leaves its limits "
+                    f"joint {robot.joint_names[j]} leaves its limits "
                     f"[{np.degrees(robot.lower_limits[j]):.4g}, {np.degrees(robot.upper_limits[j]):.4g}] deg "
                     f"{name} (margin {margin:g} of the S-G motion); choose another target or smaller distances")
     return task
@@ -124,3 +125,136 @@ def tmt_sweep(start: float, stop: float, step: float) -> FloatArray:
         raise InvalidParameterError("T_mt range", (start, stop), "stop must be >= start")
     count = int(np.floor((stop - start) / step + 1e-9)) + 1
     return np.round(start + step * np.arange(count), 12)
+
+
+DIRECTIONS = ("x", "-x", "y", "-y", "z", "-z")
+
+
+class TaskChoice(NamedTuple):
+    """A reaching task and how it was chosen: ``chosen`` names what motorcap picked
+    (``target``, ``direction``, ``distances``), ``notes`` say why, in words."""
+
+    task: ReachingTask
+    chosen: tuple[str, ...]
+    notes: tuple[str, ...]
+
+
+def candidate_targets(robot: Robot, count: int = 256, band: float = 0.35, seed: int = 0) -> FloatArray:
+    """Reproducible candidate targets (count, n): the middle of the joint ranges first, then
+    uniform draws within ``band`` of each range's half-width around its middle (±band·π for
+    unlimited joints), ordered by position-Jacobian condition number (best first)."""
+    lo, hi = robot.lower_limits, robot.upper_limits
+    finite = np.isfinite(lo) & np.isfinite(hi)
+    mid = np.where(finite, 0.5 * (np.where(finite, lo, 0.0) + np.where(finite, hi, 0.0)), 0.0)
+    half = np.where(finite, 0.5 * (np.where(finite, hi, 1.0) - np.where(finite, lo, 0.0)), np.pi)
+    rng = np.random.default_rng(seed)
+    q = mid + band * half * rng.uniform(-1.0, 1.0, (count, robot.dof))
+    q[0] = mid
+    cond = position_condition_number(robot, q)
+    cond = np.where(np.isfinite(cond), cond, np.inf)
+    up = -robot.gravity / max(float(np.linalg.norm(robot.gravity)), 1e-300)
+    below = robot.forward_kinematics(q).position @ up <= robot.base[:3, 3] @ up  # under the base: into the table
+    order = np.lexsort((cond, below))
+    return np.asarray(q[order], dtype=np.float64)
+
+
+def _fitting_prefix(robot: Robot, q: FloatArray, u: FloatArray, D: FloatArray, keep: bool,
+                    margin: float) -> tuple[int, float]:
+    """How many of the sorted distances ``D`` (a prefix) make a valid task at target ``q`` along
+    ``u``, checked in one batched IK; and the worst condition number along those motions."""
+    goal = robot.forward_kinematics(q)
+    res = solve_ik(robot, goal.position - D[:, None] * u, goal.rotation if keep else None,
+                   q0=np.broadcast_to(q, (D.size, robot.dof)))
+    lo, hi = robot.lower_limits, robot.upper_limits
+    fit, worst = 0, float(position_condition_number(robot, q))
+    for k in range(D.size):
+        if not bool(res.converged[k]):
+            break
+        diff = q - res.q[k]
+        path = res.q[k] + np.linspace(-margin, 1.0 + margin, 7)[:, None] * diff
+        if np.any(path < lo) or np.any(path > hi):
+            break
+        cond = float(np.max(position_condition_number(robot, path)))
+        if not cond <= SINGULAR_CONDITION:
+            break
+        fit, worst = k + 1, max(worst, cond)
+    return fit, worst
+
+
+def choose_task(robot: Robot, q_goal: ArrayLike | None = None, direction: ArrayLike | str | None = None,
+                distances_m: ArrayLike | None = None, *, margin: float = 0.3) -> TaskChoice:
+    """The reaching task, choosing whatever is not given.
+
+    * target: the robot's named ``qg`` if it has one, else the best-conditioned of
+      :func:`candidate_targets` at which the task fits;
+    * direction: ``x`` with a named ``qg``, else the first of ±x, ±y, ±z along which the most
+      distances fit (path inside the limits, condition number <= 100 all along it);
+    * distances: the paper's 2, 4, 8, 16 in, or the largest prefix of them that fits (given
+      distances must all fit).
+
+    Raises what :func:`reaching_task` raises when nothing fits, with what to set.
+    """
+    chosen: list[str] = []
+    notes: list[str] = []
+    named = q_goal is None and "qg" in robot.configurations
+    if q_goal is not None:
+        targets = np.asarray(q_goal, dtype=np.float64)[None]
+    elif named:
+        targets = robot.configuration("qg")[None]
+    else:
+        targets = candidate_targets(robot)
+        chosen.append("target")
+    if direction is not None:
+        dirs: list[ArrayLike | str] = [direction]
+    elif named:
+        dirs = ["x"]
+    else:
+        dirs = list(DIRECTIONS)
+        chosen.append("direction")
+    D = np.sort(inches_default(distances_m))
+    need_all = distances_m is not None
+    keep = robot.dof >= 6
+    if not chosen:  # nothing to choose: build it as asked
+        return TaskChoice(reaching_task(robot, targets[0], distances_m, dirs[0], margin=margin), (), ())
+    best: tuple[int, float, int, int] | None = None
+    for i, q in enumerate(targets[:16]):
+        if not float(position_condition_number(robot, q)) <= SINGULAR_CONDITION:
+            continue
+        for d, dname in enumerate(dirs):
+            fit, worst = _fitting_prefix(robot, q, unit_direction(dname), D, keep, margin)
+            if fit == 0 or (need_all and fit < D.size):
+                continue
+            key = (-fit, worst, i, d)
+            if best is None or key < (best[0], best[1], best[2], best[3]):
+                best = key
+        if best is not None and -best[0] == D.size:
+            break
+    if best is None:
+        raise UnreachableTargetError(
+            robot.forward_kinematics(targets[0]).position, float("nan"), float("nan"),
+            f"no target, direction and distance of {', '.join(f'{x / INCH:g}' for x in D)} in fits "
+            f"{robot.name}'s limits and workspace; give --q, --direction and --distances-in")
+    fit, i, d = -best[0], best[2], best[3]
+    task = reaching_task(robot, targets[i], D[:fit], dirs[d], margin=margin)
+    if "target" in chosen:
+        notes.append(f"target G = {format_joints(robot, task.q_goal)} "
+                     f"(end-effector at [{', '.join(f'{v:.4f}' for v in robot.forward_kinematics(task.q_goal).position)}]"
+                     f" m): the best-conditioned of {len(targets)} reproducible candidates near the middle of the "
+                     f"joint ranges (position-Jacobian condition number {position_condition_number(robot, task.q_goal):.3g},"
+                     f" at most {best[1]:.3g} along the motions)")
+    if "direction" in chosen:
+        notes.append(f"direction {dirs[d]}: the first of {', '.join(str(x) for x in DIRECTIONS)} along which the most "
+                     "distances fit")
+    if fit < D.size:
+        chosen.append("distances")
+        notes.append(f"distances {', '.join(f'{x / INCH:g}' for x in D[:fit])} in; "
+                     f"{', '.join(f'{x / INCH:g}' for x in D[fit:])} in do not fit the limits or workspace there")
+    return TaskChoice(task, tuple(chosen), tuple(notes))
+
+
+def format_joints(robot: Robot, q: ArrayLike) -> str:
+    """``q`` (n,) as text: revolute joints in degrees, prismatic in metres."""
+    kinds = [j.kind for j in robot.actuated]
+    parts = [f"{np.degrees(v):.4g}°" if k == "revolute" else f"{v:.4g} m" for v, k in zip(np.asarray(q), kinds,
+                                                                                      strict=True)]
+    return "[" + ", ".join(parts) + "]"

@@ -18,6 +18,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from motorcap.control import Controller
+from motorcap.dynamics.rigid_body import coulomb_torques, viscous_torques
 from motorcap.exceptions import InvalidParameterError, SingularConfigurationError
 from motorcap.robots.model import Robot
 
@@ -51,13 +52,10 @@ def error_terms(model: Robot, actual: Robot, controller: Controller, q: ArrayLik
     q, qd = np.broadcast_arrays(q, qd)
     K = controller.compliance(model, q)
     J = actual.jacobian(q)[..., :3, :]
-    ca, cm = actual.chain, model.chain
-    sign_pos, sign_neg = qd > 0, qd < 0
     dtau = {
         "gravity": actual.gravity_torques(q) - model.gravity_torques(q),
-        "coulomb": np.where(sign_pos, ca.coulomb_pos - cm.coulomb_pos, 0.0)
-        + np.where(sign_neg, ca.coulomb_neg - cm.coulomb_neg, 0.0),
-        "viscous": (ca.viscous - cm.viscous) * qd,
+        "coulomb": coulomb_torques(actual, qd) - coulomb_torques(model, qd),
+        "viscous": viscous_torques(actual, qd) - viscous_torques(model, qd),
         "velocity_product": actual.velocity_product_torques(q, qd) - model.velocity_product_torques(q, qd),
     }
     joint = {k: np.einsum("...ij,...j->...i", K, v) for k, v in dtau.items()}

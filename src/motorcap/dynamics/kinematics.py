@@ -15,7 +15,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
 from motorcap.dynamics import _kernels as K
-from motorcap.dynamics.rigid_body import as_states, ro
+from motorcap.dynamics.rigid_body import as_states, ro, to_chain
 from motorcap.exceptions import InvalidParameterError, UnreachableTargetError
 
 if TYPE_CHECKING:
@@ -32,9 +32,11 @@ class Pose(NamedTuple):
 
 
 def joint_frames(robot: Robot, q: ArrayLike) -> Pose:
-    """World pose of every joint frame after its motion: (..., n, 3) and (..., n, 3, 3)."""
+    """World pose of every chain joint's frame after its motion: (..., m, 3) and (..., m, 3, 3)
+    for ``q`` (..., n) (``m = n`` unless mimic joints follow their leaders)."""
     c = robot.chain
     batch, (Q,) = as_states(robot, q, names=("q",))
+    Q = to_chain(robot, Q, True)
     Rw = np.empty((Q.shape[0], c.n, 3, 3))
     ow = np.empty((Q.shape[0], c.n, 3))
     K.frames_batch(*ro(c.kind, c.place_R, c.place_p, c.axis, c.base_R, c.base_p, Q), Rw, ow)
@@ -68,7 +70,8 @@ def jacobian(robot: Robot, q: ArrayLike) -> FloatArray:
     ang = np.where(revolute, z, 0.0)
     J = np.concatenate([lin, ang], axis=-1)  # (..., n, 6)
     J[..., np.arange(c.n) > c.ee_link, :] = 0.0
-    return np.swapaxes(J, -1, -2)
+    J = np.swapaxes(J, -1, -2)
+    return J if robot.coupling is None else np.asarray(J @ robot.coupling[0], dtype=np.float64)
 
 
 class IKResult(NamedTuple):
@@ -167,7 +170,7 @@ def inverse_kinematics(robot: Robot, position: ArrayLike, rotation: ArrayLike | 
         flat_lim = np.atleast_2d(res.at_limit.reshape(-1, robot.dof))[i]
         target = np.atleast_2d(np.asarray(position, dtype=np.float64).reshape(-1, 3))
         target_i = target[min(i, target.shape[0] - 1)]
-        pinned = [robot.joints[j].name for j in np.flatnonzero(flat_lim)]
+        pinned = [robot.joint_names[j] for j in np.flatnonzero(flat_lim)]
         reason = (f"joint limit of {', '.join(pinned)} blocks it" if pinned
                   else "outside the workspace or at a singularity")
         raise UnreachableTargetError(target_i, float(np.ravel(res.position_error_m)[i]),

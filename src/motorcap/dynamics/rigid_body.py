@@ -61,10 +61,26 @@ def as_states(robot: Robot, *arrays: ArrayLike, names: tuple[str, ...]) -> tuple
     return shape[:-1], flat
 
 
+def to_chain(robot: Robot, X: FloatArray, position: bool) -> FloatArray:
+    """DOF values ``X`` (B, n) as chain-joint values (B, m): mimic followers filled in
+    (``q_chain = G q + offset``, velocities and accelerations without the offset)."""
+    if robot.coupling is None:
+        return X
+    G, offset = robot.coupling
+    out = X @ G.T
+    return np.ascontiguousarray(out + offset if position else out)
+
+
+def to_dof(robot: Robot, F: FloatArray) -> FloatArray:
+    """Chain-joint generalised forces ``F`` (..., m) projected on the DOF, ``Gᵀ F`` (..., n)."""
+    return F if robot.coupling is None else np.asarray(F @ robot.coupling[0], dtype=np.float64)
+
+
 def _rnea(robot: Robot, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, gravity: bool,
           motor_inertia: bool, friction: bool) -> FloatArray:
     c = robot.chain
     batch, (Q, QD, QDD) = as_states(robot, q, qd, qdd, names=("q", "qd", "qdd"))
+    Q, QD, QDD = to_chain(robot, Q, True), to_chain(robot, QD, False), to_chain(robot, QDD, False)
     zeros = np.zeros(c.n)
     a0 = -(c.base_R.T @ c.gravity) if gravity else np.zeros(3)
     tau = np.empty_like(Q)
@@ -74,7 +90,7 @@ def _rnea(robot: Robot, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, gravity: bo
                      c.coulomb_pos if friction else zeros,
                      c.coulomb_neg if friction else zeros,
                      Q, QD, QDD), tau)
-    return tau.reshape(*batch, c.n)
+    return to_dof(robot, tau).reshape(*batch, robot.dof)
 
 
 def inverse_dynamics(robot: Robot, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, *, gravity: bool = True,
@@ -102,10 +118,23 @@ def velocity_product_torques(robot: Robot, q: ArrayLike, qd: ArrayLike) -> Float
 
 def friction_torques(robot: Robot, qd: ArrayLike) -> FloatArray:
     """Joint friction ``F(qd) = viscous qd + coulomb(sign qd)``, (..., n) N·m (zero Coulomb at rest)."""
+    return coulomb_torques(robot, qd) + viscous_torques(robot, qd)
+
+
+def coulomb_torques(robot: Robot, qd: ArrayLike) -> FloatArray:
+    """The Coulomb part of :func:`friction_torques`, (..., n) N·m (zero at rest)."""
     c = robot.chain
     batch, (QD,) = as_states(robot, qd, names=("qd",))
+    QD = to_chain(robot, QD, False)
     coul = np.where(QD > 0, c.coulomb_pos, np.where(QD < 0, c.coulomb_neg, 0.0))
-    return (c.viscous * QD + coul).reshape(*batch, c.n)
+    return to_dof(robot, coul).reshape(*batch, robot.dof)
+
+
+def viscous_torques(robot: Robot, qd: ArrayLike) -> FloatArray:
+    """The viscous part of :func:`friction_torques`, (..., n) N·m."""
+    c = robot.chain
+    batch, (QD,) = as_states(robot, qd, names=("qd",))
+    return to_dof(robot, c.viscous * to_chain(robot, QD, False)).reshape(*batch, robot.dof)
 
 
 def kinetic_energy(robot: Robot, q: ArrayLike, qd: ArrayLike) -> FloatArray:
@@ -131,8 +160,12 @@ def mass_matrix(robot: Robot, q: ArrayLike, *, motor_inertia: bool = True) -> Fl
     batch, (Q,) = as_states(robot, q, names=("q",))
     M = np.empty((Q.shape[0], c.n, c.n))
     K.mass_matrix_batch(*ro(c.kind, c.place_R, c.place_p, c.axis, c.mass, c.com, c.inertia,
-                            c.armature if motor_inertia else np.zeros(c.n), c.base_R, c.base_p, Q), M)
-    return M.reshape(*batch, c.n, c.n)
+                            c.armature if motor_inertia else np.zeros(c.n), c.base_R, c.base_p,
+                            to_chain(robot, Q, True)), M)
+    if robot.coupling is not None:
+        G = robot.coupling[0]
+        M = G.T @ M @ G
+    return M.reshape(*batch, robot.dof, robot.dof)
 
 
 def forward_dynamics(robot: Robot, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, *, gravity: bool = True,
@@ -142,6 +175,15 @@ def forward_dynamics(robot: Robot, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, 
     (:mod:`motorcap.dynamics.lanes`, compiled once per robot structure)."""
     c = robot.chain
     batch, (Q, QD, TAU) = as_states(robot, q, qd, tau, names=("q", "qd", "tau"))
+    if robot.coupling is not None:  # no ABA for coupled chains: solve the reduced M qdd = tau - bias
+        zero = np.zeros_like(Q)
+        bias = _rnea(robot, Q, QD, zero, gravity, False, friction)
+        M = mass_matrix(robot, Q, motor_inertia=motor_inertia)
+        try:
+            qdd = np.linalg.solve(M, (TAU - bias)[..., None])[..., 0]
+        except np.linalg.LinAlgError:
+            raise InvalidParameterError("mass matrix", robot.name, "singular at some states") from None
+        return qdd.reshape(*batch, robot.dof)
     net = TAU
     if friction:
         net = net - friction_torques(robot, QD)

@@ -114,6 +114,9 @@ class Joint:
         viscous: joint-side viscous friction, N·m·s/rad.
         coulomb_pos, coulomb_neg: joint-side Coulomb friction (N·m) for ``qd > 0`` (>= 0)
             and ``qd < 0`` (<= 0).
+        mimic_of: name of the leader joint this joint follows (URDF ``<mimic>``), or ``""``:
+            ``q = mimic_multiplier * q_leader + mimic_offset``.  A follower is not a degree of
+            freedom; its limits and drive are those of the mechanism, not checked separately.
     """
 
     name: str
@@ -129,6 +132,9 @@ class Joint:
     viscous: float = 0.0
     coulomb_pos: float = 0.0
     coulomb_neg: float = 0.0
+    mimic_of: str = ""
+    mimic_multiplier: float = 1.0
+    mimic_offset: float = 0.0
 
     def __post_init__(self) -> None:
         who = f"joint {self.name!r}"
@@ -143,7 +149,7 @@ class Joint:
             raise InvalidParameterError(f"{who} axis", self.axis, "must be a non-zero finite 3-vector")
         object.__setattr__(self, "axis", frozen_array(axis / norm, (3,), f"{who} axis"))
         for attr in ("lower", "upper", "velocity_limit", "torque_limit", "gear_ratio", "motor_inertia",
-                     "viscous", "coulomb_pos", "coulomb_neg"):
+                     "viscous", "coulomb_pos", "coulomb_neg", "mimic_multiplier", "mimic_offset"):
             value = float(getattr(self, attr))
             if math.isnan(value):
                 raise InvalidParameterError(f"{who} {attr}", value, "must not be NaN")
@@ -158,11 +164,14 @@ class Joint:
             "viscous": math.isfinite(self.viscous) and self.viscous >= 0,
             "coulomb_pos": math.isfinite(self.coulomb_pos) and self.coulomb_pos >= 0,
             "coulomb_neg": math.isfinite(self.coulomb_neg) and self.coulomb_neg <= 0,
+            "mimic_multiplier": math.isfinite(self.mimic_multiplier),
+            "mimic_offset": math.isfinite(self.mimic_offset),
         }
         for attr, ok in checks.items():
             if not ok:
                 valid = {"velocity_limit": "> 0", "torque_limit": "> 0", "gear_ratio": "finite and non-zero",
-                         "coulomb_neg": "<= 0 (it opposes negative velocity)"}.get(attr, "finite and >= 0")
+                         "coulomb_neg": "<= 0 (it opposes negative velocity)", "mimic_multiplier": "finite",
+                         "mimic_offset": "finite"}.get(attr, "finite and >= 0")
                 raise InvalidParameterError(f"{who} {attr}", getattr(self, attr), f"must be {valid}")
 
     @property
@@ -222,6 +231,11 @@ class Robot:
         n = len(self.joints)
         if n == 0:
             raise InvalidParameterError("joints", self.joints, "a robot needs at least one moving joint")
+        names = [j.name for j in self.joints]
+        for j in self.joints:
+            if j.mimic_of and (j.mimic_of not in names or self.joints[names.index(j.mimic_of)].mimic_of):
+                raise InvalidParameterError(f"joint {j.name!r} mimic", j.mimic_of,
+                                            "must name an independent (non-mimic) joint of the chain")
         if len(self.links) != n:
             raise InvalidParameterError("links", len(self.links), f"need one link per joint ({n})")
         object.__setattr__(self, "joints", tuple(self.joints))
@@ -237,21 +251,50 @@ class Robot:
         frames = dict(self.frames)
         frames.setdefault(ee.name, ee)
         object.__setattr__(self, "frames", MappingProxyType(frames))
-        object.__setattr__(self, "configurations", _freeze_configs(self.configurations, n))
+        object.__setattr__(self, "configurations", _freeze_configs(self.configurations, self.dof))
         object.__setattr__(self, "notes", tuple(self.notes))
+
+    def __repr__(self) -> str:
+        return (f"Robot({self.name!r}, dof={self.dof}, joints={list(self.joint_names)}, "
+                f"end_effector={self.end_effector.name if self.end_effector else None!r}, source={self.source!r})")
 
     # --- description -------------------------------------------------------------------
     @property
+    def actuated(self) -> tuple[Joint, ...]:
+        """The independent joints (degrees of freedom), in chain order; mimic followers excluded."""
+        return tuple(j for j in self.joints if not j.mimic_of)
+
+    @property
     def dof(self) -> int:
-        """Number of moving joints ``n``."""
-        return len(self.joints)
+        """Number of degrees of freedom ``n`` (moving joints less mimic followers)."""
+        return len(self.actuated)
 
     @property
     def joint_names(self) -> tuple[str, ...]:
-        return tuple(j.name for j in self.joints)
+        """Names of the ``n`` degrees of freedom."""
+        return tuple(j.name for j in self.actuated)
+
+    @cached_property
+    def coupling(self) -> tuple[FloatArray, FloatArray] | None:
+        """``(G, offset)`` with chain coordinates ``q_chain = G q + offset`` ((m, n) and (m,)) when
+        the chain has mimic joints (``m`` chain joints, ``n`` DOF); ``None`` otherwise."""
+        if self.dof == len(self.joints):
+            return None
+        index = {j.name: i for i, j in enumerate(self.actuated)}
+        G = np.zeros((len(self.joints), self.dof))
+        offset = np.zeros(len(self.joints))
+        for r, j in enumerate(self.joints):
+            if j.mimic_of:
+                G[r, index[j.mimic_of]] = j.mimic_multiplier
+                offset[r] = j.mimic_offset
+            else:
+                G[r, index[j.name]] = 1.0
+        G.setflags(write=False)
+        offset.setflags(write=False)
+        return G, offset
 
     def _joint_array(self, attr: str) -> FloatArray:
-        arr = np.array([getattr(j, attr) for j in self.joints], dtype=np.float64)
+        arr = np.array([getattr(j, attr) for j in self.actuated], dtype=np.float64)
         arr.setflags(write=False)
         return arr
 

@@ -5,12 +5,25 @@ recursive or external) are refused, so a hostile file cannot expand or fetch
 anything.  The kinematic tree must have one root, every joint's parent and child
 must exist, and every link but the root has exactly one parent joint.
 
-motorcap models the serial chain from the root to the end-effector link (default:
-the leaf with the most moving joints above it).  Links on that chain's fixed
-joints are merged into the moving body they ride on; side branches are merged
-likewise, their moving joints locked at zero (reported in ``Robot.notes``).
+motorcap models one serial chain, from the root to the end-effector link.  The
+default end-effector is the end of the arm: the deepest link (most moving joints
+above it) reached without crossing a *tool joint*, preferring a link named like a
+tool frame or flange (``tcp``, ``tool``, ``flange``, ``ee``, ``eef``, ``end_effector``)
+among the links rigidly attached there.  A tool joint is a gripper or hand joint:
+one that is or has a ``<mimic>`` joint, or whose name has the word finger, gripper,
+jaw, knuckle, thumb, claw or hand.  Pass an end-effector link to choose
+another chain (a finger included).
 
-Sidecar ``NAME.motorcap.toml`` (or ``NAME.toml``) beside ``NAME.urdf``::
+Links on that chain's fixed joints are merged into the moving body they ride on;
+side branches are merged likewise, their moving joints locked (at 0, a mimic joint
+at its leader's locked value), all reported in ``Robot.notes``.  ``<mimic>`` joints on
+the chain follow their leader (``q = multiplier q_leader + offset``): one degree of
+freedom, the coupling carried into the kinematics and dynamics.  Physically invalid
+inertias of links that ride the fixed base are a warning (they cannot move);
+on a moving body they are an error naming the link.  Degenerate limits (``lower =
+upper``) and zero effort or velocity limits are read as unknown, with a warning.
+
+Sidecar ``NAME.motorcap.toml`` beside ``NAME.urdf`` (or given explicitly)::
 
     [robot]         name, source, gravity_m_s2
     [end_effector]  link, tool_xyz_m, tool_rpy_rad
@@ -21,6 +34,7 @@ Sidecar ``NAME.motorcap.toml`` (or ``NAME.toml``) beside ``NAME.urdf``::
 from __future__ import annotations
 
 import math
+import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -39,6 +53,14 @@ from motorcap.robots.model import FloatArray, Frame, Joint, Link, Robot
 
 _MAX_BYTES = 32 * 1024 * 1024
 _MOVING = ("revolute", "continuous", "prismatic")
+_TOOL_WORDS = {"finger", "fingers", "gripper", "jaw", "knuckle", "thumb", "claw", "hand", "fingertip"}
+_EE_WORDS = {"tcp", "tool", "tool0", "flange", "ee", "eef", "end", "effector", "endeffector"}
+
+
+def _words(name: str) -> set[str]:
+    """Lower-case words of an identifier: ``panda_hand_tcp`` -> {panda, hand, tcp},
+    ``jointGripper`` -> {joint, gripper}; digits and punctuation separate words."""
+    return {w.lower() for w in re.findall(r"[A-Z]?[a-z]+|[A-Z]+(?![a-z])", name)}
 
 
 @dataclass
@@ -105,8 +127,11 @@ def _parse(path: Path) -> ET.Element:
         raise RobotFileError(path, f"cannot read: {exc.strerror}") from None
 
 
-def _links(path: Path, root: ET.Element) -> dict[str, Link]:
+def _links(path: Path, root: ET.Element) -> tuple[dict[str, Link], dict[str, str]]:
+    """Every link (invalid inertial data replaced by a massless body) and, per invalid
+    link, why it is invalid; the caller decides whether that matters."""
     links: dict[str, Link] = {}
+    invalid: dict[str, str] = {}
     for el in root.findall("link"):
         name = el.get("name")
         if not name:
@@ -128,14 +153,16 @@ def _links(path: Path, root: ET.Element) -> dict[str, Link]:
         try:
             link = Link(name, mass, np.zeros(3), inertia)
         except InvalidParameterError as exc:
-            raise RobotFileError(path, str(exc)) from None
+            invalid[name] = str(exc)
+            link = Link(name, 0.0, np.zeros(3), np.zeros((3, 3)))
         links[name] = link.moved(T)
     if not links:
         raise RobotFileError(path, "no <link> elements; not a URDF robot")
-    return links
+    return links, invalid
 
 
-def _joints(path: Path, root: ET.Element, links: dict[str, Link]) -> dict[str, _UJoint]:
+def _joints(path: Path, root: ET.Element, links: dict[str, Link],
+            warnings: list[str]) -> dict[str, _UJoint]:
     joints: dict[str, _UJoint] = {}
     for el in root.findall("joint"):
         name, jtype = el.get("name"), el.get("type")
@@ -165,6 +192,9 @@ def _joints(path: Path, root: ET.Element, links: dict[str, Link]) -> dict[str, _
             attrs["upper"] = _number(path, lim, "upper", 0.0)
             if attrs["lower"] > attrs["upper"]:
                 raise RobotFileError(path, f"joint {name!r}: limit lower > upper")
+            if attrs["lower"] == attrs["upper"]:
+                warnings.append(f"joint {name!r}: limits lower = upper = {attrs['lower']:g} read as unknown")
+                del attrs["lower"], attrs["upper"]
         if lim is not None and jtype in _MOVING:
             for attr, key in (("effort", "torque_limit"), ("velocity", "velocity_limit")):
                 x = _number(path, lim, attr, 0.0)
@@ -172,6 +202,14 @@ def _joints(path: Path, root: ET.Element, links: dict[str, Link]) -> dict[str, _
                     raise RobotFileError(path, f"joint {name!r}: limit {attr} must be >= 0")
                 if x > 0:
                     attrs[key] = x
+                elif lim.get(attr) is not None:
+                    warnings.append(f"joint {name!r}: limit {attr} = 0 read as unknown")
+        mim = el.find("mimic")
+        if mim is not None and jtype in _MOVING:
+            leader = mim.get("joint")
+            if not leader:
+                raise RobotFileError(path, f"joint {name!r}: <mimic> needs a joint attribute")
+            attrs["mimic"] = (leader, _number(path, mim, "multiplier", 1.0), _number(path, mim, "offset", 0.0))
         dyn = el.find("dynamics")
         if dyn is not None and jtype in _MOVING:
             damping, friction = _number(path, dyn, "damping", 0.0), _number(path, dyn, "friction", 0.0)
@@ -179,7 +217,83 @@ def _joints(path: Path, root: ET.Element, links: dict[str, Link]) -> dict[str, _
                 raise RobotFileError(path, f"joint {name!r}: dynamics damping and friction must be >= 0")
             attrs.update(viscous=damping, coulomb_pos=friction, coulomb_neg=-friction)
         joints[name] = _UJoint(name, jtype, parent, child, _origin(path, el), axis, attrs)  # type: ignore[arg-type]
+    _resolve_mimics(path, joints)
     return joints
+
+
+def _resolve_mimics(path: Path, joints: dict[str, _UJoint]) -> None:
+    """Point every mimic joint at an independent leader (a mimic of a mimic composes)."""
+    for j in joints.values():
+        if "mimic" not in j.attrs:
+            continue
+        leader, mult, off = j.attrs["mimic"]
+        seen = {j.name}
+        while True:
+            lj = joints.get(leader)
+            if lj is None or lj.type not in _MOVING:
+                raise RobotFileError(path, f"joint {j.name!r}: <mimic joint={leader!r}> is not a moving joint "
+                                           "of this URDF")
+            if lj.name in seen:
+                raise RobotFileError(path, f"joint {j.name!r}: <mimic> joints form a loop through {leader!r}")
+            seen.add(lj.name)
+            if "mimic" not in lj.attrs:
+                break
+            leader, m2, o2 = lj.attrs["mimic"]
+            mult, off = mult * m2, mult * o2 + off
+        j.attrs["mimic"] = (leader, mult, off)
+
+
+def _motion(j: _UJoint, q: float) -> FloatArray:
+    """The transform of joint ``j``'s motion by ``q`` (rad or m), after its origin."""
+    T = np.eye(4)
+    if q == 0.0:
+        return T
+    u = j.axis / np.linalg.norm(j.axis)
+    if j.type == "prismatic":
+        T[:3, 3] = q * u
+    else:
+        K = np.array([[0, -u[2], u[1]], [u[2], 0, -u[0]], [-u[1], u[0], 0]])
+        T[:3, :3] = np.eye(3) + math.sin(q) * K + (1 - math.cos(q)) * (K @ K)
+    return T
+
+
+def _is_tool_joint(j: _UJoint, joints: dict[str, _UJoint]) -> bool:
+    """A gripper or hand joint (see the module docstring)."""
+    if "mimic" in j.attrs or any(o.attrs.get("mimic", ("",))[0] == j.name for o in joints.values()):
+        return True
+    return bool(_words(j.name) & _TOOL_WORDS)
+
+
+def _default_end_effector(links: dict[str, Link], joints: dict[str, _UJoint],
+                          parent_of: dict[str, _UJoint]) -> str:
+    """The end of the arm (see the module docstring)."""
+    def arm_depth(link: str) -> int:
+        path = _path(link, parent_of)
+        if any(j.type in _MOVING and _is_tool_joint(j, joints) for j in path):
+            return -1
+        return sum(j.type in _MOVING for j in path)
+
+    depth = {lk: arm_depth(lk) for lk in links}
+    best = max(depth.values())
+    if best <= 0:  # every moving joint is a tool joint: fall back to the deepest leaf
+        leaves = [lk for lk in links if lk not in {j.parent for j in joints.values()}]
+        return max(leaves, key=lambda lk: sum(j.type in _MOVING for j in _path(lk, parent_of)))
+    deepest = [lk for lk in links if depth[lk] == best]
+
+    def score(link: str) -> tuple[int, int]:
+        fixed_below = 0
+        for j in reversed(_path(link, parent_of)):
+            if j.type in _MOVING:
+                break
+            fixed_below += 1
+        return (1 if _words(link) & _EE_WORDS else 0, fixed_below)
+
+    # first of the deepest arm chains in file order; along it, the tool frame or the flange
+    first = deepest[0]
+    arm_joint = next(j for j in reversed(_path(first, parent_of)) if j.type in _MOVING)
+    same_body = [lk for lk in deepest if next(j for j in reversed(_path(lk, parent_of))
+                                               if j.type in _MOVING) is arm_joint]
+    return max(same_body, key=score)
 
 
 def _tree(path: Path, links: dict[str, Link], joints: dict[str, _UJoint]) -> tuple[str, dict[str, _UJoint]]:
@@ -229,10 +343,8 @@ def _merge(parts: list[tuple[Link, FloatArray]], name: str) -> Link:
 
 
 def _sidecar(urdf: Path) -> Path | None:
-    for cand in (urdf.with_suffix(".motorcap.toml"), urdf.with_suffix(".toml")):
-        if cand.is_file():
-            return cand
-    return None
+    cand = urdf.with_suffix(".motorcap.toml")
+    return cand if cand.is_file() else None
 
 
 def load_urdf(path: str | Path, *, end_effector: str | None = None, sidecar: str | Path | None = None) -> Robot:
@@ -241,8 +353,9 @@ def load_urdf(path: str | Path, *, end_effector: str | None = None, sidecar: str
     root_el = _parse(path)
     if root_el.tag != "robot":
         raise RobotFileError(path, f"root element is <{root_el.tag}>, expected <robot>")
-    links = _links(path, root_el)
-    joints = _joints(path, root_el, links)
+    warnings: list[str] = []
+    links, invalid = _links(path, root_el)
+    joints = _joints(path, root_el, links, warnings)
     root, parent_of = _tree(path, links, joints)
 
     side_path = Path(sidecar) if sidecar is not None else _sidecar(path)
@@ -260,32 +373,45 @@ def load_urdf(path: str | Path, *, end_effector: str | None = None, sidecar: str
     ef.raw("link")
     ef.done()
 
-    def depth(link: str) -> int:
-        return sum(j.type in _MOVING for j in _path(link, parent_of))
-
-    leaves = [lk for lk in links if lk not in {j.parent for j in joints.values()}]
+    chose_ee = ee_link is None
     if ee_link is None:
-        ee_link = max(leaves, key=depth)
+        ee_link = _default_end_effector(links, joints, parent_of)
     elif ee_link not in links:
         raise RobotFileError(path, f"end-effector link {ee_link!r} does not exist; links: {', '.join(links)}")
-    chain = [j for j in _path(ee_link, parent_of) if j.type in _MOVING]
-    if not chain:
+    on_path = [j for j in _path(ee_link, parent_of) if j.type in _MOVING]
+    path_names = {j.name for j in on_path}
+    # a mimic joint whose leader is off the chain is locked with its leader
+    chain = [j for j in on_path if "mimic" not in j.attrs or j.attrs["mimic"][0] in path_names]
+    if not any("mimic" not in j.attrs for j in chain):
         raise RobotFileError(path, f"no moving joint between root {root!r} and end-effector {ee_link!r}")
     index = {j.name: i for i, j in enumerate(chain)}
 
-    # each link rides on the last chain joint above it, at a fixed offset (other joints locked at 0)
+    def locked_value(j: _UJoint) -> float:  # a locked leader sits at 0, so its mimics at their offset
+        return float(j.attrs["mimic"][2]) if "mimic" in j.attrs else 0.0
+
+    # each link rides on the last chain joint above it, at a fixed offset (other joints locked)
     owner: dict[str, tuple[int, FloatArray]] = {}
-    locked = []
+    locked: list[str] = []
+    follows_chain: list[str] = []
     for lk in links:
         k, T = -1, np.eye(4)
         for j in _path(lk, parent_of):
             if j.name in index:
                 k, T = index[j.name], np.eye(4)
-            else:
-                T = T @ j.origin
-                if j.type in _MOVING and j.name not in locked:
+                continue
+            T = T @ j.origin
+            if j.type in _MOVING:
+                T = T @ _motion(j, locked_value(j))
+                if j.name not in locked:
                     locked.append(j.name)
+                    if "mimic" in j.attrs and j.attrs["mimic"][0] in index:
+                        follows_chain.append(f"{j.name} (mimics {j.attrs['mimic'][0]})")
         owner[lk] = (k, T)
+    for lk, why in invalid.items():
+        if owner[lk][0] >= 0:
+            raise RobotFileError(path, f"{why}; the link moves with joint {chain[owner[lk][0]].name!r}, so its "
+                                       "inertia matters: fix its <inertial>")
+        warnings.append(f"link {lk!r} rides the fixed base and is ignored: {why}")
 
     jt = Fields(sp, "joints", top.raw("joints", {}))
     moving_names = {j.name for j in joints.values() if j.type in _MOVING}
@@ -300,6 +426,9 @@ def load_urdf(path: str | Path, *, end_effector: str | None = None, sidecar: str
             k, T_parent = owner[j.parent]
             assert k == i - 1
             kw = dict(j.attrs)
+            mimic = kw.pop("mimic", None)
+            if mimic is not None:
+                kw.update(mimic_of=mimic[0], mimic_multiplier=mimic[1], mimic_offset=mimic[2])
             if j.name in jt.table:
                 f = Fields(sp, f"joints.{j.name}", jt.table[j.name])
                 kw = drive_fields(f, kw)
@@ -317,13 +446,24 @@ def load_urdf(path: str | Path, *, end_effector: str | None = None, sidecar: str
     k, T = owner[ee_link]
     ee = Frame(ee_link if np.allclose(tool, np.eye(4)) else f"{ee_link}+tool", k, T @ tool)
     notes = []
+    if chose_ee:
+        notes.append(f"end-effector {ee_link!r}: the end of the arm, before any gripper joint "
+                     "(choose another with --ee LINK; `motorcap info` lists them)")
     if locked:
-        notes.append(f"joints off the chain to {ee_link!r} are locked at 0: {', '.join(locked)}")
+        notes.append(f"joints off the chain to {ee_link!r} are locked: {', '.join(locked)}")
+    if follows_chain:
+        notes.append("warning: mimic joints on a side branch are held at their leader's zero, not coupled: "
+                     + ", ".join(follows_chain))
+    coupled = [f"{j.name} = {j.attrs['mimic'][1]:g}·{j.attrs['mimic'][0]} + {j.attrs['mimic'][2]:g}"
+               for j in chain if "mimic" in j.attrs]
+    if coupled:
+        notes.append("mimic joints follow their leaders: " + "; ".join(coupled))
     if side_path is None:
         notes.append("no sidecar: no motor inertia, gear ratio or friction beyond URDF <dynamics>")
+    notes += [f"warning: {w}" for w in warnings]
     try:
         return Robot(name=name, joints=tuple(out_joints), links=tuple(out_links), gravity=np.array(gravity),
                      end_effector=ee, frames=frames, source=source, notes=tuple(notes),
-                     configurations=_configurations(sp, side, len(chain)))
+                     configurations=_configurations(sp, side, sum(1 for j in chain if "mimic" not in j.attrs)))
     except MotorcapError as exc:
         raise RobotFileError(path, str(exc)) from None

@@ -9,8 +9,10 @@ passes G.  All trials run in one batched numba call.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import dataclasses
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -20,7 +22,7 @@ from numpy.typing import ArrayLike, NDArray
 from motorcap.capability.constraint import along, quasi_static_error
 from motorcap.control import Controller, ControllerKind, default_controller
 from motorcap.dynamics.lanes import LANES, LaneKernels, lane_kernels
-from motorcap.dynamics.rigid_body import ro
+from motorcap.dynamics.rigid_body import ro, viscous_torques
 from motorcap.exceptions import InvalidParameterError
 from motorcap.robots.model import Robot
 from motorcap.task import ReachingTask
@@ -29,6 +31,10 @@ from motorcap.trials.quasi_static import quasi_static_trials
 
 FloatArray = NDArray[np.float64]
 CONTROLLER_CODE = {"pd-feedforward": 0, "computed-torque": 1, "passive": 2}
+DEFAULT_RATE_HZ = 1000.0
+MAX_RATE_HZ = 1e6
+MAX_SUBSTEPS = 4096
+RK4_REAL_STABILITY = 2.785  # RK4 is stable for real eigenvalues h·λ in [-2.785, 0]
 
 
 @dataclass(frozen=True)
@@ -36,8 +42,11 @@ class ServoSettings:
     """The digital servo and the simulation.
 
     Attributes:
-        rate_hz: servo rate (Hz); torques are held between ticks.
-        substeps: RK4 steps per servo tick.
+        rate_hz: servo rate (Hz); torques are held between ticks.  ``None``: 1 kHz, or the
+            lowest round rate with a 20 % stability margin when the gains need more
+            (:func:`choose_servo`).
+        substeps: RK4 steps per servo tick; ``None``: as many as the plant's own stiffness
+            (viscous friction over inertia) needs for RK4 to stay stable (:func:`choose_servo`).
         accel_per_s2: path acceleration of the trapezoid (1/s², the path runs 0 → 1 from
             S to G); None = the gentlest that reaches cruise exactly at S.
         joint_accel_limit_rad_s2: alternatively, per-joint acceleration limits (n,) that
@@ -50,8 +59,8 @@ class ServoSettings:
             Coulomb's above ``10 v_eps``.
     """
 
-    rate_hz: float = 1000.0
-    substeps: int = 1
+    rate_hz: float | None = None
+    substeps: int | None = None
     accel_per_s2: float | None = None
     joint_accel_limit_rad_s2: tuple[float, ...] | None = None
     quantization_rad: float = 0.0
@@ -60,10 +69,11 @@ class ServoSettings:
     friction_smoothing_rad_s: float = 1e-4
 
     def __post_init__(self) -> None:
-        if not (np.isfinite(self.rate_hz) and self.rate_hz > 0):
-            raise InvalidParameterError("servo rate", self.rate_hz, "must be > 0 Hz")
-        if int(self.substeps) != self.substeps or self.substeps < 1:
-            raise InvalidParameterError("substeps", self.substeps, "must be a whole number >= 1")
+        if self.rate_hz is not None and not (np.isfinite(self.rate_hz) and 0 < self.rate_hz <= MAX_RATE_HZ):
+            raise InvalidParameterError("servo rate", self.rate_hz, f"must be > 0 and <= {MAX_RATE_HZ:g} Hz")
+        if self.substeps is not None and (int(self.substeps) != self.substeps
+                                          or not 1 <= self.substeps <= MAX_SUBSTEPS):
+            raise InvalidParameterError("substeps", self.substeps, f"must be a whole number in [1, {MAX_SUBSTEPS}]")
         for name in ("quantization_rad", "noise_rad"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
@@ -112,6 +122,69 @@ def minimum_servo_rate(model: Robot, controller: Controller, q: ArrayLike) -> fl
         else:
             lo = mid
     return hi
+
+
+def plant_stiffness(robot: Robot, q: ArrayLike) -> float:
+    """The fastest decay rate (1/s) of the plant's own viscous friction, ``max eig(M⁻¹ B)`` at
+    ``q``: explicit RK4 needs ``h · rate <= 2.785`` on it.  (The Coulomb slope near rest is taken
+    implicitly by the servo kernel and does not bound the step.)"""
+    B = viscous_torques(robot, np.eye(robot.dof))  # column j: torques of unit velocity of joint j
+    if not np.any(B):
+        return 0.0
+    lam = np.linalg.eigvals(np.linalg.solve(robot.mass_matrix(q), B.T))
+    return float(np.max(np.real(lam)))
+
+
+class ServoChoice(NamedTuple):
+    """Concrete servo settings and, in words, what was chosen and why."""
+
+    settings: ServoSettings
+    notes: tuple[str, ...]
+
+
+def choose_servo(model: Robot, controller: Controller, q: ArrayLike, settings: ServoSettings,
+                 actuals: Sequence[Robot] = ()) -> ServoChoice:
+    """Fill in the servo rate and substeps left ``None``, or refuse given ones that cannot work.
+
+    The rate: 1 kHz unless the sampled loop (:func:`minimum_servo_rate`) needs more, then the
+    next multiple of 250 Hz above 1.2 × that.  Substeps: enough RK4 steps per tick for the
+    stiffest plant among ``model`` and ``actuals`` (:func:`plant_stiffness`, 20 % margin).
+    """
+    notes = []
+    need = minimum_servo_rate(model, controller, q)
+    if not np.isfinite(need):
+        raise InvalidParameterError("gains", controller.kp, "no servo rate up to 1 MHz keeps this loop stable; "
+                                                            "lower --kp/--kv")
+    rate = settings.rate_hz
+    if rate is None:
+        rate = DEFAULT_RATE_HZ
+        if rate < 1.2 * need:
+            rate = float(250.0 * np.ceil(1.2 * need / 250.0))
+            notes.append(f"servo rate {rate:g} Hz: the gains need > {need:.4g} Hz for a stable sampled loop "
+                         f"(1 kHz is not enough); set --servo-rate, or lower --kp/--kv")
+    elif rate < 1.2 * need:
+        raise InvalidParameterError(
+            "servo rate", rate,
+            f"too low for these gains: the sampled loop needs > {need:.4g} Hz to be stable (use --servo-rate "
+            f"{250.0 * np.ceil(1.2 * need / 250.0):g} or more for a 20 % margin) or lower --kp/--kv")
+    lam = max(plant_stiffness(r, q) for r in (model, *actuals))
+    sub_need = max(1, int(np.ceil(1.2 * lam / (RK4_REAL_STABILITY * rate))))
+    substeps = settings.substeps
+    if substeps is None:
+        substeps = sub_need
+        if sub_need > 1:
+            notes.append(f"{substeps} RK4 substeps per servo tick: the joints' own viscous damping decays in "
+                         f"{1 / lam:.3g} s, faster than one {1 / rate:.3g} s step can follow; set --substeps")
+    elif substeps < sub_need:
+        raise InvalidParameterError(
+            "substeps", substeps,
+            f"too few: the joints' own viscous damping (time constant {1 / lam:.3g} s) needs --substeps {sub_need} "
+            f"or more at {rate:g} Hz")
+    if substeps > MAX_SUBSTEPS or rate * substeps > 1e8:
+        raise InvalidParameterError("integration rate", rate * substeps,
+                                    "above 1e8 steps per second of motion: the model is too stiff to simulate; "
+                                    "check the URDF <dynamics damping> against the link inertias")
+    return ServoChoice(dataclasses.replace(settings, rate_hz=float(rate), substeps=int(substeps)), tuple(notes))
 
 
 def servo_time_constant(model: Robot, controller: Controller, q: ArrayLike) -> float:
@@ -167,16 +240,25 @@ def simulate(model: Robot, actual: Robot | Sequence[Robot], controller: Controll
              theta_diff: FloatArray, rho: FloatArray, accel: FloatArray, t_read: FloatArray, t_stop: FloatArray,
              settings: ServoSettings, *, actual_index: ArrayLike | None = None, record_every: int = 0,
              start: FloatArray | None = None, start_velocity: FloatArray | None = None,
-             friction: bool = True) -> dict[str, np.ndarray]:
+             friction: bool = True, trial_ids: ArrayLike | None = None) -> dict[str, np.ndarray]:
     """Low-level batched run (B trials); see :func:`motorcap.trials._servo_kernel.simulate_batch`.
 
     ``actual`` is the actual robot, or several, trial ``b`` driving ``actual[actual_index[b]]``
     (``actual_index`` (B,) ints, default 0).  ``controller=None`` runs the robot passively
     (no torque).  The actual robot starts at ``start`` (default ``q_pre``) with
     ``start_velocity`` (default 0).  Returns the kernel's outputs by name (leading axis B);
-    ``trajectory`` (B, k, 2n), the state after every ``record_every``-th tick.
+    ``trajectory`` (B, k, 2n), the state after every ``record_every``-th tick.  ``trial_ids``
+    (B,) key each trial's measurement noise (default ``0..B-1``), so a batch run in parts
+    gives the same numbers.  Settings left ``None`` run at 1 kHz with one substep (nothing is
+    chosen here: see :func:`choose_servo`).
     """
+    settings = dataclasses.replace(settings, rate_hz=settings.rate_hz or DEFAULT_RATE_HZ,
+                                   substeps=settings.substeps or 1)
+    assert settings.rate_hz is not None and settings.substeps is not None
     robots = [actual] if isinstance(actual, Robot) else list(actual)
+    if any(r.coupling is not None for r in (model, *robots)):
+        raise InvalidParameterError("robot", model.name, "its chain has mimic joints; the closed-loop simulation "
+                                    "runs independent joints only: choose an end-effector before the gripper (--ee)")
     B, n = q_pre.shape
     if n != model.dof or any(r.dof != n for r in robots):
         raise InvalidParameterError("robots", [model.dof, *(r.dof for r in robots)],
@@ -194,8 +276,9 @@ def simulate(model: Robot, actual: Robot | Sequence[Robot], controller: Controll
     for aba in dict.fromkeys(kn.aba for kn in kernels):
         idx = [i for i, kn in enumerate(kernels) if kn.aba is aba]
         rows = np.flatnonzero(np.isin(which, idx))
+        ids = np.arange(B) if trial_ids is None else np.asarray(trial_ids, dtype=np.int64)
         part = _simulate_structure(model, [robots[i] for i in idx], [kernels[i] for i in idx], controller,
-                                   [x[rows] for x in trials], rows, np.searchsorted(idx, which[rows]), settings, k,
+                                   [x[rows] for x in trials], ids[rows], np.searchsorted(idx, which[rows]), settings, k,
                                    max(record_every, 1), friction)
         for name, v in part.items():
             merged.setdefault(name, np.zeros((B, *v.shape[1:]), dtype=v.dtype))[rows] = v
@@ -253,7 +336,8 @@ def _simulate_structure(model: Robot, robots: list[Robot], kernels: list[LaneKer
 
 def closed_loop_trials(model: Robot, task: ReachingTask, mass_errors: Sequence[float], speeds: pd.DataFrame, *,
                        controller: Controller | None = None, controller_kind: ControllerKind = "pd-feedforward",
-                       settings: ServoSettings | None = None) -> pd.DataFrame:
+                       settings: ServoSettings | None = None,
+                       progress: Callable[[int, int], object] | None = None) -> pd.DataFrame:
     """The trials table of the closed-loop experiment, with the quasi-static prediction of
     each trial beside it (``qs_*`` columns) and the closed-loop diagnostics:
 
@@ -261,16 +345,16 @@ def closed_loop_trials(model: Robot, task: ReachingTask, mass_errors: Sequence[f
     (‖ė‖·τ_servo/‖e‖ at G, small = settled); ``cruise_time_constants`` (T_mt / τ_servo);
     ``saturated_ticks``, ``saturated``, ``peak_torque_ratio`` (max commanded |τ|/limit),
     ``peak_applied_torque_ratio`` (after clipping, <= 1),
-    ``velocity_limit_exceeded``, ``servo_rate_hz``.
+    ``velocity_limit_exceeded``, ``servo_rate_hz``, ``substeps``; ``diverged`` flags a trial whose
+    state blew up (its errors are NaN; the other trials are unaffected).  Servo rate and
+    substeps left ``None`` are chosen by :func:`choose_servo`.  ``progress(done, total)`` is
+    called as the trials run (then they run in parts, with identical results).
     """
     settings = settings or ServoSettings()
     ctrl = controller or default_controller(model, task.q_goal, controller_kind)
-    need = minimum_servo_rate(model, ctrl, task.q_goal)
-    if settings.rate_hz < 1.2 * need:
-        raise InvalidParameterError(
-            "servo rate", settings.rate_hz,
-            f"too low for these gains: the sampled loop needs > {need:.4g} Hz to be stable (use >= {1.2 * need:.4g} Hz "
-            "for a 20 % margin) or lower the gains")
+    actuals = [model.with_mass_error(float(delta)) for delta in mass_errors]
+    settings = choose_servo(model, ctrl, task.q_goal, settings, actuals).settings
+    assert settings.rate_hz is not None
     qs = quasi_static_trials(model, task, mass_errors, speeds, controller=ctrl)
     idx = speeds["distance_index"].to_numpy(dtype=int)
     T = speeds["t_mt_s"].to_numpy(dtype=float)
@@ -284,17 +368,10 @@ def closed_loop_trials(model: Robot, task: ReachingTask, mass_errors: Sequence[f
     t_read = t_acc + (1.0 + s_pre - 0.5 * accel * t_acc**2) / rho
     t_stop = t_read + 1.0 / settings.rate_hz
     tau_servo = servo_time_constant(model, ctrl, task.q_goal)
-    actuals = [model.with_mass_error(float(delta)) for delta in mass_errors]
     J, N = len(actuals), len(speeds)
     start = np.concatenate([_static_start(model, actual, ctrl, q_pre) for actual in actuals])
     tiled = [np.tile(x, (J,) + (1,) * (x.ndim - 1)) for x in (q_pre, theta, rho, accel, t_read, t_stop)]
-    res_all = simulate(model, actuals, ctrl, tiled[0], tiled[1], tiled[2], tiled[3], tiled[4], tiled[5], settings,
-                       actual_index=np.repeat(np.arange(J), N), start=start)
-    if res_all["failed"].any():
-        i = int(np.flatnonzero(res_all["failed"])[0]) % N
-        raise InvalidParameterError("simulation", f"T_mt = {T[i]:.4g} s",
-                                    "diverged (non-finite state or singular mass matrix); lower the gains or "
-                                    "raise the servo rate")
+    res_all = _simulate_in_parts(model, actuals, ctrl, tiled, settings, np.repeat(np.arange(J), N), start, progress)
     frames = []
     for j, actual in enumerate(actuals):
         res = {name: v[j * N:(j + 1) * N] for name, v in res_all.items()}
@@ -323,10 +400,37 @@ def closed_loop_trials(model: Robot, task: ReachingTask, mass_errors: Sequence[f
         block["peak_applied_torque_ratio"] = res["peak_applied_torque_ratio"]
         block["velocity_limit_exceeded"] = res["velocity_exceeded"] > 0
         block["servo_rate_hz"] = settings.rate_hz
+        block["substeps"] = settings.substeps
+        bad = res["failed"] > 0
+        block["diverged"] = bad
+        if bad.any():
+            cols = ["dx_m", "dy_m", "dz_m", "d_along_m", *(f"e{i + 1}_rad" for i in range(model.dof)),
+                    "edot_norm_rad_s", "settle_ratio"]
+            block.loc[bad, cols] = np.nan
         frames.append(block)
     out = pd.concat(frames, ignore_index=True)
     out["trial"] = np.arange(len(out))
     return out
+
+
+def _simulate_in_parts(model: Robot, actuals: list[Robot], ctrl: Controller, tiled: list[FloatArray],
+                       settings: ServoSettings, which: np.ndarray, start: FloatArray,
+                       progress: Callable[[int, int], object] | None) -> dict[str, np.ndarray]:
+    """:func:`simulate` over all trials, in about ten parts when ``progress`` is given (trial ids
+    keep the noise of each trial, so the parts give the numbers of one call)."""
+    B = tiled[0].shape[0]
+    if progress is None:
+        return simulate(model, actuals, ctrl, *tiled, settings, actual_index=which, start=start)
+    size = max(4 * LANES, -(-B // 10))
+    merged: dict[str, np.ndarray] = {}
+    for lo in range(0, B, size):
+        rows = np.arange(lo, min(B, lo + size))
+        part = simulate(model, actuals, ctrl, *(x[rows] for x in tiled), settings, actual_index=which[rows],
+                        start=start[rows], trial_ids=rows)
+        for name, v in part.items():
+            merged.setdefault(name, np.zeros((B, *v.shape[1:]), dtype=v.dtype))[rows] = v
+        progress(int(rows[-1]) + 1, B)
+    return merged
 
 
 def compare_modes(table: pd.DataFrame, tolerance: float = 0.05, min_time_constants: float = 5.0,
@@ -343,8 +447,9 @@ def compare_modes(table: pd.DataFrame, tolerance: float = 0.05, min_time_constan
     out["qs_d_along_m"] = table["qs_d_along_m"]
     out["joint_error_rel_diff"] = rel
     out["holds"] = rel <= tolerance
-    reason = np.where(table["saturated"], "torque saturation",
+    diverged = table["diverged"].to_numpy(dtype=bool) if "diverged" in table else np.zeros(len(table), dtype=bool)
+    reason = np.where(diverged, "diverged", np.where(table["saturated"], "torque saturation",
                       np.where(table["cruise_time_constants"] < min_time_constants, "short cruise",
-                               np.where(table["settle_ratio"] > max_settle_ratio, "unsettled servo", "servo lag")))
+                               np.where(table["settle_ratio"] > max_settle_ratio, "unsettled servo", "servo lag"))))
     out["reason"] = np.where(out["holds"], "", reason)
     return out
