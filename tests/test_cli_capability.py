@@ -23,16 +23,16 @@ def run_json(capsys, *argv):
 
 def test_pip_json_matches_api(capsys, puma):
     out = run_json(capsys, "pip", "puma560", "--q", "qg", QD0, "--mass-error=-0.006", "--direction", "x")
-    for key in ("quadratic_coefficient_m", "pIp", "intercept_m", "terms_m", "kp", "q", "qdot0", "mass_error"):
+    for key in ("quadratic_coefficient_m", "pIp_per_m", "intercept_m", "terms_m", "kp", "q", "qdot0", "mass_error"):
         assert key in out
     q = puma.configuration("qg")
     qd0 = np.array([0, -0.3, 0.5, 0, -0.2, 0])
     ref = pseudo_index(puma, puma.with_mass_error(-0.006), default_controller(puma, q), q, qd0)
     for i, axis in enumerate("xyz"):
         assert out["quadratic_coefficient_m"][axis] == pytest.approx(ref.quadratic[i], rel=1e-15)
-        assert out["pIp"][axis] == pytest.approx(ref.pIp[i], rel=1e-15)
+        assert out["pIp_per_m"][axis] == pytest.approx(ref.pIp[i], rel=1e-15)
         assert out["intercept_m"][axis] == pytest.approx(ref.intercept[i], rel=1e-15, abs=1e-30)
-    assert out["direction"]["pIp"] == pytest.approx(ref.pIp[0])
+    assert out["direction"]["pIp_per_m"] == pytest.approx(ref.pIp[0])
     np.testing.assert_allclose(np.sum([out["terms_m"][k] for k in ("kinematic", "gravity", "coulomb", "viscous",
                                                                    "velocity_product")], axis=0),
                                out["terms_m"]["total"], rtol=1e-14, atol=1e-30)
@@ -48,7 +48,7 @@ def test_pip_custom_gains_and_direction_vector(capsys):
 
 def test_pip_zero_mass_error_is_null_with_note(capsys):
     out = run_json(capsys, "pip", "puma560", "--q", "qg", QD0, "--mass-error", "0")
-    assert out["pIp"] == {"x": None, "y": None, "z": None}
+    assert out["pIp_per_m"] == {"x": None, "y": None, "z": None}
     assert any("infinite" in n for n in out["notes"])
 
 

@@ -137,7 +137,7 @@ def test_ranking(puma):
                for d in (-0.01, -0.002, -0.006)]
     table = rank_robots(entries)
     assert table["label"].tolist() == ["d-0.002", "d-0.006", "d-0.01"]
-    assert table["pIp"].iloc[0] == pytest.approx(5 * table["pIp"].iloc[2])
+    assert table["pIp_per_m_s2"].iloc[0] == pytest.approx(5 * table["pIp_per_m_s2"].iloc[2])
 
 
 def test_cli_fitts_feasibility_compare(capsys):

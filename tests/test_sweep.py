@@ -42,7 +42,7 @@ def test_map_values_equal_pip_at_sample_points(puma, tmp_path, capsys):
     for i2, i3 in ((0, 0), (3, 2), (6, 5)):
         q = ds["q_rad"].values[i2, i3]
         J = puma.jacobian(q)[:3]
-        qd0 = np.linalg.pinv(J) @ np.array([1.0, 0, 0])
+        qd0 = ds.attrs["distance_m"] * np.linalg.pinv(J) @ np.array([1.0, 0, 0])  # a move of D in T_mt = 1/ρ
         def opt(name, values):
             return f"--{name}={','.join(repr(float(x)) for x in values)}"
 
@@ -50,11 +50,11 @@ def test_map_values_equal_pip_at_sample_points(puma, tmp_path, capsys):
                 "--direction", "x", "--json"]
         assert main(argv) == 0
         out = json.loads(capsys.readouterr().out)
-        assert ds["pIp_along_m_s2"].values[i2, i3] == pytest.approx(out["direction"]["pIp"], rel=1e-12)
+        assert ds["pIp_along_per_m_s2"].values[i2, i3] == pytest.approx(out["direction"]["pIp_per_m"], rel=1e-12)
         assert ds["intercept_along_m"].values[i2, i3] == pytest.approx(out["direction"]["intercept_m"], rel=1e-12)
         ref = pseudo_index(puma, puma.with_mass_error(-0.01), ctrl, q, qd0)
         D, W, MT = spec.task
-        margin = W - abs(ref.intercept[0] + ref.quadratic[0] * (D / MT) ** 2)
+        margin = W - abs(ref.intercept[0] + ref.quadratic[0] / MT**2)
         assert ds["margin_m"].values[i2, i3] == pytest.approx(margin, rel=1e-12)
 
 
@@ -65,10 +65,10 @@ def test_cartesian_map_marks_unreachable(puma, tmp_path):
     run_chunks(compute_map_chunk, spec, store)
     ds = assemble_map(spec, store)
     reach = ds["reachable"].values.astype(bool)
-    assert ds["pIp_along_m_s2"].shape == (7, 3)  # unreachable points kept
+    assert ds["pIp_along_per_m_s2"].shape == (7, 3)  # unreachable points kept
     assert reach.any() and (~reach).any()
-    assert np.isnan(ds["pIp_along_m_s2"].values[~reach]).all()
-    assert np.isfinite(ds["pIp_along_m_s2"].values[reach & (ds["singular"].values == 0)]).all()
+    assert np.isnan(ds["pIp_along_per_m_s2"].values[~reach]).all()
+    assert np.isfinite(ds["pIp_along_per_m_s2"].values[reach & (ds["singular"].values == 0)]).all()
     p = puma.forward_kinematics(ds["q_rad"].values[reach]).position
     xs = np.broadcast_to(ds["x"].values[:, None], (7, 3))[reach]
     np.testing.assert_allclose(p[:, 0], xs, atol=1e-8)
@@ -86,7 +86,7 @@ def test_resume_recomputes_only_missing_chunks(puma, tmp_path):
     full = ChunkStore(tmp_path / "ref", spec)
     run_chunks(compute_map_chunk, spec, full)
     a, b = assemble_map(spec, again), assemble_map(spec, full)
-    np.testing.assert_array_equal(a["pIp_along_m_s2"].values, b["pIp_along_m_s2"].values)
+    np.testing.assert_array_equal(a["pIp_along_per_m_s2"].values, b["pIp_along_per_m_s2"].values)
 
 
 def test_disk_full_keeps_completed_chunks(puma, tmp_path, monkeypatch):
@@ -151,7 +151,7 @@ def test_local_cluster_gives_identical_results(puma, tmp_path, client):
     run_chunks(compute_map_chunk, spec, local)
     run_chunks(compute_map_chunk, spec, remote, client=client)
     a, b = assemble_map(spec, local), assemble_map(spec, remote)
-    for name in ("pIp_along_m_s2", "intercept_along_m", "margin_m", "q_rad"):
+    for name in ("pIp_along_per_m_s2", "intercept_along_m", "margin_m", "q_rad"):
         np.testing.assert_array_equal(a[name].values, b[name].values)
     sspec = sweep_spec(puma)
     sl, sr = ChunkStore(tmp_path / "sl", sspec), ChunkStore(tmp_path / "sr", sspec)
@@ -170,7 +170,7 @@ def test_cli_map_and_sweep(tmp_path, capsys):
     import xarray as xr
 
     with xr.open_dataset(out / "map.nc", engine="scipy") as ds:
-        assert ds["pIp_along_m_s2"].shape == (5, 4)
+        assert ds["pIp_along_per_m_s2"].shape == (5, 4)
     assert (out / "map_heatmaps.png").stat().st_size > 1000 and (out / "map.csv").exists()
     assert main(["map", "puma560", "--joints=j2=0.8:1.6:5,j3=-2.8:-2.0:4", "--task", "4,0.25,0.484", "--chunk-size",
                  "6", "--out", str(out), "--json"]) == 0

@@ -66,14 +66,20 @@ EE_HELP = ("end-effector link (default: the end of the arm: the deepest link bef
 
 # --- commands ----------------------------------------------------------------------------------
 def cmd_robots(args: argparse.Namespace) -> None:
-    from motorcap.robots import builtin_robots
+    from motorcap.robots import builtin_robots, published_robots
 
-    names = builtin_robots()
+    rows = [{"name": k, "description": v, "kind": "built-in", "path": None} for k, v in builtin_robots().items()]
+    known = published_robots(installed_only=False)
+    found = published_robots()
+    rows += [{"name": k, "description": d, "kind": "published", "path": str(p)} for k, (d, p) in found.items()]
+    missing = sorted(set(known) - set(found))
     if args.json:
-        print_json({"robots": [{"name": k, "description": v} for k, v in names.items()]})
-    else:
-        for k, v in names.items():
-            print(f"{k:12s} {v}")
+        print_json({"robots": rows, "not_installed": missing})
+        return
+    for r in rows:
+        print(f"{r['name']:10s} {r['description']}")
+    if missing:
+        print(f"(also by name once installed with pip install 'motorcap[robots]': {', '.join(missing)})")
 
 
 def cmd_info(args: argparse.Namespace) -> None:
@@ -357,7 +363,7 @@ def cmd_compare(args: argparse.Namespace) -> None:
     table = rank_robots(entries)
     if args.json:
         print_json({"ranking": table.to_dict(orient="records"),
-                    "units": {"pIp": "1/(m·s²) with rho = 1/T_mt", "quadratic_m": "m·s²", "intercept_m": "m"}})
+                    "units": {"pIp_per_m_s2": "1/(m·s²) with rho = 1/T_mt", "c_m_s2": "m·s²", "a_m": "m"}})
     else:
         print(format_ranking(table))
 
@@ -383,6 +389,8 @@ def _run_study(study: Any, args: argparse.Namespace) -> None:
             bar.update(1)
 
         result = run_study(study, progress=step)
+        for note in result.choices:
+            _say(f"chose {note}")
         bar.total = len(STEPS) + len(all_figures(result)) + 1
         s = write_report(result, out, force=args.force, progress=step)
     if args.json:
@@ -461,9 +469,10 @@ def cmd_map(args: argparse.Namespace) -> None:
     reach = ds["reachable"].values.astype(bool)
     summary = {"out": str(out), "points": spec.points, "chunks": spec.chunks, "computed_chunks": len(computed),
                "reachable_points": int(reach.sum()), "singular_points": int(ds["singular"].values.sum()),
-               "pIp_along_m_s2": {"min": float(np.nanmin(ds["pIp_along_m_s2"].values)),
-                                  "median": float(np.nanmedian(ds["pIp_along_m_s2"].values)),
-                                  "max": float(np.nanmax(ds["pIp_along_m_s2"].values))},
+               "pIp_along_per_m_s2": {"min": float(np.nanmin(ds["pIp_along_per_m_s2"].values)),
+                                      "median": float(np.nanmedian(ds["pIp_along_per_m_s2"].values)),
+                                      "max": float(np.nanmax(ds["pIp_along_per_m_s2"].values))},
+               "distance_m": float(ds.attrs["distance_m"]),
                "files": ["map.nc", "map.csv", *figs]}
     if task is not None:
         summary["feasible_points"] = int(np.nansum(ds["margin_m"].values > 0))
@@ -540,7 +549,7 @@ def get_argument_parser() -> argparse.ArgumentParser:
     report_args(s)
     s.set_defaults(func=cmd_study)
 
-    s = sub.add_parser("robots", help="list the built-in robots")
+    s = sub.add_parser("robots", help="list the built-in robots and the published arms installed")
     s.add_argument("--json", action="store_true", help="machine-readable output")
     s.set_defaults(func=cmd_robots)
 
@@ -698,6 +707,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     _SAID.clear()
     try:
         func(args)
+        sys.stdout.flush()
         for line in dict.fromkeys(_SAID):
             print(line, file=sys.stderr)
     except MotorcapError as exc:

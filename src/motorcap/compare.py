@@ -201,9 +201,9 @@ def rank_robots(entries: Sequence[RankEntry], direction: ArrayLike | str = "x", 
         pi = pseudo_index(e.model, e.actual, e.controller, e.q, e.qd0)
         u = unit_direction(direction if e.direction is None else e.direction)
         a, c = float(along(pi.intercept, u)), float(along(pi.quadratic, u))
-        rows.append({"label": e.label, "pIp": float(np.inf if c == 0 else 1 / abs(c)), "quadratic_m": c,
-                     "intercept_m": a, "error_at_rho_m": abs(a + c * rho**2)})
+        rows.append({"label": e.label, "pIp_per_m_s2": float(np.inf if c == 0 else 1 / abs(c)), "c_m_s2": c,
+                     "a_m": a, "error_at_rho_m": abs(a + c * rho**2)})
     out = pd.DataFrame(rows)
-    out["rank_by_pIp"] = out["pIp"].rank(ascending=False, method="min").astype(int)
+    out["rank_by_pIp"] = out["pIp_per_m_s2"].rank(ascending=False, method="min").astype(int)
     out["rank_with_intercept"] = out["error_at_rho_m"].rank(ascending=True, method="min").astype(int)
     return out.sort_values("rank_by_pIp", kind="stable").reset_index(drop=True)

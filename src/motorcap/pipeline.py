@@ -22,7 +22,7 @@ from motorcap.human.fitts import FittsAnalysis, analyse_fitts, read_human
 from motorcap.robots import load_robot
 from motorcap.robots.model import Robot
 from motorcap.study import Study
-from motorcap.task import ReachingTask, reaching_task, tmt_sweep
+from motorcap.task import ReachingTask, choose_task, tmt_sweep
 from motorcap.trials.io import read_csv
 from motorcap.trials.quasi_static import fitts_grid, quasi_static_trials, speeds_grid
 
@@ -47,6 +47,7 @@ class StudyResult:
     robot_fitts: pd.DataFrame | None
     ranking: pd.DataFrame
     condition_number: float
+    choices: tuple[str, ...] = ()  # what motorcap chose (task, servo) and why, in words
 
 
 def _human(study: Study) -> pd.DataFrame | None:
@@ -61,10 +62,14 @@ def _human(study: Study) -> pd.DataFrame | None:
 def run_study(study: Study, progress: Callable[[str], Any] = lambda step: None) -> StudyResult:
     """Run every step of the study (see :data:`STEPS`), calling ``progress`` after each."""
     robot = load_robot(study.robot, end_effector=study.end_effector)
-    q_goal = (np.asarray(robot.configuration(study.target)) if isinstance(study.target, str)
-              else np.asarray(study.target, dtype=np.float64))
-    direction = study.direction if isinstance(study.direction, str) else np.asarray(study.direction)
-    task = reaching_task(robot, q_goal, np.asarray(study.distances_m), direction)
+    q_goal = (None if study.target is None else np.asarray(robot.configuration(study.target))
+              if isinstance(study.target, str) else np.asarray(study.target, dtype=np.float64))
+    direction = (None if study.direction is None else study.direction if isinstance(study.direction, str)
+                 else np.asarray(study.direction))
+    choice = choose_task(robot, q_goal, direction,
+                         None if study.distances_m is None else np.asarray(study.distances_m))
+    task = choice.task
+    choices = list(choice.notes)
     kind = study.controller
     ctrl = controller_with_gains(robot, task.q_goal, kind, study.kp, study.kv)  # type: ignore[arg-type]
     progress("task")
@@ -89,10 +94,13 @@ def run_study(study: Study, progress: Callable[[str], Any] = lambda step: None) 
             parts.append(fitts_trials)
     progress("Fitts speeds")
     if study.closed_loop:
-        from motorcap.trials.closed_loop import ServoSettings, closed_loop_trials, compare_modes
+        from motorcap.trials.closed_loop import ServoSettings, choose_servo, closed_loop_trials, compare_modes
 
         settings = ServoSettings(rate_hz=study.servo_rate_hz, substeps=study.substeps,
                                  quantization_rad=study.quantization_rad, noise_rad=study.noise_rad, seed=study.seed)
+        servo = choose_servo(robot, ctrl, task.q_goal, settings, [robot.with_mass_error(d) for d in study.mass_errors])
+        choices += servo.notes
+        settings = servo.settings
         cl = closed_loop_trials(robot, task, study.mass_errors, speeds_grid(task, tmt_sweep(*study.tmt_s)),
                                 controller=ctrl, settings=settings)
         cmp = compare_modes(cl)
@@ -105,8 +113,8 @@ def run_study(study: Study, progress: Callable[[str], Any] = lambda step: None) 
     feas = None
     if usable is not None and fitts_trials is not None:
         first = fitts_trials[fitts_trials["mass_error"] == study.mass_errors[0]].reset_index(drop=True)
-        feas = feasibility(robot, usable.reset_index(drop=True), mass_error=study.mass_errors[0], q_goal=task.q_goal,
-                           controller=ctrl, direction=direction, trials=first)
+        feas = feasibility(robot, usable.reset_index(drop=True), mass_error=study.mass_errors[0], task=task,
+                           controller=ctrl, trials=first)
     progress("feasibility")
     rf = None
     if conditions is not None:
@@ -117,9 +125,20 @@ def run_study(study: Study, progress: Callable[[str], Any] = lambda step: None) 
     for ck in study.compare_controllers:
         c = ctrl if ck == kind else default_controller(robot, task.q_goal, ck)  # type: ignore[arg-type]
         for delta in study.mass_errors:
-            entries.append(RankEntry(f"{ck} δ={delta:+.1%}", robot, robot.with_mass_error(delta), c, task.q_goal,
-                                     task.theta_diff[0]))
-    ranking = rank_robots(entries, direction, rho=1.0 / study.tmt_s[0])
+            label = f"{robot.name} {ck} δ={delta:+.1%}" if study.compare_robots else f"{ck} δ={delta:+.1%}"
+            entries.append(RankEntry(label, robot, robot.with_mass_error(delta), c, task.q_goal,
+                                     task.theta_diff[0], task.direction))
+    for other_name in study.compare_robots:  # each on its own task at the first distance
+        other = load_robot(other_name)
+        other_choice = choose_task(other, distances_m=task.distances_m[:1])
+        other_task = other_choice.task
+        choices += [f"{other.name}: {note}" for note in other_choice.notes]
+        for ck in study.compare_controllers:
+            c = default_controller(other, other_task.q_goal, ck)  # type: ignore[arg-type]
+            for delta in study.mass_errors:
+                entries.append(RankEntry(f"{other.name} {ck} δ={delta:+.1%}", other, other.with_mass_error(delta), c,
+                                         other_task.q_goal, other_task.theta_diff[0], other_task.direction))
+    ranking = rank_robots(entries, rho=1.0 / study.tmt_s[0])
     progress("ranking")
     return StudyResult(study, robot, task, ctrl, trials, fit, human, conditions, feas, rf, ranking,
-                       float(position_condition_number(robot, task.q_goal)))
+                       float(position_condition_number(robot, task.q_goal)), tuple(choices))

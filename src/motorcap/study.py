@@ -6,9 +6,10 @@ Schema (every key optional unless marked; unknown keys are errors naming the key
     name = "puma560-paper"
     robot = "puma560"                 # built-in name, or a .urdf / .toml path relative to this file
     end_effector = "tool0"            # a frame of the robot
-    target = "qg"                     # a named configuration, or a list of radians
-    direction = "x"                   # x, y, z, -x..., or [ux, uy, uz]
-    distances_in = [2, 4, 8, 16]      # or distances_m
+    target = "qg"                     # a named configuration, or a list of radians (default: the
+                                      # robot's qg, else a well-conditioned target chosen and reported)
+    direction = "x"                   # x, y, z, -x..., or [ux, uy, uz] (default: x at qg, else chosen)
+    distances_in = [2, 4, 8, 16]      # or distances_m (default: those of 2, 4, 8, 16 in that fit)
     mass_errors = [-0.01, -0.006, -0.002]
     controller = "pd-feedforward"     # or "computed-torque"
     kp = [...]                        # per joint (default: DESIGN §3 rule)
@@ -25,6 +26,7 @@ Schema (every key optional unless marked; unknown keys are errors naming the key
     seed = 0
     [compare]
     controllers = ["pd-feedforward", "computed-torque"]
+    robots = ["panda", "iiwa"]        # ranked beside this robot (Fig. 3), each on its own chosen task
 """
 
 from __future__ import annotations
@@ -50,9 +52,9 @@ class Study:
     name: str = "puma560-paper"
     robot: str = "puma560"
     end_effector: str | None = None
-    target: str | tuple[float, ...] = "qg"
-    direction: str | tuple[float, ...] = "x"
-    distances_m: tuple[float, ...] = tuple(d * INCH for d in (2.0, 4.0, 8.0, 16.0))
+    target: str | tuple[float, ...] | None = None  # None: the robot's qg, else chosen (motorcap.task.choose_task)
+    direction: str | tuple[float, ...] | None = None  # None: x at qg, else chosen
+    distances_m: tuple[float, ...] | None = None  # None: those of 2, 4, 8, 16 in that fit
     mass_errors: tuple[float, ...] = (-0.01, -0.006, -0.002)
     controller: str = "pd-feedforward"
     kp: tuple[float, ...] | None = None
@@ -67,6 +69,7 @@ class Study:
     noise_rad: float = 0.0
     seed: int = 0
     compare_controllers: tuple[str, ...] = ("pd-feedforward", "computed-torque")
+    compare_robots: tuple[str, ...] = ()  # other robots ranked beside this one (Fig. 3), each on its own task
 
     def quick(self) -> Study:
         """A reduced grid for smoke tests: T_mt every 0.1 s."""
@@ -75,7 +78,8 @@ class Study:
 
 def paper_study(quick: bool = False) -> Study:
     """The paper's study on the embedded PUMA 560 (DESIGN §4)."""
-    study = Study()
+    study = Study(target="qg", direction="x", distances_m=tuple(d * INCH for d in (2.0, 4.0, 8.0, 16.0)),
+                  servo_rate_hz=1000.0, substeps=1)
     return study.quick() if quick else study
 
 
@@ -179,6 +183,11 @@ def load_study(path: str | Path) -> Study:
             and all(c in ("pd-feedforward", "computed-torque") for c in controllers)):
         cp.fail(cp.key("controllers"), "must be a non-empty list of pd-feedforward, computed-torque")
     kw["compare_controllers"] = tuple(controllers)
+    robots = cp.raw("robots", [])
+    if not (isinstance(robots, list) and all(isinstance(r, str) and r for r in robots)):
+        cp.fail(cp.key("robots"), "must be a list of robot names or files")
+    kw["compare_robots"] = tuple(str(path.parent / r) if r.endswith((".urdf", ".xml", ".toml"))
+                                 and not Path(r).is_absolute() else r for r in robots)
     cp.done()
     top.done()
     return Study(**kw)

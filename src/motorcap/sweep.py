@@ -35,13 +35,15 @@ import pandas as pd
 from motorcap._io import atomic_write_bytes, atomic_write_text
 from motorcap.capability.constraint import SINGULAR_CONDITION, along, pseudo_index, unit_direction
 from motorcap.control import controller_with_gains
+from motorcap.units import INCH
 from motorcap.exceptions import InvalidParameterError, MotorcapError, OutputExistsError
 from motorcap.robots import load_robot
 from motorcap.robots.model import Robot
 
-MAP_VARIABLES = ("reachable", "singular", "condition_number", "pIp_x_m_s2", "pIp_y_m_s2", "pIp_z_m_s2",
-                 "pIp_along_m_s2", "intercept_x_m", "intercept_y_m", "intercept_z_m", "intercept_along_m",
-                 "quadratic_along_s2_per_m", "margin_m")
+MAP_VARIABLES = ("reachable", "singular", "condition_number", "pIp_x_per_m_s2", "pIp_y_per_m_s2", "pIp_z_per_m_s2",
+                 "pIp_along_per_m_s2", "intercept_x_m", "intercept_y_m", "intercept_z_m", "intercept_along_m",
+                 "c_along_m_s2", "margin_m")
+MAP_DISTANCE_M = 2 * INCH  # the straight move of a map point when no --task gives its distance
 
 
 class ChunkStoreError(MotorcapError):
@@ -192,22 +194,23 @@ def compute_map_chunk(spec: MapSpec, chunk: int) -> dict[str, np.ndarray]:
     ctrl = controller_with_gains(model, base, spec.controller, spec.kp, spec.kv)  # type: ignore[arg-type]
     u = unit_direction(np.asarray(spec.direction))
     J = model.jacobian(q)[:, :3, :]
-    qd0 = np.einsum("bji,i->bj", np.linalg.pinv(J), u)  # joint velocity for 1 m/s along u
+    # joint velocity of a straight move of D along u in T_mt = 1/ρ: ρ D u, so ρ = 1/T_mt as in the trials
+    qd0 = map_distance(spec) * np.einsum("bji,i->bj", np.linalg.pinv(J), u)
     pi = pseudo_index(model, actual, ctrl, q, qd0, allow_singular=True)
     out = {"q": q, "reachable": reachable, "condition_number": pi.condition_number,
            "singular": ~(pi.condition_number <= SINGULAR_CONDITION)}
     for i, a in enumerate("xyz"):
-        out[f"pIp_{a}_m_s2"] = pi.pIp[:, i]
+        out[f"pIp_{a}_per_m_s2"] = pi.pIp[:, i]
         out[f"intercept_{a}_m"] = pi.intercept[:, i]
     c = along(pi.quadratic, u)
     a0 = along(pi.intercept, u)
-    out["quadratic_along_s2_per_m"] = c
+    out["c_along_m_s2"] = c
     with np.errstate(divide="ignore"):
-        out["pIp_along_m_s2"] = np.where(c != 0, 1 / np.abs(np.where(c != 0, c, 1.0)), np.inf)
+        out["pIp_along_per_m_s2"] = np.where(c != 0, 1 / np.abs(np.where(c != 0, c, 1.0)), np.inf)
     out["intercept_along_m"] = a0
     if spec.task is not None:
         D, W, MT = spec.task
-        out["margin_m"] = W - np.abs(a0 + c * (D / MT) ** 2)
+        out["margin_m"] = W - np.abs(a0 + c / MT**2)
     else:
         out["margin_m"] = np.full(index.size, np.nan)
     for name in MAP_VARIABLES:
@@ -362,11 +365,18 @@ def assemble_map(spec: MapSpec, store: ChunkStore) -> Any:
         ds[name] = (dims, values.astype(np.int8) if values.dtype == bool else values)
     ds["q_rad"] = ((*dims, "joint"), data["q"].reshape(*spec.shape, -1))
     ds.attrs.update({"title": "motorcap capability map", "spec": json.dumps(dataclasses.asdict(spec), default=list),
-                     "pIp_definition": "d = a' + c v^2 along u, v = Cartesian speed (m/s); pIp = 1/|c| (m/s^2)",
+                     "distance_m": map_distance(spec),
+                     "pIp_definition": "d = a' + c rho^2 along u for a straight move of distance_m along u in "
+                                       "T_mt = 1/rho (s); pIp = 1/|c| in 1/(m s^2), as in the trials",
                      "margin_definition": "W - |a' + c (D/MT)^2| (m); > 0 feasible (paper's convention)"})
     for ax in spec.axes:
         ds[ax.name].attrs["units"] = "m" if spec.cartesian else "rad"
     return ds
+
+
+def map_distance(spec: MapSpec) -> float:
+    """The distance (m) of a map point's move: the task's, else :data:`MAP_DISTANCE_M`."""
+    return float(spec.task[0]) if spec.task is not None else MAP_DISTANCE_M
 
 
 def map_table(ds: Any) -> pd.DataFrame:

@@ -187,8 +187,9 @@ def choose_task(robot: Robot, q_goal: ArrayLike | None = None, direction: ArrayL
 
     * target: the robot's named ``qg`` if it has one, else the best-conditioned of
       :func:`candidate_targets` at which the task fits;
-    * direction: ``x`` with a named ``qg``, else the first of ±x, ±y, ±z along which the most
-      distances fit (path inside the limits, condition number <= 100 all along it);
+    * direction: ``x`` with a named ``qg``, else of ±x, ±y, ±z the one along which the most
+      distances fit (path inside the limits, condition number <= 100 all along it), ties to the
+      best-conditioned motions, then to the order x, -x, y, -y, z, -z;
     * distances: the paper's 2, 4, 8, 16 in, or the largest prefix of them that fits (given
       distances must all fit).
 
@@ -243,8 +244,8 @@ def choose_task(robot: Robot, q_goal: ArrayLike | None = None, direction: ArrayL
                      f"joint ranges (position-Jacobian condition number {position_condition_number(robot, task.q_goal):.3g},"
                      f" at most {best[1]:.3g} along the motions)")
     if "direction" in chosen:
-        notes.append(f"direction {dirs[d]}: the first of {', '.join(str(x) for x in DIRECTIONS)} along which the most "
-                     "distances fit")
+        notes.append(f"direction {dirs[d]}: of ±x, ±y, ±z, the one along which the most distances fit, with the "
+                     "best-conditioned motions")
     if fit < D.size:
         chosen.append("distances")
         notes.append(f"distances {', '.join(f'{x / INCH:g}' for x in D[:fit])} in; "

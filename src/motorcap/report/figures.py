@@ -73,15 +73,17 @@ def fig3_ranking(r: StudyResult) -> Figure:
     for i, row in rk.iterrows():
         color = COLORS[int(i) % len(COLORS)]  # type: ignore[call-overload]
         lab = f"#{row['rank_by_pIp']} {row['label']}"
-        a1.plot(rho, row["quadratic_m"] * rho**2 / INCH, color=color, label=lab)
-        a2.plot(rho, (row["intercept_m"] + row["quadratic_m"] * rho**2) / INCH, color=color, label=lab)
+        a1.plot(rho, row["c_m_s2"] * rho**2 / INCH, color=color, label=lab)
+        a2.plot(rho, (row["a_m"] + row["c_m_s2"] * rho**2) / INCH, color=color, label=lab)
     a1.set_title("intercepts subtracted: ranked by pI_p")
     a2.set_title("with intercepts")
     for ax in (a1, a2):
         ax.set_xlabel("ρ (1/s)")
         ax.set_ylabel("d along the motion (in)")
     a1.legend(fontsize=7)
-    fig.suptitle(f"Fig. 3: controllers × mass errors on the same task (D = {r.task.distances_m[0] / INCH:g} in)")
+    what = "robots × controllers × mass errors, each robot on its own task" if r.study.compare_robots else \
+        "controllers × mass errors on the same task"
+    fig.suptitle(f"Fig. 3: {what} (D = {r.task.distances_m[0] / INCH:g} in)")
     fig.tight_layout()
     return fig
 

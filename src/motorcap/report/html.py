@@ -28,6 +28,15 @@ def _table(df: pd.DataFrame, floatfmt: str = "{:.4g}") -> str:
     return f"<table><tr>{head}</tr>{''.join(rows)}</table>"
 
 
+def _chosen(par: dict[str, Any]) -> str:
+    """What motorcap chose for the user (task, servo), as a list."""
+    items = par.get("chosen_by_motorcap") or []
+    if not items:
+        return ""
+    return "<p>Chosen by motorcap (not given in the study):</p><ul>" + "".join(
+        f"<li>{html.escape(x)}</li>" for x in items) + "</ul>"
+
+
 def render(summary: dict[str, Any], pngs: dict[str, bytes], tables: dict[str, pd.DataFrame]) -> str:
     """The page: method in brief, verdict, pI_p tables, figures, human and closed-loop results."""
     s = summary
@@ -48,13 +57,14 @@ def render(summary: dict[str, Any], pngs: dict[str, bytes], tables: dict[str, pd
 {html.escape(str([round(x, 4) for x in par['q_goal_rad']]))} rad, distances
 {html.escape(', '.join(f'{d / INCH:g}' for d in par['distances_m']))} in along
 {html.escape(str(par['direction']))}; motorcap {html.escape(s['software']['motorcap'])}.</p>
+{_chosen(par)}
 <h2>Method in brief</h2>
 <p>A controller computes its feedforward from a <i>model</i> of the robot; the <i>actual</i> robot differs (here:
 every link mass and inertia scaled by 1+δ). Under a ramp reference the joint error settles to
 e = K (τ<sub>actual</sub> − τ<sub>model</sub>) and the end-effector error at the target is
 d = C − J K [ΔG + ΔV + Δh(θ̇)] (Lin &amp; Lee, Eq. 3). Scaling the joint velocities by ρ = 1/T<sub>mt</sub> makes the
 velocity-product term quadratic: d = a' + ρ²/pI<sub>p</sub> (Eqs. 8–9). The quasi-static trials are the paper's
-simulation; the closed-loop trials simulate the actual robot under a 1 kHz servo along the whole trapezoidal motion.
+simulation; the closed-loop trials simulate the actual robot under a digital servo along the whole trapezoidal motion.
 The human side is Fitts' (1954) tapping data; the robot is compared at the human's speeds D/MT.</p>
 <h2>Verdict</h2><div class="verdict">{html.escape(s['verdicts'].get('text', ''))}</div>
 {cl_text}

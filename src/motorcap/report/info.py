@@ -29,6 +29,8 @@ def robot_info(robot: Robot) -> dict[str, Any]:
             "link": link.name,
             "link_mass_kg": link.mass,
             "link_com_m": link.com.tolist(),
+            **({"mimic": {"leader": j.mimic_of, "multiplier": j.mimic_multiplier, "offset": j.mimic_offset}}
+               if j.mimic_of else {}),
         })
     configs = {}
     for name, q in robot.configurations.items():
@@ -42,7 +44,7 @@ def robot_info(robot: Robot) -> dict[str, Any]:
         "dof": robot.dof,
         "total_mass_kg": float(np.sum(robot.masses)),
         "gravity_m_s2": robot.gravity.tolist(),
-        "end_effector": {"frame": ee.name, "link_index": ee.link},
+        "end_effector": {"frame": ee.name, "link_index": ee.link, "candidates": list(robot.ee_candidates)},
         "joints": joints,
         "configurations": configs,
         "notes": list(robot.notes),
@@ -55,10 +57,11 @@ def _fmt(x: float, scale: float = 1.0, digits: int = 4) -> str:
 
 def format_info(info: dict[str, Any]) -> str:
     """Human-readable rendering of :func:`robot_info` (degrees for angles)."""
-    lines = [f"{info['name']}: {info['dof']} joints, {info['total_mass_kg']:.4g} kg of links",
+    lines = [f"{info['name']}: {info['dof']} degrees of freedom, {info['total_mass_kg']:.4g} kg of links",
              f"source: {info['source']}" if info["source"] else "",
              f"end-effector: {info['end_effector']['frame']}", ""]
-    head = (f"{'joint':8s} {'kind':9s} {'limits':>18s} {'vel lim':>9s} {'torque':>8s} {'gear':>9s} "
+    w = max(8, *(len(j["name"]) for j in info["joints"]))
+    head = (f"{'joint':{w}s} {'kind':9s} {'limits':>18s} {'vel lim':>9s} {'torque':>8s} {'gear':>9s} "
             f"{'armature':>9s} {'viscous':>9s} {'coulomb +/-':>16s} {'mass kg':>8s}")
     lines += [head, "-" * len(head)]
     for j in info["joints"]:
@@ -69,10 +72,17 @@ def format_info(info: dict[str, Any]) -> str:
         vel = j["velocity_limit_rad_s" if rev else "velocity_limit_m_s"]
         tq = j["torque_limit_nm" if rev else "force_limit_n"]
         cp, cn = j["coulomb_nm"]
-        lines.append(f"{j['name']:8s} {j['kind']:9s} {lim:>18s} {_fmt(vel, k):>9s} {_fmt(tq):>8s} "
+        kind = "mimic" if "mimic" in j else j["kind"]
+        lines.append(f"{j['name']:{w}s} {kind:9s} {lim:>18s} {_fmt(vel, k):>9s} {_fmt(tq):>8s} "
                      f"{_fmt(j['gear_ratio'], 1, 6):>9s} {_fmt(j['armature_kgm2']):>9s} {_fmt(j['viscous_nms']):>9s} "
                      f"{_fmt(cp) + '/' + _fmt(cn):>16s} {_fmt(j['link_mass_kg']):>8s}")
     lines.append("(vel lim deg/s or m/s; torque N·m or N; armature kg·m²; viscous N·m·s/rad; coulomb N·m; joint side)")
+    for j in info["joints"]:
+        if "mimic" in j:
+            m = j["mimic"]
+            lines.append(f"mimic: {j['name']} = {m['multiplier']:g} · {m['leader']} + {m['offset']:g} (not a DOF)")
+    if info["end_effector"]["candidates"]:
+        lines.append("end-effector candidates (--ee LINK): " + ", ".join(info["end_effector"]["candidates"]))
     if info["configurations"]:
         lines += ["", "end-effector position at named configurations (m):"]
         for name, c in info["configurations"].items():

@@ -11,7 +11,7 @@ import numpy as np
 
 from motorcap._io import atomic_write_bytes
 
-PANELS = (("pIp_along_m_s2", "log10 pI_p along u (m/s²)", True),
+PANELS = (("pIp_along_per_m_s2", "log10 pI_p along u (1/(m·s²))", True),
           ("intercept_along_m", "intercept a' along u (m)", False),
           ("margin_m", "feasibility margin W - |d| (m)", False))
 
@@ -23,7 +23,7 @@ def map_figures(ds: Any, folder: Path) -> list[str]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    dims = [d for d in ds["pIp_along_m_s2"].dims]
+    dims = [d for d in ds["pIp_along_per_m_s2"].dims]
     sel = {d: ds[d].values[len(ds[d]) // 2] for d in dims[2:]}
     panels = [p for p in PANELS if not np.all(np.isnan(ds[p[0]].values))]
     fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.6), squeeze=False)

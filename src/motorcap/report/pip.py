@@ -31,8 +31,9 @@ def pip_summary(robot: str, q: np.ndarray, qdot0: np.ndarray, mass_error: float,
         "intercept_m": _xyz(result.intercept),
         "linear_coefficient_m": _xyz(result.linear),
         "quadratic_coefficient_m": _xyz(result.quadratic),
-        "pIp": _xyz(result.pIp),
-        "pIp_unit": "1/m (qd = rho * qdot0, rho dimensionless; d = intercept + linear rho + quadratic rho^2)",
+        "pIp_per_m": _xyz(result.pIp),
+        "pIp_unit": "1/m: qd = rho * qdot0 with rho dimensionless, d = intercept + linear rho + quadratic rho^2 "
+                    "(not the task's pIp_per_m_s2, whose rho = 1/T_mt)",
         "terms_m": {name: getattr(t, name).tolist() for name in
                     ("kinematic", "gravity", "coulomb", "viscous", "velocity_product", "total")},
         "joint_error_rad": t.joint_error.tolist(),
@@ -43,7 +44,7 @@ def pip_summary(robot: str, q: np.ndarray, qdot0: np.ndarray, mass_error: float,
         c = float(along(result.quadratic, direction))
         out["direction"] = {"u": direction.tolist(), "intercept_m": float(along(result.intercept, direction)),
                             "linear_coefficient_m": float(along(result.linear, direction)),
-                            "quadratic_coefficient_m": c, "pIp": float(inverse_abs(c))}
+                            "quadratic_coefficient_m": c, "pIp_per_m": float(inverse_abs(c))}
     if np.all(result.quadratic == 0):
         out["notes"].append("the velocity-product error is zero (no mass error?): pI_p is infinite, null in JSON")
     return out
@@ -58,12 +59,12 @@ def format_pip(s: dict[str, Any]) -> str:
              "", f"{'axis':6s} {'intercept m':>15s} {'linear m':>13s} {'quadratic c m':>15s} {'pI_p 1/m':>13s}"]
     for a in AXES:
         lines.append(f"{a:6s} {num(s['intercept_m'][a]):>15s} {num(s['linear_coefficient_m'][a]):>13s} "
-                     f"{num(s['quadratic_coefficient_m'][a]):>15s} {num(s['pIp'][a]):>13s}")
+                     f"{num(s['quadratic_coefficient_m'][a]):>15s} {num(s['pIp_per_m'][a]):>13s}")
     if "direction" in s:
         d = s["direction"]
         u = np.round(d["u"], 4).tolist()
         lines.append(f"{'u':6s} {num(d['intercept_m']):>15s} {num(d['linear_coefficient_m']):>13s} "
-                     f"{num(d['quadratic_coefficient_m']):>15s} {num(d['pIp']):>13s}   u = {u}")
+                     f"{num(d['quadratic_coefficient_m']):>15s} {num(d['pIp_per_m']):>13s}   u = {u}")
     lines += ["", "terms of d at rho = 1 (m):"]
     for name, v in s["terms_m"].items():
         lines.append(f"  {name:17s} [{', '.join(f'{x:+.4e}' for x in v)}]")

@@ -76,7 +76,8 @@ def summary(r: StudyResult, figures: list[str]) -> dict[str, Any]:
             "q_start_rad": r.task.q_start.tolist(), "theta_diff_rad": r.task.theta_diff.tolist(),
             "controller": {"kind": r.controller.kind, "kp": r.controller.kp.tolist(), "kv": r.controller.kv.tolist()},
             "position_jacobian_condition_number": r.condition_number,
-            "units": {"pIp": "1/(m·s²), rho = 1/T_mt in 1/s", "c_m_s2": "m·s²", "a_m": "m"},
+            "units": {"pIp_per_m_s2": "1/(m·s²), rho = 1/T_mt in 1/s", "c_m_s2": "m·s²", "a_m": "m"},
+            **({"chosen_by_motorcap": list(r.choices)} if r.choices else {}),
         },
         "pIp": pip,
         "ip_robot_vs_human": [] if r.feasibility is None else _records(
@@ -87,7 +88,7 @@ def summary(r: StudyResult, figures: list[str]) -> dict[str, Any]:
         "human_fitts": human,
         "robot_fitts_law": [] if r.robot_fitts is None else _records(
             r.robot_fitts, ["distance_m", "width_m", "id_bits", "t_min_s", "binding"]),
-        "ranking": _records(r.ranking, ["label", "pIp", "quadratic_m", "intercept_m", "rank_by_pIp",
+        "ranking": _records(r.ranking, ["label", "pIp_per_m_s2", "c_m_s2", "a_m", "rank_by_pIp",
                                         "rank_with_intercept"]),
         "figures": figures,
     }

@@ -42,7 +42,7 @@ def _tables(r: StudyResult) -> dict[str, pd.DataFrame]:
         tables["human"] = pd.DataFrame([{"ID form": k, "a ms": v.a_s * 1e3, "b ms/bit": v.b_s_per_bit * 1e3,
                                          "r²": v.r2, "mean I_p bit/s": v.mean_ip_bits_per_s,
                                          "1/b bit/s": v.inverse_b_bits_per_s} for k, v in r.human.fits.items()])
-    tables["ranking"] = r.ranking[["rank_by_pIp", "label", "pIp", "quadratic_m", "intercept_m",
+    tables["ranking"] = r.ranking[["rank_by_pIp", "label", "pIp_per_m_s2", "c_m_s2", "a_m",
                                    "rank_with_intercept"]]
     return tables
 

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from importlib import resources
+import importlib.util
+import tomllib
+from importlib import metadata, resources
 from pathlib import Path
 
 from motorcap.exceptions import RobotFileError, UnknownNameError
@@ -11,7 +13,36 @@ from motorcap.robots.model import Frame, Joint, Link, Robot
 from motorcap.robots.urdf import load_urdf
 
 __all__ = ["DHTable", "Frame", "Joint", "Link", "Robot", "builtin_robots", "load_dh_toml", "load_robot",
-           "load_urdf", "robot_from_dh", "with_dh_error"]
+           "load_urdf", "published_robots", "robot_from_dh", "with_dh_error"]
+
+
+def _package_data_root(package: str) -> Path | None:
+    """Where an installed distribution keeps its robot files, or None (nothing is imported)."""
+    if package == "example-robot-data":
+        try:
+            root = Path(str(metadata.distribution(package).locate_file("cmeel.prefix/share/example-robot-data/robots")))
+        except metadata.PackageNotFoundError:
+            return None
+        return root if root.is_dir() else None
+    if package == "pybullet":
+        spec = importlib.util.find_spec("pybullet_data")
+        locations = list(spec.submodule_search_locations or []) if spec is not None else []
+        return Path(locations[0]) if locations else None
+    return None
+
+
+def published_robots(installed_only: bool = True) -> dict[str, tuple[str, Path | None]]:
+    """Published arms known by name: ``{name: (description, URDF path or None)}``; with
+    ``installed_only`` only those whose package is installed and ships the file."""
+    table = tomllib.loads((resources.files("motorcap.robots.data") / "published" / "arms.toml")
+                          .read_text(encoding="utf-8"))
+    out: dict[str, tuple[str, Path | None]] = {}
+    for name, entry in table.items():
+        root = _package_data_root(entry["package"])
+        path = root / entry["path"] if root is not None and (root / entry["path"]).is_file() else None
+        if path is not None or not installed_only:
+            out[name] = (f"{entry['description']}", path)
+    return out
 
 
 def builtin_robots() -> dict[str, str]:
@@ -19,8 +50,6 @@ def builtin_robots() -> dict[str, str]:
     out = {}
     for entry in sorted(resources.files("motorcap.robots.data").iterdir(), key=lambda e: e.name):
         if entry.name.endswith(".toml"):
-            import tomllib
-
             meta = tomllib.loads(entry.read_text(encoding="utf-8")).get("robot", {})
             out[entry.name[:-5]] = str(meta.get("description", ""))
     return out
@@ -29,16 +58,27 @@ def builtin_robots() -> dict[str, str]:
 def load_robot(name_or_path: str | Path, *, end_effector: str | None = None) -> Robot:
     """A built-in robot by name (see :func:`builtin_robots`) or a robot file by path.
 
-    Paths ending in ``.urdf`` (or ``.xml``) are URDF, with an optional TOML sidecar
+    Published arms (:func:`published_robots`: ``ur5``, ``panda``, ``iiwa``...) load from the
+    package that ships them when it is installed.  Paths ending in ``.urdf`` (or ``.xml``) are URDF, with an optional TOML sidecar
     (``NAME.motorcap.toml`` beside it); ``.toml`` files are DH tables.  ``end_effector``
     selects a named frame (a URDF link, or a DH link ``link3``...); for URDF it also
     chooses the serial chain (root to that link; other branches are locked).
     """
     text = str(name_or_path)
     names = builtin_robots()
+    published = published_robots(installed_only=False) if text not in names and not Path(text).suffix else {}
     if text in names:
         with resources.as_file(resources.files("motorcap.robots.data") / f"{text}.toml") as p:
             robot = load_dh_toml(p)
+    elif text in published:
+        path = published[text][1]
+        if path is None:
+            raise RobotFileError(text, f"{published[text][0]}: its package is not installed; "
+                                       "pip install 'motorcap[robots]'")
+        robot = load_urdf(path, end_effector=end_effector)
+        robot = robot.replace(name=text)
+        if end_effector is not None and end_effector in robot.frames:
+            return robot
     else:
         path = Path(text)
         suffix = path.suffix.lower()
@@ -51,7 +91,7 @@ def load_robot(name_or_path: str | Path, *, end_effector: str | None = None) -> 
         elif path.exists():
             raise RobotFileError(path, "unknown robot file type; use .urdf (URDF) or .toml (DH table)")
         else:
-            raise UnknownNameError("robot", text, [*names, "or a path to a .urdf or .toml file"])
+            raise UnknownNameError("robot", text, [*names, *published_robots(), "or a path to a .urdf or .toml file"])
     if end_effector is not None:
         robot = robot.with_end_effector(end_effector)
     return robot

@@ -213,6 +213,8 @@ class Robot:
         source: where the parameters come from.
         notes: facts a user should know (locked joints, missing data...).
         dh: the DH table the kinematics came from, if any (enables DH errors).
+        ee_candidates: frames that can serve as end-effector: those rigidly attached to the
+            end-effector's body, then the ends of the robot's other chains (URDF leaves).
     """
 
     name: str
@@ -226,6 +228,7 @@ class Robot:
     source: str = ""
     notes: tuple[str, ...] = ()
     dh: DHTable | None = None
+    ee_candidates: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         n = len(self.joints)
@@ -253,6 +256,7 @@ class Robot:
         object.__setattr__(self, "frames", MappingProxyType(frames))
         object.__setattr__(self, "configurations", _freeze_configs(self.configurations, self.dof))
         object.__setattr__(self, "notes", tuple(self.notes))
+        object.__setattr__(self, "ee_candidates", tuple(self.ee_candidates))
 
     def __repr__(self) -> str:
         return (f"Robot({self.name!r}, dof={self.dof}, joints={list(self.joint_names)}, "

@@ -444,6 +444,11 @@ def load_urdf(path: str | Path, *, end_effector: str | None = None, sidecar: str
     top.done()
     frames = {lk: Frame(lk, k, T) for lk, (k, T) in owner.items()}
     k, T = owner[ee_link]
+    rigid = [lk for lk in links if owner[lk][0] == k and all(
+        j.type == "fixed" or j.name in index for j in _path(lk, parent_of))]
+    has_child = {j.parent for j in joints.values()}
+    ends = [lk for lk in links if lk not in has_child and lk not in rigid
+            and any(j.type in _MOVING for j in _path(lk, parent_of))]
     ee = Frame(ee_link if np.allclose(tool, np.eye(4)) else f"{ee_link}+tool", k, T @ tool)
     notes = []
     if chose_ee:
@@ -464,6 +469,7 @@ def load_urdf(path: str | Path, *, end_effector: str | None = None, sidecar: str
     try:
         return Robot(name=name, joints=tuple(out_joints), links=tuple(out_links), gravity=np.array(gravity),
                      end_effector=ee, frames=frames, source=source, notes=tuple(notes),
+                     ee_candidates=(*rigid, *ends),
                      configurations=_configurations(sp, side, sum(1 for j in chain if "mimic" not in j.attrs)))
     except MotorcapError as exc:
         raise RobotFileError(path, str(exc)) from None
