@@ -690,7 +690,7 @@ def _join_negative_values(argv: Sequence[str]) -> list[str]:
             nxt = next(it, None)
             if nxt is None:
                 break
-            if len(nxt) > 1 and nxt[0] == "-" and (nxt[1].isdigit() or nxt[1] == "."):
+            if len(nxt) > 1 and nxt[0] == "-" and (nxt[1].isdigit() or nxt[1] == "." or nxt[1:] in ("x", "y", "z")):
                 out[-1] = f"{tok}={nxt}"
             else:
                 out.append(nxt)

@@ -69,6 +69,12 @@ def reaching_task(robot: Robot, q_goal: ArrayLike, distances_m: ArrayLike | None
     if not (np.isfinite(margin) and margin >= 0):
         raise InvalidParameterError("margin", margin, "must be >= 0")
     u = unit_direction(direction)
+    J = robot.jacobian(q_goal)[:3]
+    if float(np.linalg.norm(u @ J)) <= 1e-9 * max(float(np.abs(J).max()), 1e-300):
+        raise InvalidParameterError(
+            "direction", u.tolist(), f"no joint of {robot.name} moves the end-effector along it at the target; "
+            "choose another --direction or target, or, if the end-effector sits on the last joint's axis, give it an "
+            "offset (tool_xyz_m under [end_effector] in the sidecar NAME.motorcap.toml)")
     cond = float(position_condition_number(robot, q_goal))
     if not cond <= SINGULAR_CONDITION:
         raise SingularConfigurationError(q_goal, cond, SINGULAR_CONDITION, "choose another target configuration")
@@ -197,6 +203,7 @@ def choose_task(robot: Robot, q_goal: ArrayLike | None = None, direction: ArrayL
     """
     chosen: list[str] = []
     notes: list[str] = []
+    warnings: list[str] = []
     named = q_goal is None and "qg" in robot.configurations
     if q_goal is not None:
         targets = np.asarray(q_goal, dtype=np.float64)[None]
@@ -237,6 +244,11 @@ def choose_task(robot: Robot, q_goal: ArrayLike | None = None, direction: ArrayL
             f"{robot.name}'s limits and workspace; give --q, --direction and --distances-in")
     fit, i, d = -best[0], best[2], best[3]
     task = reaching_task(robot, targets[i], D[:fit], dirs[d], margin=margin)
+    idle = [robot.joint_names[j] for j in still_joints(robot, task.q_goal)]
+    if idle:
+        warnings.append(f"warning: {', '.join(idle)} cannot move the end-effector's position (it lies on their axes): "
+                     "those joints take no part in pI_p; to include them, offset the end-effector (tool_xyz_m under "
+                     "[end_effector] in the sidecar NAME.motorcap.toml)")
     if "target" in chosen:
         notes.append(f"target G = {format_joints(robot, task.q_goal)} "
                      f"(end-effector at [{', '.join(f'{v:.4f}' for v in robot.forward_kinematics(task.q_goal).position)}]"
@@ -250,7 +262,7 @@ def choose_task(robot: Robot, q_goal: ArrayLike | None = None, direction: ArrayL
         chosen.append("distances")
         notes.append(f"distances {', '.join(f'{x / INCH:g}' for x in D[:fit])} in; "
                      f"{', '.join(f'{x / INCH:g}' for x in D[fit:])} in do not fit the limits or workspace there")
-    return TaskChoice(task, tuple(chosen), tuple(notes))
+    return TaskChoice(task, tuple(chosen), tuple(notes + warnings))
 
 
 def format_joints(robot: Robot, q: ArrayLike) -> str:
@@ -259,3 +271,11 @@ def format_joints(robot: Robot, q: ArrayLike) -> str:
     parts = [f"{np.degrees(v):.4g}°" if k == "revolute" else f"{v:.4g} m" for v, k in zip(np.asarray(q), kinds,
                                                                                       strict=True)]
     return "[" + ", ".join(parts) + "]"
+
+
+def still_joints(robot: Robot, q: ArrayLike) -> NDArray[np.intp]:
+    """Indices of the joints whose motion does not move the end-effector's position at ``q`` (n,):
+    their column of the position Jacobian is zero (the end-effector lies on their axes)."""
+    J = robot.jacobian(np.asarray(q, dtype=np.float64))[:3]
+    scale = max(float(np.abs(J).max()), 1e-300)
+    return np.flatnonzero(np.linalg.norm(J, axis=0) <= 1e-9 * scale)

@@ -33,9 +33,10 @@ def _check_delta(name: str, delta: ArrayLike, n: int) -> np.ndarray:
 def with_link_mass_scale(robot: Robot, delta: ArrayLike) -> Robot:
     """Every link ``i``'s mass and inertia tensor times ``1 + delta[i]`` (COMs, drives unchanged).
 
-    ``delta`` is a scalar or (n,), relative (``-0.01`` = -1 %), each > -1.
+    ``delta`` is a scalar or one value per chain link (``len(robot.links)``; the DOF ``n`` unless
+    mimic joints follow their leaders), relative (``-0.01`` = -1 %), each > -1.
     """
-    d = _check_delta("mass error", delta, robot.dof)
+    d = _check_delta("mass error", delta, len(robot.links))
     return robot.replace(links=tuple(link.scaled(1.0 + di) for link, di in zip(robot.links, d, strict=True)))
 
 
@@ -52,8 +53,8 @@ def with_mass_error(robot: Robot, delta: float) -> Robot:
 
 def with_friction_error(robot: Robot, viscous: ArrayLike = 0.0, coulomb: ArrayLike = 0.0) -> Robot:
     """Joint viscous and Coulomb friction times ``1 + viscous`` and ``1 + coulomb`` (scalars or (n,))."""
-    v = _check_delta("viscous friction error", viscous, robot.dof)
-    c = _check_delta("Coulomb friction error", coulomb, robot.dof)
+    v = _check_delta("viscous friction error", viscous, len(robot.joints))
+    c = _check_delta("Coulomb friction error", coulomb, len(robot.joints))
     joints = tuple(
         dataclasses.replace(j, viscous=j.viscous * (1 + vi), coulomb_pos=j.coulomb_pos * (1 + ci),
                             coulomb_neg=j.coulomb_neg * (1 + ci))
@@ -65,7 +66,7 @@ def with_friction_error(robot: Robot, viscous: ArrayLike = 0.0, coulomb: ArrayLi
 def with_joint_placement_error(robot: Robot, translation: ArrayLike = 0.0, rotation: ArrayLike = 0.0) -> Robot:
     """Each joint placement followed by a small rigid error: ``translation`` (n, 3) m and
     rotation vector ``rotation`` (n, 3) rad (broadcast).  Links move with their joints."""
-    n = robot.dof
+    n = len(robot.joints)
     dp = np.broadcast_to(np.asarray(translation, dtype=np.float64), (n, 3))
     dr = np.broadcast_to(np.asarray(rotation, dtype=np.float64), (n, 3))
     if not (np.all(np.isfinite(dp)) and np.all(np.isfinite(dr))):

@@ -110,8 +110,9 @@ def position_condition_number(robot: Robot, q: ArrayLike) -> FloatArray:
     J = robot.jacobian(q)[..., :3, :]
     s = np.linalg.svd(J, compute_uv=False)
     rank = generic_position_rank(robot)
-    with np.errstate(divide="ignore"):
-        return np.asarray(s[..., 0] / s[..., rank - 1], dtype=np.float64)
+    with np.errstate(divide="ignore", invalid="ignore"):  # a zero Jacobian is infinitely ill-conditioned
+        cond = s[..., 0] / s[..., rank - 1]
+    return np.asarray(np.where(np.isnan(cond), np.inf, cond), dtype=np.float64)
 
 
 def generic_position_rank(robot: Robot) -> int:
