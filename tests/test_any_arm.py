@@ -60,7 +60,7 @@ def test_invalid_inertia_on_the_base_warns_and_on_a_moving_body_is_an_error(tmp_
                                         '<parent link="link3"/><child link="antenna"/>')
     path = tmp_path / "moved.urdf"
     path.write_text(moved)
-    with pytest.raises(motorcap.RobotFileError, match="antenna.*moves with joint 'elbow_joint'"):
+    with pytest.raises(motorcap.RobotFileError, match=r"antenna.*moves with joint 'elbow_joint'"):
         motorcap.load_robot(path)
 
 
@@ -264,8 +264,10 @@ def test_options_are_shared_and_take_negative_values(tmp_path, capsys):
 
 
 def test_errors_stay_one_line_with_choices_made(capsys):
-    cli_error(capsys, ["trials", str(GRIPPER), "--kp=1,2", "--out", "x.csv"], "--kp = '1,2': expected 6 comma-separated numbers")
-    cli_error(capsys, ["trials", str(GRIPPER), "--distances-in", "200", "--out", "x.csv"], "give --q, --direction")
+    cli_error(capsys, ["trials", str(GRIPPER), "--kp=1,2", "--out", "x.csv"],
+              "--kp = '1,2': expected 6 comma-separated numbers")
+    cli_error(capsys, ["trials", str(GRIPPER), "--distances-in", "200", "--out", "x.csv"],
+              "give smaller --distances-in")
 
 
 def test_messages_print_plain_numbers():

@@ -53,7 +53,7 @@ def test_map_values_equal_pip_at_sample_points(puma, tmp_path, capsys):
         assert ds["pIp_along_per_m_s2"].values[i2, i3] == pytest.approx(out["direction"]["pIp_per_m"], rel=1e-12)
         assert ds["intercept_along_m"].values[i2, i3] == pytest.approx(out["direction"]["intercept_m"], rel=1e-12)
         ref = pseudo_index(puma, puma.with_mass_error(-0.01), ctrl, q, qd0)
-        D, W, MT = spec.task
+        _, W, MT = spec.task
         margin = W - abs(ref.intercept[0] + ref.quadratic[0] / MT**2)
         assert ds["margin_m"].values[i2, i3] == pytest.approx(margin, rel=1e-12)
 

@@ -566,7 +566,8 @@ def get_argument_parser() -> argparse.ArgumentParser:
             s.add_argument("robot", help="built-in name or a .urdf / DH .toml path")
         s.add_argument("--q", required=not task, default=None, metavar="Q",
                        help=f"{q_help}: a named configuration (e.g. qn) or radians, --q=-0.3,1.1,..."
-                       + (" (default: the robot's qg, else a well-conditioned target chosen and named)" if task else ""))
+                       + (" (default: the robot's qg, else a well-conditioned target chosen and named)"
+                          if task else ""))
         s.add_argument("--ee", metavar="LINK", help=EE_HELP)
         if not many:
             s.add_argument("--controller", choices=["pd-feedforward", "computed-torque"], default="pd-feedforward",
@@ -574,7 +575,8 @@ def get_argument_parser() -> argparse.ArgumentParser:
         s.add_argument("--kp", metavar="KP", help="per-joint Kp, --kp=k1,...,kn (default: ωn=30 rad/s rule)")
         s.add_argument("--kv", metavar="KV", help="per-joint Kv, --kv=k1,...,kn")
         s.add_argument("--direction", default=None, metavar="U",
-                       help="x, y, z, -x... or --direction=ux,uy,uz" + (" (default: x at qg, else chosen)" if task else ""))
+                       help="x, y, z, -x... or --direction=ux,uy,uz"
+                       + (" (default: x at qg, else chosen)" if task else ""))
         if task:
             s.add_argument("--distances-in", default=None, metavar="D",
                            help="distances S to G in inches, --distances-in=2,4,8,16 (default: those of 2, 4, 8, "

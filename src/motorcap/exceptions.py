@@ -69,14 +69,14 @@ class UnknownNameError(MotorcapError, KeyError):
 class UnreachableTargetError(MotorcapError):
     """Inverse kinematics could not reach a target within tolerance."""
 
-    def __init__(self, target: object, residual_m: float, residual_rad: float, reason: str) -> None:
+    def __init__(self, target: object, residual_m: float, residual_rad: float, reason: str,
+                 what: str = "target") -> None:
         self.target = target
         self.residual_m = residual_m
         self.residual_rad = residual_rad
-        super().__init__(
-            f"target {_short(target)} unreachable: {reason} "
-            f"(best residual {residual_m:.3g} m, {residual_rad:.3g} rad)"
-        )
+        best = (f" (best residual {residual_m:.3g} m, {residual_rad:.3g} rad)"
+                if residual_m == residual_m else "")  # NaN: no inverse kinematics was run
+        super().__init__(f"{what} {_short(target)} m unreachable: {reason}{best}")
 
 
 class SingularConfigurationError(MotorcapError):

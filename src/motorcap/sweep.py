@@ -35,10 +35,10 @@ import pandas as pd
 from motorcap._io import atomic_write_bytes, atomic_write_text
 from motorcap.capability.constraint import SINGULAR_CONDITION, along, pseudo_index, unit_direction
 from motorcap.control import controller_with_gains
-from motorcap.units import INCH
 from motorcap.exceptions import InvalidParameterError, MotorcapError, OutputExistsError
 from motorcap.robots import load_robot
 from motorcap.robots.model import Robot
+from motorcap.units import INCH
 
 MAP_VARIABLES = ("reachable", "singular", "condition_number", "pIp_x_per_m_s2", "pIp_y_per_m_s2", "pIp_z_per_m_s2",
                  "pIp_along_per_m_s2", "intercept_x_m", "intercept_y_m", "intercept_z_m", "intercept_along_m",
@@ -209,7 +209,7 @@ def compute_map_chunk(spec: MapSpec, chunk: int) -> dict[str, np.ndarray]:
         out["pIp_along_per_m_s2"] = np.where(c != 0, 1 / np.abs(np.where(c != 0, c, 1.0)), np.inf)
     out["intercept_along_m"] = a0
     if spec.task is not None:
-        D, W, MT = spec.task
+        _, W, MT = spec.task
         out["margin_m"] = W - np.abs(a0 + c / MT**2)
     else:
         out["margin_m"] = np.full(index.size, np.nan)

@@ -87,9 +87,10 @@ def reaching_task(robot: Robot, q_goal: ArrayLike, distances_m: ArrayLike | None
         if not bool(res.converged):
             pinned = [robot.joint_names[j] for j in np.flatnonzero(res.at_limit)]
             why = f"joint limit of {', '.join(pinned)}" if pinned else "outside the workspace"
-            raise UnreachableTargetError(goal.position - Di * u, float(res.position_error_m),
-                                         float(res.rotation_error_rad),
-                                         f"start for D = {Di:.4g} m ({Di / INCH:.4g} in) is not reachable: {why}")
+            raise UnreachableTargetError(
+                goal.position - Di * u, float(res.position_error_m), float(res.rotation_error_rad),
+                f"{why}; the target G is at {_short_vec(goal.position)} m, so choose smaller --distances-in, another "
+                "--direction or another --q", what=f"start S for D = {Di:.4g} m ({Di / INCH:.4g} in) at")
         guess = res.q
         starts.append((Di, res.q))
     order = {float(Di): q for Di, q in starts}
@@ -238,10 +239,11 @@ def choose_task(robot: Robot, q_goal: ArrayLike | None = None, direction: ArrayL
         if best is not None and -best[0] == D.size:
             break
     if best is None:
-        raise UnreachableTargetError(
-            robot.forward_kinematics(targets[0]).position, float("nan"), float("nan"),
-            f"no target, direction and distance of {', '.join(f'{x / INCH:g}' for x in D)} in fits "
-            f"{robot.name}'s limits and workspace; give --q, --direction and --distances-in")
+        raise InvalidParameterError(
+            "task distances (in)", [float(x / INCH) for x in D],
+            f"no target and direction of {robot.name} that motorcap tried fit "
+            f"{'these distances' if need_all else 'even the smallest'} within its joint limits and workspace; "
+            "give smaller --distances-in, or --q and --direction")
     fit, i, d = -best[0], best[2], best[3]
     task = reaching_task(robot, targets[i], D[:fit], dirs[d], margin=margin)
     idle = [robot.joint_names[j] for j in still_joints(robot, task.q_goal)]
@@ -250,13 +252,13 @@ def choose_task(robot: Robot, q_goal: ArrayLike | None = None, direction: ArrayL
                      "those joints take no part in pI_p; to include them, offset the end-effector (tool_xyz_m under "
                      "[end_effector] in the sidecar NAME.motorcap.toml)")
     if "target" in chosen:
-        notes.append(f"target G = {format_joints(robot, task.q_goal)} "
-                     f"(end-effector at [{', '.join(f'{v:.4f}' for v in robot.forward_kinematics(task.q_goal).position)}]"
-                     f" m): the best-conditioned of {len(targets)} reproducible candidates near the middle of the "
-                     f"joint ranges (position-Jacobian condition number {position_condition_number(robot, task.q_goal):.3g},"
-                     f" at most {best[1]:.3g} along the motions)")
+        p_goal = _short_vec(robot.forward_kinematics(task.q_goal).position)
+        cond = float(position_condition_number(robot, task.q_goal))
+        notes.append(f"target G = {format_joints(robot, task.q_goal)} (end-effector at {p_goal} m): the "
+                     f"best-conditioned of {len(targets)} reproducible candidates near the middle of the joint ranges "
+                     f"(position-Jacobian condition number {cond:.3g}, at most {best[1]:.3g} along the motions)")
     if "direction" in chosen:
-        notes.append(f"direction {dirs[d]}: of ±x, ±y, ±z, the one along which the most distances fit, with the "
+        notes.append(f"direction {dirs[d]!s}: of ±x, ±y, ±z, the one along which the most distances fit, with the "
                      "best-conditioned motions")
     if fit < D.size:
         chosen.append("distances")
@@ -279,3 +281,7 @@ def still_joints(robot: Robot, q: ArrayLike) -> NDArray[np.intp]:
     J = robot.jacobian(np.asarray(q, dtype=np.float64))[:3]
     scale = max(float(np.abs(J).max()), 1e-300)
     return np.flatnonzero(np.linalg.norm(J, axis=0) <= 1e-9 * scale)
+
+
+def _short_vec(v: ArrayLike) -> str:
+    return "[" + ", ".join(f"{x:.4f}" for x in np.asarray(v, dtype=np.float64)) + "]"

@@ -183,7 +183,7 @@ def forward_dynamics(robot: Robot, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, 
             qdd = np.linalg.solve(M, (TAU - bias)[..., None])[..., 0]
         except np.linalg.LinAlgError:
             raise InvalidParameterError("mass matrix", robot.name, "singular at some states") from None
-        return qdd.reshape(*batch, robot.dof)
+        return np.asarray(qdd.reshape(*batch, robot.dof), dtype=np.float64)
     net = TAU
     if friction:
         net = net - friction_torques(robot, QD)

@@ -130,13 +130,13 @@ def fig8_coefficients(r: StudyResult) -> Figure:
 
 def fig9_robot_vs_human(r: StudyResult) -> Figure:
     f = r.feasibility
-    fig, axes = _grid(len(r.task.distances_m))
     assert f is not None
-    for ax, D in zip(axes, r.task.distances_m, strict=False):
+    shown = [D for D in r.task.distances_m if np.isclose(f["distance_m"], D).any()]  # no empty panels
+    fig, axes = _grid(len(shown))
+    for ax in axes[len(shown):]:
+        ax.set_visible(False)
+    for ax, D in zip(axes, shown, strict=False):
         g = f[np.isclose(f["distance_m"], D)]
-        if g.empty:
-            ax.set_visible(False)
-            continue
         v = g["speed_m_per_s"].to_numpy() / INCH
         ax.semilogy(v, g["robot_error_m"] / INCH, "o", color="red", label="robot |d_x|")
         ax.semilogy(v, g["width_m"] / INCH, "s", color="blue", label="human: target width W")

@@ -60,9 +60,10 @@ def format_feasibility(table: pd.DataFrame) -> str:
 
 
 def format_ranking(table: pd.DataFrame) -> str:
-    lines = [f"{'rank':>4s} {'entry':30s} {'pI_p 1/(m·s²)':>14s} {'c m·s²':>12s} {'intercept m':>12s} "
+    w = max(30, *(len(str(x)) for x in table["label"]))  # labels are never cut
+    lines = [f"{'rank':>4s} {'entry':{w}s} {'pI_p 1/(m·s²)':>14s} {'c m·s²':>12s} {'intercept m':>12s} "
              f"{'rank w/ a':>9s}"]
     for _, r in table.iterrows():
-        lines.append(f"{r['rank_by_pIp']:4d} {r['label']:30.30s} {r['pIp_per_m_s2']:14.5g} {r['c_m_s2']:12.4e} "
+        lines.append(f"{r['rank_by_pIp']:4d} {r['label']:{w}s} {r['pIp_per_m_s2']:14.5g} {r['c_m_s2']:12.4e} "
                      f"{r['a_m']:12.4e} {r['rank_with_intercept']:9d}")
     return "\n".join(lines)

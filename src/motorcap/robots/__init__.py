@@ -20,7 +20,8 @@ def _package_data_root(package: str) -> Path | None:
     """Where an installed distribution keeps its robot files, or None (nothing is imported)."""
     if package == "example-robot-data":
         try:
-            root = Path(str(metadata.distribution(package).locate_file("cmeel.prefix/share/example-robot-data/robots")))
+            dist = metadata.distribution(package)
+            root = Path(str(dist.locate_file("cmeel.prefix/share/example-robot-data/robots")))
         except metadata.PackageNotFoundError:
             return None
         return root if root.is_dir() else None
@@ -59,9 +60,9 @@ def load_robot(name_or_path: str | Path, *, end_effector: str | None = None) -> 
     """A built-in robot by name (see :func:`builtin_robots`) or a robot file by path.
 
     Published arms (:func:`published_robots`: ``ur5``, ``panda``, ``iiwa``...) load from the
-    package that ships them when it is installed.  Paths ending in ``.urdf`` (or ``.xml``) are URDF, with an optional TOML sidecar
-    (``NAME.motorcap.toml`` beside it); ``.toml`` files are DH tables.  ``end_effector``
-    selects a named frame (a URDF link, or a DH link ``link3``...); for URDF it also
+    package that ships them when it is installed.  Paths ending in ``.urdf`` (or ``.xml``) are
+    URDF, with an optional TOML sidecar (``NAME.motorcap.toml`` beside it); ``.toml`` files are
+    DH tables.  ``end_effector`` selects a named frame (a URDF link, or a DH link ``link3``...); for URDF it also
     chooses the serial chain (root to that link; other branches are locked).
     """
     text = str(name_or_path)

@@ -295,9 +295,10 @@ def _simulate_structure(model: Robot, robots: list[Robot], kernels: list[LaneKer
     kind = "passive" if controller is None else controller.kind
     kp = zeros if controller is None else np.asarray(controller.kp)
     kv = zeros if controller is None else np.asarray(controller.kv)
+    rate, substeps = float(settings.rate_hz or DEFAULT_RATE_HZ), int(settings.substeps or 1)
     # groups of LANES trials of one robot and of similar length run in lock step; each
     # robot's last group is padded with copies of its last trial
-    ticks = np.ceil(trials[5] * settings.rate_hz - 1e-9)
+    ticks = np.ceil(trials[5] * rate - 1e-9)
     blocks: list[np.ndarray] = []
     back = np.empty(B, dtype=np.int64)  # where each trial runs
     for r in range(len(robots)):
@@ -326,7 +327,7 @@ def _simulate_structure(model: Robot, robots: list[Robot], kernels: list[LaneKer
     with numba.parallel_chunksize(1):  # groups differ in length: hand them out one by one
         K.simulate_batch(
             kernels[0].aba, *actual_in, km.rnea, km.rnea_params, *ro(*frm),
-            CONTROLLER_CODE[kind], *settings_in, int(settings.seed), 1.0 / settings.rate_hz, int(settings.substeps),
+            CONTROLLER_CODE[kind], *settings_in, int(settings.seed), 1.0 / rate, substeps,
             ro(ids[order].astype(np.int64))[0], *ro(*(np.ascontiguousarray(x[order]) for x in trials)),
             out["q"], out["qd"], out["qref"], out["qdref"], out["edot"], ints["saturated_ticks"], ints["ticks"],
             ints["velocity_exceeded"], peak, ints["failed"], traj, record_every, LANES)
@@ -419,14 +420,16 @@ def _simulate_in_parts(model: Robot, actuals: list[Robot], ctrl: Controller, til
     """:func:`simulate` over all trials, in about ten parts when ``progress`` is given (trial ids
     keep the noise of each trial, so the parts give the numbers of one call)."""
     B = tiled[0].shape[0]
+    q_pre, theta, rho, accel, t_read, t_stop = tiled
     if progress is None:
-        return simulate(model, actuals, ctrl, *tiled, settings, actual_index=which, start=start)
+        return simulate(model, actuals, ctrl, q_pre, theta, rho, accel, t_read, t_stop, settings, actual_index=which,
+                        start=start)
     size = max(4 * LANES, -(-B // 10))
     merged: dict[str, np.ndarray] = {}
     for lo in range(0, B, size):
         rows = np.arange(lo, min(B, lo + size))
-        part = simulate(model, actuals, ctrl, *(x[rows] for x in tiled), settings, actual_index=which[rows],
-                        start=start[rows], trial_ids=rows)
+        part = simulate(model, actuals, ctrl, q_pre[rows], theta[rows], rho[rows], accel[rows], t_read[rows],
+                        t_stop[rows], settings, actual_index=which[rows], start=start[rows], trial_ids=rows)
         for name, v in part.items():
             merged.setdefault(name, np.zeros((B, *v.shape[1:]), dtype=v.dtype))[rows] = v
         progress(int(rows[-1]) + 1, B)
