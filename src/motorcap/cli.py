@@ -133,6 +133,8 @@ def _task_choice(args: argparse.Namespace, robot: Any) -> Any:
     choice = choose_task(robot, q, direction, distances)
     for note in choice.notes:
         _say(f"{robot.name}: chose {note}")
+    for warning in choice.warnings:
+        _say(f"{robot.name}: {warning}")
     return choice
 
 
@@ -187,10 +189,11 @@ def _direction_arg(text: str) -> Any:
     return parse_floats(text, "--direction", 3) if "," in text else text
 
 
-def _direction3(text: str) -> tuple[float, float, float]:
+def _direction3(direction: Any) -> tuple[float, float, float]:
+    """A unit direction from option text (``-y``, ``1,0,1``) or a vector."""
     from motorcap.capability.constraint import unit_direction
 
-    u = unit_direction(_direction_arg(text))
+    u = unit_direction(_direction_arg(direction) if isinstance(direction, str) else direction)
     return float(u[0]), float(u[1]), float(u[2])
 
 
@@ -448,8 +451,11 @@ def cmd_map(args: argparse.Namespace) -> None:
     axes = parse_axes(args.joints or args.cartesian, bool(args.cartesian), robot)
     if args.distances_in:
         raise InvalidParameterError("--distances-in", args.distances_in, "a map has no distances; its task is --task")
-    base_q = _configuration(robot, args.q) if args.q else _task_choice(args, robot).task.q_goal
-    direction = args.direction or "x"
+    if args.q:
+        base_q, direction = _configuration(robot, args.q), args.direction or "x"
+    else:  # the target and direction of the reaching task motorcap chooses
+        chosen = _task_choice(args, robot).task
+        base_q, direction = chosen.q_goal, chosen.direction
     kp = tuple(parse_floats(args.kp, "--kp", robot.dof)) if args.kp else None
     kv = tuple(parse_floats(args.kv, "--kv", robot.dof)) if args.kv else None
     task = None

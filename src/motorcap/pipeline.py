@@ -69,7 +69,7 @@ def run_study(study: Study, progress: Callable[[str], Any] = lambda step: None) 
     choice = choose_task(robot, q_goal, direction,
                          None if study.distances_m is None else np.asarray(study.distances_m))
     task = choice.task
-    choices = list(choice.notes)
+    choices = list(choice.notes) + list(choice.warnings)
     kind = study.controller
     ctrl = controller_with_gains(robot, task.q_goal, kind, study.kp, study.kv)  # type: ignore[arg-type]
     progress("task")

@@ -139,11 +139,13 @@ DIRECTIONS = ("x", "-x", "y", "-y", "z", "-z")
 
 class TaskChoice(NamedTuple):
     """A reaching task and how it was chosen: ``chosen`` names what motorcap picked
-    (``target``, ``direction``, ``distances``), ``notes`` say why, in words."""
+    (``target``, ``direction``, ``distances``), ``notes`` say why, in words, and ``warnings``
+    what the user should know about the task (joints that take no part)."""
 
     task: ReachingTask
     chosen: tuple[str, ...]
     notes: tuple[str, ...]
+    warnings: tuple[str, ...] = ()
 
 
 def candidate_targets(robot: Robot, count: int = 256, band: float = 0.35, seed: int = 0) -> FloatArray:
@@ -248,9 +250,10 @@ def choose_task(robot: Robot, q_goal: ArrayLike | None = None, direction: ArrayL
     task = reaching_task(robot, targets[i], D[:fit], dirs[d], margin=margin)
     idle = [robot.joint_names[j] for j in still_joints(robot, task.q_goal)]
     if idle:
-        warnings.append(f"warning: {', '.join(idle)} cannot move the end-effector's position (it lies on their axes): "
-                     "those joints take no part in pI_p; to include them, offset the end-effector (tool_xyz_m under "
-                     "[end_effector] in the sidecar NAME.motorcap.toml)")
+        axes = "its axis" if len(idle) == 1 else "their axes"
+        warnings.append(f"warning: {', '.join(idle)} cannot move the end-effector's position (it lies on {axes}), so "
+                        "takes no part in pI_p; to include it, offset the end-effector (tool_xyz_m under "
+                        "[end_effector] in the sidecar NAME.motorcap.toml)")
     if "target" in chosen:
         p_goal = _short_vec(robot.forward_kinematics(task.q_goal).position)
         cond = float(position_condition_number(robot, task.q_goal))
@@ -264,7 +267,7 @@ def choose_task(robot: Robot, q_goal: ArrayLike | None = None, direction: ArrayL
         chosen.append("distances")
         notes.append(f"distances {', '.join(f'{x / INCH:g}' for x in D[:fit])} in; "
                      f"{', '.join(f'{x / INCH:g}' for x in D[fit:])} in do not fit the limits or workspace there")
-    return TaskChoice(task, tuple(chosen), tuple(notes + warnings))
+    return TaskChoice(task, tuple(chosen), tuple(notes), tuple(warnings))
 
 
 def format_joints(robot: Robot, q: ArrayLike) -> str:
