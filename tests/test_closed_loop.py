@@ -169,7 +169,12 @@ def test_short_cruise_breaks_the_prediction(puma, task):
     long_2in = cmp[(cmp["t_mt_s"] == 2.0) & np.isclose(cmp["distance_m"], 2 * INCH)]
     assert long_2in["holds"].all()
     short = cmp[cmp["t_mt_s"] == 0.2]
-    assert not short["holds"].any() and (short["reason"] != "").all()
+    assert not short["total_holds"].any() and (short["reason"] != "").all()
+    far = short[short["distance_m"] >= 8 * INCH]  # the model-error part itself lags or saturates there
+    assert not far["holds"].any() and far["reason"].isin(["short cruise", "torque saturation", "unsettled servo",
+                                                          "servo lag"]).all()
+    near = short[np.isclose(short["distance_m"], 2 * INCH)]  # the model-error part holds; the servo's own error not
+    assert near["holds"].all() and (near["reason"] == "servo's own error").all()
 
 
 def test_bad_servo_rate_and_acceleration(puma, task):

@@ -24,6 +24,18 @@ def test_puma_reference_figures(puma):
     np.testing.assert_allclose(fk(puma.configuration("qg")).position, [0.570, -0.150, 1.170], atol=6e-4)
 
 
+def test_puma_base_height_is_the_cited_pedestal(puma):
+    """d1 = 26.45 in = 0.67183 m (Corke's Puma560.py); at qz the arm stands up, so FK is the
+    closed form [a2 + a3, -d3, d1 + d4] to round-off."""
+    d = [j["d_m"] for j in puma_table()["joints"]]
+    a = [j["a_m"] for j in puma_table()["joints"]]
+    assert d[0] == pytest.approx(26.45 * 0.0254, abs=1e-12)
+    np.testing.assert_allclose(puma.forward_kinematics(puma.configuration("qz")).position,
+                               [a[1] + a[2], -d[2], d[0] + d[3]], atol=1e-12)
+    np.testing.assert_allclose(puma.forward_kinematics(puma.configuration("qz")).position,
+                               [0.4521, -0.15005, 1.10363], atol=1e-12)
+
+
 def test_puma_drive_data_joint_side(puma):
     rows = puma_table()["joints"]
     G = np.array([r["gear_ratio"] for r in rows])

@@ -228,7 +228,14 @@ def cmd_trials(args: argparse.Namespace) -> None:
     if args.mode == "quasi-static":
         table = quasi_static_trials(robot, task, mass_errors, speeds, controller=controller)
     else:
-        from motorcap.trials.closed_loop import ServoSettings, choose_servo, closed_loop_trials, compare_modes
+        from motorcap.trials.closed_loop import (
+            ServoSettings,
+            choose_servo,
+            closed_loop_trials,
+            comparison_counts,
+            comparison_sentence,
+            with_comparison,
+        )
 
         settings = ServoSettings(rate_hz=args.servo_rate, substeps=args.substeps, accel_per_s2=args.accel,
                                  quantization_rad=args.quantization, noise_rad=args.noise, seed=args.seed)
@@ -237,16 +244,11 @@ def cmd_trials(args: argparse.Namespace) -> None:
         for note in choice.notes:
             _say(f"{robot.name}: chose {note}")
         with _progress_bar("closed loop", "trial") as bar:
-            table = closed_loop_trials(robot, task, mass_errors, speeds, controller=controller,
-                                       settings=choice.settings, progress=bar)
-        cmp = compare_modes(table)
-        table = table.assign(joint_error_rel_diff=cmp["joint_error_rel_diff"], qs_holds=cmp["holds"],
-                             qs_breaks_because=cmp["reason"])
+            table = with_comparison(closed_loop_trials(robot, task, mass_errors, speeds, controller=controller,
+                                                       settings=choice.settings, progress=bar))
+        counts = comparison_counts(table)
         summary.update(servo_rate_hz=choice.settings.rate_hz, substeps=choice.settings.substeps,
-                       servo_notes=list(choice.notes), diverged_trials=int(table["diverged"].sum()),
-                       quasi_static_holds=int(cmp["holds"].sum()),
-                       reasons={k: int(v) for k, v in cmp["reason"][cmp["reason"] != ""].value_counts().items()},
-                       saturated_trials=int(table["saturated"].sum()))
+                       servo_notes=list(choice.notes), closed_loop=counts, verdict=comparison_sentence(counts))
     summary["trials"] = len(table)
     atomic_write_text(args.out, table.to_csv(index=False, float_format="%.17g"))
     if args.json:
@@ -254,12 +256,10 @@ def cmd_trials(args: argparse.Namespace) -> None:
     else:
         print(f"wrote {len(table)} {args.mode} trials of {robot.name} to {args.out}")
         if args.mode == "closed-loop":
-            why = ", ".join(f"{k}: {v}" for k, v in summary["reasons"].items()) or "-"
-            print(f"quasi-static prediction within 5 % of the joint error at G in {summary['quasi_static_holds']} "
-                  f"of {len(table)} trials; elsewhere {why}")
-            if summary["diverged_trials"]:
-                print(f"{summary['diverged_trials']} trials diverged (flagged in column 'diverged', errors NaN): "
-                      "raise --substeps or --servo-rate, or lower --kp/--kv")
+            print(summary["verdict"])
+            if summary["closed_loop"]["diverged_trials"]:
+                print(f"{summary['closed_loop']['diverged_trials']} trials diverged (flagged in column 'diverged', "
+                      "errors NaN): raise --substeps or --servo-rate, or lower --kp/--kv")
 
 
 def cmd_convert_log(args: argparse.Namespace) -> None:

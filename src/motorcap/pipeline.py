@@ -94,7 +94,7 @@ def run_study(study: Study, progress: Callable[[str], Any] = lambda step: None) 
             parts.append(fitts_trials)
     progress("Fitts speeds")
     if study.closed_loop:
-        from motorcap.trials.closed_loop import ServoSettings, choose_servo, closed_loop_trials, compare_modes
+        from motorcap.trials.closed_loop import ServoSettings, choose_servo, closed_loop_trials, with_comparison
 
         settings = ServoSettings(rate_hz=study.servo_rate_hz, substeps=study.substeps,
                                  quantization_rad=study.quantization_rad, noise_rad=study.noise_rad, seed=study.seed)
@@ -103,9 +103,7 @@ def run_study(study: Study, progress: Callable[[str], Any] = lambda step: None) 
         settings = servo.settings
         cl = closed_loop_trials(robot, task, study.mass_errors, speeds_grid(task, tmt_sweep(*study.tmt_s)),
                                 controller=ctrl, settings=settings)
-        cmp = compare_modes(cl)
-        parts.append(cl.assign(speeds="sweep", joint_error_rel_diff=cmp["joint_error_rel_diff"],
-                               qs_holds=cmp["holds"], qs_breaks_because=cmp["reason"]))
+        parts.append(with_comparison(cl).assign(speeds="sweep"))
     progress("closed loop")
     trials = pd.concat(parts, ignore_index=True)
     trials["trial"] = np.arange(len(trials))

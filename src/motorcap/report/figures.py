@@ -171,6 +171,8 @@ def fig_robot_fitts(r: StudyResult) -> Figure:
 
 
 def fig_closed_loop(r: StudyResult) -> Figure:
+    """Per distance: the closed-loop error, its model-error part and the servo's own error
+    (the same trial with no model error), against the quasi-static line."""
     t = r.trials
     delta = r.study.mass_errors[0]
     fig, axes = _grid(len(r.task.distances_m))
@@ -180,13 +182,19 @@ def fig_closed_loop(r: StudyResult) -> Figure:
     for ax, D in zip(axes, r.task.distances_m, strict=False):
         c = cl[np.isclose(cl["distance_m"], D)]
         q = qs[np.isclose(qs["distance_m"], D)]
-        ax.plot(q["t_mt_s"], q["d_along_m"] / INCH, "-", color="blue", label="quasi-static")
+        ax.plot(q["t_mt_s"], q["d_along_m"] / INCH, "-", color="blue", label="quasi-static (theory)")
         ax.plot(c["t_mt_s"], c["d_along_m"] / INCH, ".", color="red", ms=3, label="closed loop")
+        ax.plot(c["t_mt_s"], c["model_part_d_along_m"] / INCH, ".", color=COLORS[0], ms=3,
+                label="its model-error part")
+        ax.plot(c["t_mt_s"], c["servo_own_d_along_m"] / INCH, ".", color="grey", ms=2,
+                label="servo's own error (no model error)")
         sat = c["saturated"].astype(bool)
         bad = c[~c["qs_holds"].astype(bool) & ~sat]
-        ax.plot(bad["t_mt_s"], bad["d_along_m"] / INCH, "x", color="black", ms=4, label="prediction off > 5 %")
-        shown = np.r_[q["d_along_m"], c.loc[~sat, "d_along_m"]] / INCH
-        lo, hi = shown.min(), shown.max()
+        ax.plot(bad["t_mt_s"], bad["model_part_d_along_m"] / INCH, "x", color="black", ms=4,
+                label="model-error part off > 5 %")
+        shown = np.r_[q["d_along_m"], c.loc[~sat, "d_along_m"], c.loc[~sat, "servo_own_d_along_m"]] / INCH
+        shown = shown[np.isfinite(shown)]
+        lo, hi = (shown.min(), shown.max()) if shown.size else (-1.0, 1.0)
         pad = 0.1 * (hi - lo + 1e-12)
         ax.set_ylim(lo - pad, hi + pad)
         if sat.any():
@@ -195,9 +203,9 @@ def fig_closed_loop(r: StudyResult) -> Figure:
         ax.set_title(f"D = {D / INCH:g} in")
         ax.set_xlabel("T_mt (s)")
         ax.set_ylabel("d along the motion (in)")
-    axes[0].legend(fontsize=7)
-    fig.suptitle(f"Closed loop against quasi-static (δ = {delta:+.1%}); crosses: where the quasi-static "
-                 "prediction breaks")
+    axes[0].legend(fontsize=6)
+    fig.suptitle(f"Closed loop against quasi-static (δ = {delta:+.1%}): the model-error part is what the theory "
+                 "predicts")
     fig.tight_layout()
     return fig
 

@@ -45,9 +45,7 @@ def render(summary: dict[str, Any], pngs: dict[str, bytes], tables: dict[str, pd
         f'<h3>{html.escape(stem)}</h3><img alt="{html.escape(stem)}" src="data:image/png;base64,'
         f'{base64.b64encode(data).decode()}">' for stem, data in pngs.items())
     cl = s["closed_loop"]
-    cl_text = (f"<p>Closed loop: the quasi-static prediction is within 5 % of the simulated joint error at G in "
-               f"{cl['quasi_static_holds_within_5pct']} of {cl['trials']} trials; elsewhere: "
-               f"{html.escape(', '.join(f'{k} ({v})' for k, v in cl['reasons'].items()) or '-')}.</p>") if cl else ""
+    cl_text = f"<p>Closed loop: {html.escape(cl['verdict'])}</p>" if cl else ""
     return f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>motorcap report: {html.escape(s['study']['name'])}</title>
 <style>{CSS}</style></head><body>

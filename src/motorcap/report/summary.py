@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 
 from motorcap.pipeline import StudyResult
+from motorcap.trials.closed_loop import comparison_counts, comparison_sentence
 
 PACKAGES = ("numpy", "scipy", "pandas", "numba", "matplotlib")
 
@@ -57,10 +58,8 @@ def summary(r: StudyResult, figures: list[str]) -> dict[str, Any]:
     cl = r.trials[r.trials["mode"] == "closed-loop"]
     closed: dict[str, Any] = {}
     if not cl.empty:
-        reasons = cl.loc[~cl["qs_holds"].astype(bool), "qs_breaks_because"].value_counts()
-        closed = {"trials": len(cl), "quasi_static_holds_within_5pct": int(cl["qs_holds"].astype(bool).sum()),
-                  "reasons": {str(k): int(v) for k, v in sorted(reasons.items())},
-                  "saturated_trials": int(cl["saturated"].astype(bool).sum())}
+        closed = comparison_counts(cl)
+        closed["verdict"] = comparison_sentence(closed)
     human: dict[str, Any] = {}
     if r.human is not None:
         human = {form: {"a_s": f.a_s, "b_s_per_bit": f.b_s_per_bit, "r2": f.r2,

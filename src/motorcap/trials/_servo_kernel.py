@@ -51,11 +51,16 @@ def _gauss(seed, trial, tick, joint):
 
 @njit(fastmath=_FAST, cache=True, inline="always")
 def _reference(t, accel, rho, t_acc, t_dec):
-    """Path position, speed and acceleration of the trapezoid at time t."""
-    if t < t_acc:
+    """Path position, speed and acceleration of the trapezoid at time t.
+
+    A time on a phase boundary to round-off (1e-12 relative) belongs to the phase that starts
+    there: the servo tick at the end of acceleration holds the cruise feedforward (acceleration
+    0) over the tick that follows, which is the reference's own over that whole tick.
+    """
+    if t < t_acc * (1.0 - 1e-12):
         return 0.5 * accel * t * t, accel * t, accel
     s_acc = 0.5 * accel * t_acc * t_acc
-    if t < t_dec:
+    if t < t_dec * (1.0 - 1e-12):
         return s_acc + rho * (t - t_acc), rho, 0.0
     tau = t - t_dec
     s_dec = s_acc + rho * (t_dec - t_acc)

@@ -347,7 +347,12 @@ def closed_loop_trials(model: Robot, task: ReachingTask, mass_errors: Sequence[f
     ``saturated_ticks``, ``saturated``, ``peak_torque_ratio`` (max commanded |τ|/limit),
     ``peak_applied_torque_ratio`` (after clipping, <= 1),
     ``velocity_limit_exceeded``, ``servo_rate_hz``, ``substeps``; ``diverged`` flags a trial whose
-    state blew up (its errors are NaN; the other trials are unaffected).  Servo rate and
+    state blew up (its errors are NaN; the other trials are unaffected).
+
+    The servo's own error apart: ``servo_own_d{x,y,z,_along}_m`` is the error of the same trial
+    with the actual robot equal to the model (δ = 0; same friction, same noise), run in the
+    same batched call, and ``model_part_d*_m`` / ``model_part_e{i}_rad`` the difference, the part
+    that the model error causes and that quasi-static theory predicts.  Servo rate and
     substeps left ``None`` are chosen by :func:`choose_servo`.  ``progress(done, total)`` is
     called as the trials run (then they run in parts, with identical results).
     """
@@ -370,15 +375,26 @@ def closed_loop_trials(model: Robot, task: ReachingTask, mass_errors: Sequence[f
     t_stop = t_read + 1.0 / settings.rate_hz
     tau_servo = servo_time_constant(model, ctrl, task.q_goal)
     J, N = len(actuals), len(speeds)
-    start = np.concatenate([_static_start(model, actual, ctrl, q_pre) for actual in actuals])
-    tiled = [np.tile(x, (J,) + (1,) * (x.ndim - 1)) for x in (q_pre, theta, rho, accel, t_read, t_stop)]
-    res_all = _simulate_in_parts(model, actuals, ctrl, tiled, settings, np.repeat(np.arange(J), N), start, progress)
+    # the δ = 0 twins: one per speed, or one per trial when measurement noise makes each trial's own
+    twin = model.with_mass_error(0.0)
+    per_trial = settings.noise_rad > 0
+    T_twins = J if per_trial else 1
+    which = np.r_[np.repeat(np.arange(J), N), np.full(T_twins * N, J)]
+    ids = np.r_[np.arange(J * N), np.arange(T_twins * N)]
+    start = np.concatenate([_static_start(model, actual, ctrl, q_pre) for actual in actuals]
+                           + [_static_start(model, twin, ctrl, q_pre)] * T_twins)
+    tiled = [np.tile(x, (J + T_twins,) + (1,) * (x.ndim - 1)) for x in (q_pre, theta, rho, accel, t_read, t_stop)]
+    res_all = _simulate_in_parts(model, [*actuals, twin], ctrl, tiled, settings, which, start, progress, ids)
+    q_ref_pos = model.forward_kinematics(res_all["qref"][:N]).position
     frames = []
     for j, actual in enumerate(actuals):
         res = {name: v[j * N:(j + 1) * N] for name, v in res_all.items()}
+        tw = (J + (j if per_trial else 0)) * N
         q_act, q_ref = res["q"], res["qref"]
-        d = actual.forward_kinematics(q_act).position - model.forward_kinematics(q_ref).position
+        d = actual.forward_kinematics(q_act).position - q_ref_pos
+        d0 = twin.forward_kinematics(res_all["q"][tw:tw + N]).position - q_ref_pos
         e = q_ref - q_act
+        e0 = q_ref - res_all["q"][tw:tw + N]
         block = qs.iloc[j * len(speeds):(j + 1) * len(speeds)].reset_index(drop=True).copy()
         _, e_qs = quasi_static_error(model, actual, ctrl, task.q_goal, theta * rho[:, None])
         for axis, col in zip("xyz", ("dx_m", "dy_m", "dz_m"), strict=True):
@@ -387,9 +403,14 @@ def closed_loop_trials(model: Robot, task: ReachingTask, mass_errors: Sequence[f
         block["mode"] = "closed-loop"
         block["dx_m"], block["dy_m"], block["dz_m"] = d[:, 0], d[:, 1], d[:, 2]
         block["d_along_m"] = along(d, task.direction)
+        for name, v in (("servo_own", d0), ("model_part", d - d0)):
+            for k, axis in enumerate("xyz"):
+                block[f"{name}_d{axis}_m"] = v[:, k]
+            block[f"{name}_d_along_m"] = along(v, task.direction)
         for i in range(model.dof):
             block[f"e{i + 1}_rad"] = e[:, i]
             block[f"qs_e{i + 1}_rad"] = e_qs[:, i]
+            block[f"model_part_e{i + 1}_rad"] = e[:, i] - e0[:, i]
         edot = np.linalg.norm(res["edot"], axis=-1)
         block["edot_norm_rad_s"] = edot
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -402,11 +423,12 @@ def closed_loop_trials(model: Robot, task: ReachingTask, mass_errors: Sequence[f
         block["velocity_limit_exceeded"] = res["velocity_exceeded"] > 0
         block["servo_rate_hz"] = settings.rate_hz
         block["substeps"] = settings.substeps
-        bad = res["failed"] > 0
+        bad = (res["failed"] > 0) | (res_all["failed"][tw:tw + N] > 0)
         block["diverged"] = bad
         if bad.any():
             cols = ["dx_m", "dy_m", "dz_m", "d_along_m", *(f"e{i + 1}_rad" for i in range(model.dof)),
-                    "edot_norm_rad_s", "settle_ratio"]
+                    *(f"model_part_e{i + 1}_rad" for i in range(model.dof)), "edot_norm_rad_s", "settle_ratio",
+                    *(f"{p}_d{a}_m" for p in ("servo_own", "model_part") for a in ("x", "y", "z", "_along"))]
             block.loc[bad, cols] = np.nan
         frames.append(block)
     out = pd.concat(frames, ignore_index=True)
@@ -416,20 +438,22 @@ def closed_loop_trials(model: Robot, task: ReachingTask, mass_errors: Sequence[f
 
 def _simulate_in_parts(model: Robot, actuals: list[Robot], ctrl: Controller, tiled: list[FloatArray],
                        settings: ServoSettings, which: np.ndarray, start: FloatArray,
-                       progress: Callable[[int, int], object] | None) -> dict[str, np.ndarray]:
+                       progress: Callable[[int, int], object] | None,
+                       trial_ids: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """:func:`simulate` over all trials, in about ten parts when ``progress`` is given (trial ids
     keep the noise of each trial, so the parts give the numbers of one call)."""
     B = tiled[0].shape[0]
     q_pre, theta, rho, accel, t_read, t_stop = tiled
+    ids = np.arange(B) if trial_ids is None else trial_ids
     if progress is None:
         return simulate(model, actuals, ctrl, q_pre, theta, rho, accel, t_read, t_stop, settings, actual_index=which,
-                        start=start)
+                        start=start, trial_ids=ids)
     size = max(4 * LANES, -(-B // 10))
     merged: dict[str, np.ndarray] = {}
     for lo in range(0, B, size):
         rows = np.arange(lo, min(B, lo + size))
         part = simulate(model, actuals, ctrl, q_pre[rows], theta[rows], rho[rows], accel[rows], t_read[rows],
-                        t_stop[rows], settings, actual_index=which[rows], start=start[rows], trial_ids=rows)
+                        t_stop[rows], settings, actual_index=which[rows], start=start[rows], trial_ids=ids[rows])
         for name, v in part.items():
             merged.setdefault(name, np.zeros((B, *v.shape[1:]), dtype=v.dtype))[rows] = v
         progress(int(rows[-1]) + 1, B)
@@ -438,21 +462,68 @@ def _simulate_in_parts(model: Robot, actuals: list[Robot], ctrl: Controller, til
 
 def compare_modes(table: pd.DataFrame, tolerance: float = 0.05, min_time_constants: float = 5.0,
                   max_settle_ratio: float = 0.05) -> pd.DataFrame:
-    """Per closed-loop trial: the relative difference of the joint error at G from the
-    quasi-static prediction, whether the prediction ``holds`` (within ``tolerance``) and,
-    where it does not, the likely ``reason`` (saturation, short cruise, unsettled servo)."""
-    ecols = sorted(c for c in table.columns if c.startswith("e") and c.endswith("_rad") and c[1:-4].isdigit())
+    """Per closed-loop trial, the closed loop against quasi-static theory.
+
+    ``joint_error_rel_diff``: the relative difference of the *model-error part* of the joint
+    error at G (the trial minus its δ = 0 twin) from the quasi-static ``K Δτ``; ``holds`` when it
+    is within ``tolerance``.  ``total_rel_diff`` / ``total_holds``: the same for the whole
+    closed-loop error, the servo's own error included.  ``reason`` says why the closed-loop
+    error is not the quasi-static one: ``diverged``, ``torque saturation``, ``short cruise``,
+    ``unsettled servo``, ``servo lag`` when the model-error part is off; ``servo's own error``
+    when the model-error part holds but the whole error does not; ``""`` when both hold.
+    """
+    ecols = sorted((c for c in table.columns if c.startswith("e") and c.endswith("_rad") and c[1:-4].isdigit()),
+                   key=lambda c: int(c[1:-4]))
     e = table[ecols].to_numpy()
     e_qs = table[["qs_" + c for c in ecols]].to_numpy()
-    rel = np.linalg.norm(e - e_qs, axis=-1) / np.linalg.norm(e_qs, axis=-1)
+    e_mp = table[["model_part_" + c for c in ecols]].to_numpy() if f"model_part_{ecols[0]}" in table else e
+    norm = np.linalg.norm(e_qs, axis=-1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rel = np.linalg.norm(e_mp - e_qs, axis=-1) / norm
+        rel_total = np.linalg.norm(e - e_qs, axis=-1) / norm
     out = table[["trial", "mass_error", "distance_m", "t_mt_s", "rho_per_s"]].copy()
     out["d_along_m"] = table["d_along_m"]
     out["qs_d_along_m"] = table["qs_d_along_m"]
     out["joint_error_rel_diff"] = rel
+    out["total_rel_diff"] = rel_total
     out["holds"] = rel <= tolerance
+    out["total_holds"] = rel_total <= tolerance
     diverged = table["diverged"].to_numpy(dtype=bool) if "diverged" in table else np.zeros(len(table), dtype=bool)
     reason = np.where(diverged, "diverged", np.where(table["saturated"], "torque saturation",
                       np.where(table["cruise_time_constants"] < min_time_constants, "short cruise",
                                np.where(table["settle_ratio"] > max_settle_ratio, "unsettled servo", "servo lag"))))
-    out["reason"] = np.where(out["holds"], "", reason)
+    out["reason"] = np.where(out["holds"], np.where(out["total_holds"], "", "servo's own error"), reason)
     return out
+
+
+def with_comparison(table: pd.DataFrame, **kw: float) -> pd.DataFrame:
+    """``table`` with the columns of :func:`compare_modes`: ``joint_error_rel_diff`` and
+    ``qs_holds`` (model-error part), ``total_rel_diff`` and ``total_holds`` (whole error),
+    ``qs_breaks_because``."""
+    cmp = compare_modes(table, **kw)
+    return table.assign(joint_error_rel_diff=cmp["joint_error_rel_diff"], qs_holds=cmp["holds"],
+                        total_rel_diff=cmp["total_rel_diff"], total_holds=cmp["total_holds"],
+                        qs_breaks_because=cmp["reason"])
+
+
+def comparison_counts(table: pd.DataFrame) -> dict[str, object]:
+    """Counts of a table from :func:`with_comparison`: trials, where the model-error part and
+    the whole error match quasi-static theory (within 5 %), the reasons elsewhere."""
+    reasons = table.loc[table["qs_breaks_because"] != "", "qs_breaks_because"].value_counts()
+    return {"trials": len(table),
+            "model_part_within_5pct_of_quasi_static": int(table["qs_holds"].astype(bool).sum()),
+            "total_within_5pct_of_quasi_static": int(table["total_holds"].astype(bool).sum()),
+            "reasons": {str(k): int(v) for k, v in sorted(reasons.items())},
+            "saturated_trials": int(table["saturated"].astype(bool).sum()),
+            "diverged_trials": int(table["diverged"].astype(bool).sum())}
+
+
+def comparison_sentence(counts: dict[str, object]) -> str:
+    """The closed-loop verdict in words, from :func:`comparison_counts`."""
+    reasons = counts["reasons"]
+    assert isinstance(reasons, dict)
+    why = ", ".join(f"{k} ({v})" for k, v in reasons.items()) or "none"
+    return (f"The model-error part of the closed-loop error (each trial minus the same trial with no model error) "
+            f"is within 5 % of the quasi-static prediction in {counts['model_part_within_5pct_of_quasi_static']} of "
+            f"{counts['trials']} trials; the whole closed-loop error, the digital servo's own error included, in "
+            f"{counts['total_within_5pct_of_quasi_static']}. Where they differ: {why}.")
