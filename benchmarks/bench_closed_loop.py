@@ -1,7 +1,8 @@
 """The paper's closed-loop grid: motorcap's batched servo kernel vs a per-trial Python loop over Pinocchio.
 
 Run:  python benchmarks/bench_closed_loop.py
-Grid: 3 mass errors × 4 distances × T_mt 0.18..1.00 s step 0.01 (996 trials), 1 kHz, RK4.
+Grid: 3 mass errors × 4 distances × T_mt 0.18..1.00 s step 0.01 (996 trials, plus 332 δ = 0
+twins for the servo's own error), 1 kHz, RK4 with substeps where Coulomb friction is stiff.
 motorcap's figure is the whole ``closed_loop_trials`` call (stability check, static start,
 quasi-static prediction, table), after a warm-up that compiles or loads the kernels; the
 trials run in lock-step lanes of 8 over generated ABA/RNEA code (motorcap.dynamics.lanes).
@@ -115,7 +116,9 @@ def main() -> None:
     wall, steps = motorcap_run()
     pin_wall, pin_steps = pinocchio_run()
     ours, theirs = steps / wall, pin_steps / pin_wall
-    print(f"motorcap: full grid 996 trials, {steps:,} trial-steps in {wall:.2f} s wall = {ours:,.0f} trial-steps/s")
+    print(f"motorcap: full grid 996 trials, {steps:,} trial-steps in {wall:.2f} s wall = {ours:,.0f} trial-steps/s "
+          "(counting the table's trials only: the 332 δ = 0 twins that separate the servo's own error run in the "
+          "same call, and the PUMA's friction with its adaptive substeps near rest, are on top)")
     print(f"pinocchio per-trial Python loop: {pin_steps:,} trial-steps in {pin_wall:.2f} s = {theirs:,.0f} "
           f"trial-steps/s (would take {steps / theirs:.0f} s for the grid)")
     print(f"ratio: {ours / theirs:.1f}x")

@@ -45,13 +45,19 @@ def test_long_cruise_matches_quasi_static_within_1_percent(puma, task):
 
 
 def test_step_halving_changes_error_by_less_than_0_1_percent(puma, task):
-    speeds = speeds_grid(task, [0.3, 1.0])
-    one = closed_loop_trials(puma, task, [-0.01], speeds, settings=ServoSettings(substeps=1))
-    two = closed_loop_trials(puma, task, [-0.01], speeds, settings=ServoSettings(substeps=2))
+    """With the PUMA's Coulomb friction (the stiff part near rest), at the friction-sensitive corner
+    of the grid too (δ = -0.2 %, D = 2 in, T_mt = 0.2 s): halving every step moves d_x and d_z by
+    < 0.05 %, the whole joint error by < 0.1 %."""
+    speeds = speeds_grid(task, [0.2, 0.3, 1.0])
+    one = closed_loop_trials(puma, task, [-0.01, -0.002], speeds, settings=ServoSettings(substeps=1))
+    two = closed_loop_trials(puma, task, [-0.01, -0.002], speeds, settings=ServoSettings(substeps=2))
     e1, e2 = joint_errors(one), joint_errors(two)
     change = np.linalg.norm(e1 - e2, axis=-1) / np.linalg.norm(e2, axis=-1)
     ok = ~one["saturated"].to_numpy()  # clipping at the torque limit is a discontinuity: judged apart
-    assert ok.sum() >= 3 and change[ok].max() < 1e-3, change
+    assert ok.sum() >= 8 and change[ok].max() < 1e-3, change
+    for col in ("dx_m", "dz_m"):
+        rel = np.abs(one[col] - two[col]) / np.abs(two[col])
+        assert rel[ok].max() < 5e-4, (col, rel[ok].max())
     assert one["saturated"].tolist() == two["saturated"].tolist()
 
 

@@ -86,9 +86,9 @@ def _friction(visc, cpos, cneg, v_eps, v, h):
 
 
 @njit(fastmath=_FAST, cache=True, parallel=True)
-def simulate_batch(aba, aba_P, a_arm, a_visc, a_cpos, a_cneg, tau_lim, vel_lim, group_robot,
+def simulate_batch(aba, aba_P, a_arm, a_visc, a_cpos, a_cneg, tau_lim, vel_lim, group_robot, a_mdiag,
                    rnea, rnea_P, m_visc, m_cpos, m_cneg,
-                   ctrl_kind, kp, kv, v_eps, quant, noise, seed, period, substeps,
+                   ctrl_kind, kp, kv, v_eps, quant, noise, seed, period, substeps, stiff_ratio, max_substeps,
                    trial_id, q_pre, theta_diff, rho, accel, t_read, t_stop, q_start, qd_start,
                    out_q, out_qd, out_qref, out_qdref, out_edot, out_sat, out_steps, out_vel, out_tau_ratio,
                    out_fail, traj, traj_every, L):
@@ -112,7 +112,6 @@ def simulate_batch(aba, aba_P, a_arm, a_visc, a_cpos, a_cneg, tau_lim, vel_lim, 
     B, n = q_pre.shape
     na = 4 * n  # rows of the ABA inputs: q, qd, τ_net, armature; then qdd, min D
     nr = 3 * n  # rows of the RNEA inputs: q, qd, qdd; then τ
-    h = period / substeps
     exact = True
     for i in range(n):
         if noise[i] > 0.0 or quant[i] > 0.0:
@@ -136,6 +135,9 @@ def simulate_batch(aba, aba_P, a_arm, a_visc, a_cpos, a_cneg, tau_lim, vel_lim, 
         rk_q = np.empty((4, n, L))  # RK4 stage derivatives of q and qd
         rk_v = np.empty((4, n, L))
         t_acc = np.empty(L)
+        nsub = np.empty(L, dtype=np.int64)
+        hl = np.empty(L)
+        acc_last = np.zeros((n, L))  # each lane's last acceleration (rad/s²), for the substep rule
         ticks = np.empty(L, dtype=np.int64)
         live = np.ones(L, dtype=np.bool_)
         read = np.zeros(L, dtype=np.bool_)
@@ -226,19 +228,44 @@ def simulate_batch(aba, aba_P, a_arm, a_visc, a_cpos, a_cneg, tau_lim, vel_lim, 
                 for l in range(L):
                     q0[i, l] = q[i, l]
                     v0[i, l] = qd[i, l]
-            for _ in range(substeps):
+            # substeps: at least ``substeps``; more while a moving joint is in (or crosses, at its
+            # last acceleration) the stiff band of its Coulomb friction, so that the implicit
+            # friction inertia h ∂F/∂v stays below ``stiff_ratio`` of the joint's inertia
+            nmax = substeps
+            for l in range(L):
+                nsub[l] = substeps
+                if not live[l]:
+                    continue
+                b = g0 + l
+                for i in range(n):
+                    if theta_diff[b, i] == 0.0:
+                        continue  # a stationary joint rests in the band: its creep is quasi-static
+                    fc = max(a_cpos[rob, i], -a_cneg[rob, i])
+                    if fc == 0.0:
+                        continue
+                    slow = abs(qd[i, l]) - abs(acc_last[i, l]) * period
+                    if slow < 20.0 * v_eps[i]:
+                        need = int(np.ceil(period * fc / (v_eps[i] * a_mdiag[rob, i] * stiff_ratio)))
+                        nsub[l] = max(nsub[l], min(need, max_substeps))
+                hl[l] = period / nsub[l]
+                nmax = max(nmax, nsub[l])
+            # each lane takes its own nsub[l] steps (so a trial never depends on its lane
+            # neighbours); a lane done early is held while the others finish
+            for sstep in range(nmax):
                 for st in range(4):
-                    cst = 0.0 if st == 0 else (0.5 * h if st < 3 else h)
                     for i in range(n):
                         for l in range(L):
-                            if st == 0:
+                            active = sstep < nsub[l]
+                            cst = 0.0 if (st == 0 or not active) else (0.5 * hl[l] if st < 3 else hl[l])
+                            if cst == 0.0:
                                 qt = q[i, l]
                                 vt = qd[i, l]
                             else:
                                 qt = q[i, l] + cst * rk_q[st - 1, i, l]
                                 vt = qd[i, l] + cst * rk_v[st - 1, i, l]
                             rk_q[st, i, l] = vt
-                            f, stiff = _friction(a_visc[rob, i], a_cpos[rob, i], a_cneg[rob, i], v_eps[i], vt, h)
+                            f, stiff = _friction(a_visc[rob, i], a_cpos[rob, i], a_cneg[rob, i], v_eps[i], vt,
+                                                 hl[l])
                             Wa[i, l] = qt
                             Wa[n + i, l] = vt
                             Wa[2 * n + i, l] = tau[i, l] - f
@@ -252,9 +279,12 @@ def simulate_batch(aba, aba_P, a_arm, a_visc, a_cpos, a_cneg, tau_lim, vel_lim, 
                             rk_v[st, i, l] = Wa[na + i, l]
                 for i in range(n):
                     for l in range(L):
-                        q[i, l] += h / 6.0 * (rk_q[0, i, l] + 2.0 * rk_q[1, i, l] + 2.0 * rk_q[2, i, l] + rk_q[3, i, l])
-                        qd[i, l] += h / 6.0 * (rk_v[0, i, l] + 2.0 * rk_v[1, i, l] + 2.0 * rk_v[2, i, l]
-                                               + rk_v[3, i, l])
+                        if sstep < nsub[l]:
+                            acc_last[i, l] = rk_v[0, i, l]
+                            q[i, l] += hl[l] / 6.0 * (rk_q[0, i, l] + 2.0 * rk_q[1, i, l] + 2.0 * rk_q[2, i, l]
+                                                      + rk_q[3, i, l])
+                            qd[i, l] += hl[l] / 6.0 * (rk_v[0, i, l] + 2.0 * rk_v[1, i, l] + 2.0 * rk_v[2, i, l]
+                                                       + rk_v[3, i, l])
             # --- checks, recording, and the reading at t_read (cubic Hermite over the tick)
             t1 = t + period
             for l in range(L):

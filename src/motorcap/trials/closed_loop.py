@@ -67,6 +67,7 @@ class ServoSettings:
     noise_rad: float = 0.0
     seed: int = 0
     friction_smoothing_rad_s: float = 1e-4
+    stiff_ratio: float = 1.0
 
     def __post_init__(self) -> None:
         if self.rate_hz is not None and not (np.isfinite(self.rate_hz) and 0 < self.rate_hz <= MAX_RATE_HZ):
@@ -319,15 +320,18 @@ def _simulate_structure(model: Robot, robots: list[Robot], kernels: list[LaneKer
           for f in ("viscous", "coulomb_pos", "coulomb_neg")]
     frm = (m.viscous, m.coulomb_pos, m.coulomb_neg) if friction else (zeros, zeros, zeros)
     km = lane_kernels(m)
+    mdiag = np.array([np.diagonal(r.mass_matrix(np.mean(trials[0][which == j], axis=0) if np.any(which == j)
+                                                else np.zeros(n))) for j, r in enumerate(robots)])
     actual_in = ro(np.array([kn.aba_params for kn in kernels]), np.array([c.armature for c in chains]), *fr,
                    np.array([r.torque_limits for r in robots]), np.array([r.velocity_limits for r in robots]),
-                   which[order[::LANES]])
+                   which[order[::LANES]], mdiag)
     settings_in = ro(kp, kv, np.full(n, settings.friction_smoothing_rad_s), np.full(n, settings.quantization_rad),
                      np.full(n, settings.noise_rad))
     with numba.parallel_chunksize(1):  # groups differ in length: hand them out one by one
         K.simulate_batch(
             kernels[0].aba, *actual_in, km.rnea, km.rnea_params, *ro(*frm),
             CONTROLLER_CODE[kind], *settings_in, int(settings.seed), 1.0 / rate, substeps,
+            float(settings.stiff_ratio), MAX_SUBSTEPS,
             ro(ids[order].astype(np.int64))[0], *ro(*(np.ascontiguousarray(x[order]) for x in trials)),
             out["q"], out["qd"], out["qref"], out["qdref"], out["edot"], ints["saturated_ticks"], ints["ticks"],
             ints["velocity_exceeded"], peak, ints["failed"], traj, record_every, LANES)
