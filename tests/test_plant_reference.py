@@ -19,7 +19,7 @@ from motorcap.trials.quasi_static import speeds_grid
 from motorcap.units import INCH
 
 pytest.importorskip("pinocchio")
-from tests.reference_servo import run_trial  # noqa: E402
+from tests.reference_servo import run_trial
 
 pytestmark = pytest.mark.slow
 
