@@ -26,6 +26,16 @@ def puma() -> motorcap.Robot:
 
 
 @pytest.fixture(scope="session")
+def quick_report(tmp_path_factory) -> Path:
+    """`motorcap reproduce --quick`, run once per test session: its report folder."""
+    from motorcap.cli import main
+
+    out = tmp_path_factory.mktemp("quick") / "report"
+    assert main(["reproduce", "--quick", "--out", str(out)]) == 0
+    return out
+
+
+@pytest.fixture(scope="session")
 def arm6() -> motorcap.Robot:
     return motorcap.load_robot(DATA / "arm6.urdf")
 

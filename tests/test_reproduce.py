@@ -21,10 +21,8 @@ FIGURES = ["fig2_quadratic", "fig3_ranking", "fig5_dx_vs_speed_1pct", "fig6_dx_v
 
 
 @pytest.fixture(scope="module")
-def report(tmp_path_factory):
-    out = tmp_path_factory.mktemp("r") / "report"
-    assert main(["reproduce", "--quick", "--out", str(out)]) == 0
-    return out
+def report(quick_report):
+    return quick_report
 
 
 def test_report_files(report):
