@@ -21,7 +21,8 @@ window.addEventListener("load", () => {
   const imgs = [...document.images];
   const broken = imgs.filter(i => !(i.complete && i.naturalWidth > 0)).map(i => i.alt);
   const wide = [...document.querySelectorAll("body *")]
-    .filter(e => e.getBoundingClientRect().right > w + 1).map(e => e.tagName + ":" + (e.alt || e.textContent.slice(0, 40)));
+    .filter(e => e.getBoundingClientRect().right > w + 1)
+    .map(e => e.tagName + ":" + (e.alt || e.textContent.slice(0, 40)));
   document.title = "CHECK" + JSON.stringify({images: imgs.length, broken, wide,
     pageWidth: document.documentElement.scrollWidth, viewport: w});
 });
