@@ -79,12 +79,16 @@ def test_existing_output_is_not_mixed(report, capsys):
     assert sorted(p.name for p in report.iterdir()) == before
 
 
-def test_force_replaces(tmp_path):
+def test_force_replaces_only_a_folder_motorcap_wrote(tmp_path, capsys):
     out = tmp_path / "r"
     out.mkdir()
     (out / "stale.txt").write_text("old")
+    assert main(["reproduce", "--quick", "--out", str(out), "--force"]) == 2  # not ours: kept
+    assert "not written by motorcap" in capsys.readouterr().err and (out / "stale.txt").exists()
+    (out / ".motorcap-output").write_text("")
     assert main(["reproduce", "--quick", "--out", str(out), "--force"]) == 0
     assert not (out / "stale.txt").exists() and (out / "summary.json").exists()
+    assert (out / ".motorcap-output").is_file()
 
 
 @pytest.mark.parametrize("name", ["puma560_computed_torque.toml", "arm6_urdf.toml"])

@@ -76,3 +76,11 @@ def test_the_tick_at_the_end_of_acceleration_is_cruise():
         _, v_before, a_before = K._reference((k - 1) * 1e-3, accel, rho, t_acc, 10.0)
         assert a_before == accel and v_before < rho
     assert landed == 83  # every T_mt of the grid
+
+
+def test_servo_lag_at_sixteen_inches(table):
+    """The README's figure: at D = 16 in, T_mt = 1 s the model-error part lags quasi-static theory
+    by about 8 % in d_x (the error follows the torque error about 2ζ/ωn late)."""
+    g = table[np.isclose(table["distance_m"], 16 * INCH) & (table["t_mt_s"] == 1.0)]
+    rel = np.abs(g["model_part_dx_m"] / g["qs_dx_m"] - 1)
+    assert ((rel > 0.075) & (rel < 0.09)).all(), rel

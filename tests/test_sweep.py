@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import errno
 import json
 import time
@@ -128,11 +129,21 @@ def test_sweep_distribution_and_probability(puma, tmp_path):
     row = summary["per_distance"][0]["pIp_along_per_m_s2"]
     assert row["p2_5"] <= row["median"] <= row["p97_5"]
     assert summary["feasibility"][0]["probability"] == 1.0 and summary["feasibility"][0]["ci95"][1] == pytest.approx(1)
-    # zero spread: every sample is the nominal robot, pI_p infinite (no velocity-product error)
-    exact = SweepSpec("puma560", spec.target, spec.distances_m, spec.conditions, samples=3, mass_sd=0.0)
-    store0 = ChunkStore(tmp_path / "z", exact)
-    run_chunks(compute_sweep_chunk, exact, store0)
-    assert np.isinf(summarize_sweep(exact, store0)[0]["pIp_along_per_m_s2"].values).all()
+    # zero spread: every sample would be the nominal robot (pI_p infinite): refused, not "median nan"
+    with pytest.raises(motorcap.InvalidParameterError, match="all are 0"):
+        SweepSpec("puma560", spec.target, spec.distances_m, spec.conditions, samples=3, mass_sd=0.0)
+
+
+def test_sweep_samples_do_not_depend_on_chunking(puma, tmp_path):
+    """The same seed gives the same samples whatever the chunk size (README's promise)."""
+    out = {}
+    for size in (5, 7, 24):
+        spec = dataclasses.replace(sweep_spec(puma), chunk_size=size)
+        store = ChunkStore(tmp_path / f"c{size}", spec)
+        run_chunks(compute_sweep_chunk, spec, store)
+        out[size] = summarize_sweep(spec, store)[0]["pIp_along_per_m_s2"].values
+    np.testing.assert_array_equal(out[5], out[24])
+    np.testing.assert_array_equal(out[7], out[24])
 
 
 @pytest.fixture(scope="module")
@@ -204,7 +215,8 @@ def test_unreachable_scheduler_fails_fast(tmp_path, capsys):
                  str(tmp_path / "o")])
     assert code == 2 and time.perf_counter() - t0 < 15
     err = capsys.readouterr().err
-    assert "cannot reach the Dask scheduler at tcp://127.0.0.1:9" in err and err.count("\n") == 1
+    assert "cannot reach the Dask scheduler at 'tcp://127.0.0.1:9'" in err and err.count("\n") == 1
+    assert not (tmp_path / "o").exists()  # refused before the output folder exists
 
 
 def test_different_spec_is_not_mixed(puma, tmp_path):

@@ -10,7 +10,9 @@ import contextlib
 import json
 import math
 import os
+import signal
 import sys
+import threading
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any, NoReturn
 
@@ -201,7 +203,11 @@ def _speeds_args(args: argparse.Namespace) -> tuple[float, float, float]:
     parts = args.tmt.split(":")
     if len(parts) != 3:
         raise InvalidParameterError("--tmt", args.tmt, "expected START:STOP:STEP in seconds, e.g. 0.18:1.00:0.01")
-    start, stop, step = (float(parse_floats(p, "--tmt", 1)[0]) for p in parts)
+    try:
+        start, stop, step = (float(p) for p in parts)
+    except ValueError:
+        raise InvalidParameterError("--tmt", args.tmt, "expected START:STOP:STEP in seconds, e.g. 0.18:1.00:0.01")\
+            from None
     return start, stop, step
 
 
@@ -374,19 +380,16 @@ def cmd_compare(args: argparse.Namespace) -> None:
 def _run_study(study: Any, args: argparse.Namespace) -> None:
     from tqdm import tqdm
 
+    from motorcap._io import check_output_folder, claim
     from motorcap.pipeline import STEPS, run_study
     from motorcap.report.figures import all_figures
     from motorcap.report.write import write_report
 
     out = args.out
-    from pathlib import Path
-
-    if Path(out).exists() and not args.force:  # fail before the computation, not after it
-        from motorcap.exceptions import OutputExistsError
-
-        raise OutputExistsError(out)
+    check_output_folder(out, args.force)  # fail before the computation, not after it
     quiet = not sys.stderr.isatty() or bool(os.environ.get("CI"))
-    with tqdm(total=len(STEPS) + 10, desc=study.name, unit="step", disable=quiet, file=sys.stderr) as bar:
+    with claim(out), tqdm(total=len(STEPS) + 10, desc=study.name, unit="step", disable=quiet,
+                          file=sys.stderr) as bar:
         def step(name: str) -> None:
             bar.set_postfix_str(name)
             bar.update(1)
@@ -417,24 +420,26 @@ def cmd_study(args: argparse.Namespace) -> None:
 
 
 def _chunked(args: argparse.Namespace, fn: Any, spec: Any, out: Any) -> Any:
-    from tqdm import tqdm
-
+    from motorcap._io import claim
     from motorcap.sweep import ChunkStore, connect, run_chunks
 
-    store = ChunkStore(out, spec, force=args.force)
-    client = connect(args.workers, args.scheduler) if (args.workers or args.scheduler) else None
-    quiet = not sys.stderr.isatty() or bool(os.environ.get("CI"))
+    if args.workers is not None and args.workers < 1:
+        raise InvalidParameterError("--workers", args.workers, "must be >= 1 (omit it to run in this process)")
+    if args.workers is not None and args.scheduler:
+        raise InvalidParameterError("--workers/--scheduler", (args.workers, args.scheduler), "give one of them")
+    client = connect(args.workers, args.scheduler) if (args.workers or args.scheduler) else None  # before --out
     try:
-        with tqdm(total=spec.chunks, unit="chunk", disable=quiet, file=sys.stderr) as bar:
-            def progress(done: int, total: int) -> None:
-                bar.n = done
-                bar.refresh()
-
-            computed = run_chunks(fn, spec, store, client=client, progress=progress)
+        with claim(out):
+            store = ChunkStore(out, spec, force=args.force)
+            return store, _run_with_bar(run_chunks, fn, spec, store, client)
     finally:
         if client is not None:
             client.close()
-    return store, computed
+
+
+def _run_with_bar(run_chunks: Any, fn: Any, spec: Any, store: Any, client: Any) -> Any:
+    with _progress_bar("chunks", "chunk") as progress:
+        return run_chunks(fn, spec, store, client=client, progress=progress)
 
 
 def cmd_map(args: argparse.Namespace) -> None:
@@ -707,12 +712,24 @@ def _join_negative_values(argv: Sequence[str]) -> list[str]:
     return out
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, handled like Ctrl-C: what is half-written is removed on the way out."""
+
+
+def _on_sigterm(signum: int, frame: object) -> None:
+    raise Terminated()
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the CLI; returns the exit status (0 on success, 2 for errors the user can fix)."""
+    """Run the CLI; returns the exit status (0 on success, 2 for errors the user can fix,
+    130/143 when interrupted by SIGINT/SIGTERM).  Nothing else escapes as a traceback: an
+    unexpected exception is one line too (``MOTORCAP_DEBUG=1`` shows its traceback)."""
     parser = get_argument_parser()
     args = parser.parse_args(_join_negative_values(sys.argv[1:] if argv is None else argv))
     func: Callable[[argparse.Namespace], None] = args.func
     _SAID.clear()
+    previous = signal.signal(signal.SIGTERM, _on_sigterm) if threading.current_thread() is threading.main_thread() \
+        else None
     try:
         func(args)
         sys.stdout.flush()
@@ -729,9 +746,26 @@ def main(argv: Sequence[str] | None = None) -> int:
         where = f" {exc.filename}" if exc.filename else ""
         print(f"motorcap: error: cannot write or read{where}: {exc.strerror or exc}", file=sys.stderr)
         return EXIT_USAGE
+    except MemoryError:
+        print("motorcap: error: out of memory; make the work smaller (fewer points, samples or trials)",
+              file=sys.stderr)
+        return EXIT_USAGE
+    except Terminated:
+        print("motorcap: terminated; nothing half-written was left", file=sys.stderr)
+        return 143
     except KeyboardInterrupt:
         print("motorcap: interrupted; nothing half-written was left", file=sys.stderr)
         return 130
+    except Exception as exc:  # a bug: still one line, never a traceback
+        if os.environ.get("MOTORCAP_DEBUG"):
+            raise
+        text = " ".join(str(exc).split())[:300]
+        print(f"motorcap: error: unexpected {type(exc).__name__}: {text} (a motorcap bug: please report it with "
+              "the command; MOTORCAP_DEBUG=1 shows the traceback)", file=sys.stderr)
+        return EXIT_USAGE
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
     return 0
 
 

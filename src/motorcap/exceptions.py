@@ -52,6 +52,23 @@ class OutputExistsError(MotorcapError):
                          "to replace it")
 
 
+class OutputPathError(MotorcapError):
+    """An output path cannot be written safely (not a regular file, a symlink, in use...)."""
+
+    def __init__(self, path: str | Path, reason: str) -> None:
+        self.path = str(path)
+        self.reason = reason
+        super().__init__(f"--out {self.path}: {reason}")
+
+
+class ResourceLimitError(MotorcapError):
+    """The work asked for is too large to start (memory or time), with its estimated size."""
+
+    def __init__(self, what: str, size: str, limit: str, fix: str) -> None:
+        self.what = what
+        super().__init__(f"{what} is too large: {size} (limit {limit}); {fix}")
+
+
 class UnknownNameError(MotorcapError, KeyError):
     """A name (built-in robot, configuration, frame, dataset) is not known."""
 

@@ -17,6 +17,7 @@ The feasibility margin against a task (D, W, MT) is ``W - |a' + c (D/MT)²|`` (m
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import errno
 import hashlib
@@ -24,6 +25,7 @@ import json
 import math
 import os
 import shutil
+import zipfile
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,10 +34,16 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from motorcap._io import atomic_write_bytes, atomic_write_text
+from motorcap._io import atomic_write_bytes, atomic_write_text, check_output_folder, mark_folder
 from motorcap.capability.constraint import SINGULAR_CONDITION, along, pseudo_index, unit_direction
 from motorcap.control import controller_with_gains
-from motorcap.exceptions import InvalidParameterError, MotorcapError, OutputExistsError
+from motorcap.exceptions import (
+    InvalidParameterError,
+    MotorcapError,
+    OutputExistsError,
+    OutputPathError,
+    ResourceLimitError,
+)
 from motorcap.robots import load_robot
 from motorcap.robots.model import Robot
 from motorcap.units import INCH
@@ -44,6 +52,10 @@ MAP_VARIABLES = ("reachable", "singular", "condition_number", "pIp_x_per_m_s2", 
                  "pIp_along_per_m_s2", "intercept_x_m", "intercept_y_m", "intercept_z_m", "intercept_along_m",
                  "c_along_m_s2", "margin_m")
 MAP_DISTANCE_M = 2 * INCH  # the straight move of a map point when no --task gives its distance
+
+
+MAX_MAP_POINTS = 20_000_000  # about 4 GiB of map variables
+MAX_SAMPLES = 10_000_000
 
 
 class ChunkStoreError(MotorcapError):
@@ -91,6 +103,9 @@ class MapSpec:
                 raise InvalidParameterError(f"grid axis {ax.name}", (ax.start, ax.stop), "must be finite")
         if self.chunk_size < 1:
             raise InvalidParameterError("chunk size", self.chunk_size, "must be >= 1")
+        if self.points > MAX_MAP_POINTS:
+            raise ResourceLimitError("the map grid", f"{self.points:,} points (about {self.points * 200 / 2**30:.3g} "
+                                     "GiB of results)", f"{MAX_MAP_POINTS:,} points", "use fewer points per axis")
         if self.task is not None and not all(math.isfinite(v) and v > 0 for v in self.task):
             raise InvalidParameterError("task", self.task, "distance, width and movement time must be > 0")
 
@@ -100,7 +115,7 @@ class MapSpec:
 
     @property
     def points(self) -> int:
-        return int(np.prod(self.shape))
+        return math.prod(self.shape)
 
     @property
     def chunks(self) -> int:
@@ -139,6 +154,14 @@ class SweepSpec:
                 raise InvalidParameterError(name, v, "a standard deviation must be finite and >= 0")
         if self.samples < 1:
             raise InvalidParameterError("samples", self.samples, "must be >= 1")
+        if self.samples > MAX_SAMPLES:
+            raise ResourceLimitError("the sweep", f"{self.samples:,} samples", f"{MAX_SAMPLES:,}",
+                                     "lower --samples")
+        if self.seed < 0 or self.seed >= 2**63:
+            raise InvalidParameterError("seed", self.seed, "must be a whole number in [0, 2**63)")
+        if not (self.mass_sd or self.friction_sd or self.dh_sd_m or self.dh_sd_rad):
+            raise InvalidParameterError("model error SDs", 0, "all are 0: every sample would be the model "
+                                        "itself (pI_p infinite); give --mass-sd, --friction-sd or a DH SD")
         if self.chunk_size < 1:
             raise InvalidParameterError("chunk size", self.chunk_size, "must be >= 1")
 
@@ -225,7 +248,6 @@ def compute_sweep_chunk(spec: SweepSpec, chunk: int) -> dict[str, np.ndarray]:
     from motorcap.uncertainty import with_dh_error, with_friction_error, with_link_mass_scale
 
     model = _robot(spec.robot, spec.end_effector)
-    rng = np.random.default_rng(np.random.SeedSequence(spec.seed, spawn_key=(chunk,)))
     count = min(spec.chunk_size, spec.samples - chunk * spec.chunk_size)
     task = reaching_task(model, np.asarray(spec.target), np.asarray(spec.distances_m), np.asarray(spec.direction))
     ctrl = controller_with_gains(model, task.q_goal, spec.controller, spec.kp, spec.kv)  # type: ignore[arg-type]
@@ -235,13 +257,18 @@ def compute_sweep_chunk(spec: SweepSpec, chunk: int) -> dict[str, np.ndarray]:
     quad = np.empty((count, k))
     cond = np.asarray(spec.conditions, dtype=np.float64).reshape(-1, 3)
     feasible = np.zeros((count, cond.shape[0]), dtype=bool)
-    for s in range(count):
-        actual = with_link_mass_scale(model, np.maximum(rng.normal(0.0, spec.mass_sd, n), -0.99))
-        fv, fc = rng.normal(0.0, spec.friction_sd, (2, n))
+    links = len(model.links)
+    for s in range(count):  # each sample draws from its own stream: the same numbers however chunked
+        rng = np.random.default_rng(np.random.SeedSequence(spec.seed, spawn_key=(chunk * spec.chunk_size + s,)))
+        actual = with_link_mass_scale(model, np.maximum(rng.normal(0.0, spec.mass_sd, links), -0.99))
+        fv, fc = rng.normal(0.0, spec.friction_sd, (2, len(model.joints)))
         actual = with_friction_error(actual, np.maximum(fv, -0.99), np.maximum(fc, -0.99))
-        dh = rng.normal(0.0, 1.0, (4, n)) * np.array([[spec.dh_sd_m], [spec.dh_sd_m], [spec.dh_sd_rad],
-                                                     [spec.dh_sd_rad]])
-        if (spec.dh_sd_m or spec.dh_sd_rad) and model.dh is not None:
+        if spec.dh_sd_m or spec.dh_sd_rad:
+            if model.dh is None:
+                raise InvalidParameterError("DH error SD", (spec.dh_sd_m, spec.dh_sd_rad),
+                                            f"{model.name} is not a DH-table robot; DH errors need a DH .toml robot")
+            dh = rng.normal(0.0, 1.0, (4, n)) * np.array([[spec.dh_sd_m], [spec.dh_sd_m], [spec.dh_sd_rad],
+                                                         [spec.dh_sd_rad]])
             actual = with_dh_error(actual, d=dh[0], a=dh[1], alpha=dh[2], theta=dh[3])
         pi = pseudo_index(model, actual, ctrl, np.broadcast_to(task.q_goal, (k, n)), task.theta_diff)
         c = along(pi.quadratic, task.direction)
@@ -265,8 +292,13 @@ class ChunkStore:
         self.folder = folder / "chunks"
         self.digest = spec_digest(spec)
         manifest = self.folder / "spec.json"
-        if folder.exists() and not (self.folder / "spec.json").exists() and any(folder.iterdir()) and not force:
-            raise OutputExistsError(folder)
+        if os.path.islink(folder) or (folder.exists() and not folder.is_dir()):
+            raise OutputPathError(folder, "exists and is not a folder (or is a symbolic link); give a new folder")
+        if folder.exists() and not manifest.exists() and any(folder.iterdir()):
+            if not force:
+                raise OutputExistsError(folder)
+            check_output_folder(folder, force=True)  # --force replaces only a folder motorcap wrote
+            shutil.rmtree(folder)
         if manifest.exists():
             old = json.loads(manifest.read_text()).get("digest")
             if old != self.digest:
@@ -275,6 +307,7 @@ class ChunkStore:
                                         "--out or pass --force to start over")
                 shutil.rmtree(self.folder)
         self.folder.mkdir(parents=True, exist_ok=True)
+        mark_folder(folder)
         atomic_write_text(manifest, json.dumps({"digest": self.digest, "spec": dataclasses.asdict(spec)},
                                                indent=2, default=list))
 
@@ -282,7 +315,8 @@ class ChunkStore:
         return self.folder / f"chunk_{i:05d}.npz"
 
     def done(self, i: int) -> bool:
-        return self.path(i).exists()
+        """Whether chunk ``i`` is saved whole (a truncated or corrupt file is recomputed)."""
+        return self.path(i).is_file() and zipfile.is_zipfile(self.path(i))
 
     def save(self, i: int, arrays: dict[str, np.ndarray]) -> None:
         import io
@@ -297,8 +331,14 @@ class ChunkStore:
                                   "kept there; free space and run the same command again to resume") from None
 
     def load(self, i: int) -> dict[str, np.ndarray]:
-        with np.load(self.path(i)) as data:
-            return {k: data[k] for k in data.files}
+        try:
+            with np.load(self.path(i)) as data:
+                return {k: data[k] for k in data.files}
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+            with contextlib.suppress(OSError):
+                self.path(i).unlink()
+            raise ChunkStoreError(f"chunk {i} in {self.folder} was unreadable ({type(exc).__name__}) and was "
+                                  "removed; run the same command again to recompute it") from None
 
 
 def connect(workers: int | None = None, scheduler: str | None = None, timeout_s: float = 5.0) -> Any:
@@ -312,8 +352,8 @@ def connect(workers: int | None = None, scheduler: str | None = None, timeout_s:
     if scheduler is not None:
         try:
             return Client(scheduler, timeout=f"{timeout_s}s")
-        except (OSError, TimeoutError) as exc:
-            raise MotorcapError(f"cannot reach the Dask scheduler at {scheduler} within {timeout_s:g} s "
+        except (OSError, TimeoutError, ValueError, TypeError) as exc:
+            raise MotorcapError(f"cannot reach the Dask scheduler at {scheduler!r} within {timeout_s:g} s "
                                 f"({type(exc).__name__}); check the address or use --workers N") from None
     if workers is None or workers < 1:
         raise InvalidParameterError("--workers", workers, "must be >= 1")
@@ -453,6 +493,8 @@ def parse_axes(text: str, cartesian: bool, robot: Robot) -> tuple[GridAxis, ...]
             start, stop, count = float(bits[0]), float(bits[1]), float(bits[2])
         except ValueError:
             raise InvalidParameterError("grid", part, "START, STOP and COUNT must be numbers") from None
+        if not (math.isfinite(count) and math.isfinite(start) and math.isfinite(stop)):
+            raise InvalidParameterError("grid", part, "START, STOP and COUNT must be finite")
         if count != int(count) or count < 1:
             raise InvalidParameterError("grid", part, "COUNT must be a whole number >= 1 (zero points is empty)")
         valid: Sequence[str] = ("x", "y", "z") if cartesian else robot.joint_names

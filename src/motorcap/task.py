@@ -16,13 +16,19 @@ from numpy.typing import ArrayLike, NDArray
 
 from motorcap.capability.constraint import SINGULAR_CONDITION, position_condition_number, unit_direction
 from motorcap.dynamics.kinematics import solve_ik
-from motorcap.exceptions import InvalidParameterError, SingularConfigurationError, UnreachableTargetError
+from motorcap.exceptions import (
+    InvalidParameterError,
+    ResourceLimitError,
+    SingularConfigurationError,
+    UnreachableTargetError,
+)
 from motorcap.robots.model import Robot, frozen_array
 from motorcap.units import INCH
 
 FloatArray = NDArray[np.float64]
 PAPER_DISTANCES_IN = (2.0, 4.0, 8.0, 16.0)
 STATIONARY_RAD = 1e-9  # a joint moving less than this over S→G is stationary
+MAX_SPEEDS = 100_000  # movement times in one sweep
 
 
 @dataclass(frozen=True)
@@ -130,8 +136,11 @@ def tmt_sweep(start: float, stop: float, step: float) -> FloatArray:
             raise InvalidParameterError(name, v, "must be finite and > 0 s")
     if stop < start:
         raise InvalidParameterError("T_mt range", (start, stop), "stop must be >= start")
-    count = int(np.floor((stop - start) / step + 1e-9)) + 1
-    return np.round(start + step * np.arange(count), 12)
+    steps = np.floor((stop - start) / step + 1e-9)
+    if steps + 1 > MAX_SPEEDS:
+        raise ResourceLimitError("the T_mt sweep", f"{steps + 1:.3g} movement times", f"{MAX_SPEEDS:,}",
+                                 "use a larger STEP in --tmt START:STOP:STEP")
+    return np.round(start + step * np.arange(int(steps) + 1), 12)
 
 
 DIRECTIONS = ("x", "-x", "y", "-y", "z", "-z")

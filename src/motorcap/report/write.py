@@ -11,15 +11,21 @@ import contextlib
 import json
 import os
 import shutil
-import tempfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
 
-from motorcap._io import atomic_write_text, permission_bits
-from motorcap.exceptions import OutputExistsError
+from motorcap._io import (
+    atomic_write_text,
+    check_output_folder,
+    claim,
+    mark_folder,
+    permission_bits,
+    remove_dead_staging,
+    staging_folder,
+)
 from motorcap.pipeline import StudyResult
 from motorcap.units import INCH
 
@@ -49,16 +55,25 @@ def _tables(r: StudyResult) -> dict[str, pd.DataFrame]:
 
 def write_report(result: StudyResult, out: str | Path, *, force: bool = False,
                  progress: Callable[[str], Any] = lambda step: None) -> dict[str, Any]:
-    """Write figures (PNG, SVG), ``trials.csv``, ``summary.json`` and ``report.html`` into ``out``."""
+    """Write figures (PNG, SVG), ``trials.csv``, ``summary.json`` and ``report.html`` into ``out``.
+
+    ``out`` is claimed for the run (a concurrent run to it is refused), built in a hidden
+    staging folder and renamed into place; an existing ``out`` is replaced only with ``force``
+    and only if motorcap wrote it.  Staging folders of dead runs beside it are removed.
+    """
+    out = Path(out)
+    check_output_folder(out, force)
+    with claim(out):
+        remove_dead_staging(out)
+        return _write_claimed(result, out, force, progress)
+
+
+def _write_claimed(result: StudyResult, out: Path, force: bool, progress: Callable[[str], Any]) -> dict[str, Any]:
     from motorcap.report import figures as F
     from motorcap.report.html import render
     from motorcap.report.summary import summary
 
-    out = Path(out)
-    if out.exists() and not force:
-        raise OutputExistsError(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".part", dir=out.parent))
+    tmp = staging_folder(out)
     try:
         pngs: dict[str, bytes] = {}
         names = []
@@ -72,9 +87,11 @@ def write_report(result: StudyResult, out: str | Path, *, force: bool = False,
                                                            default=_json_default) + "\n")
         atomic_write_text(tmp / "report.html", render(s, pngs, _tables(result)))
         progress("report")
+        mark_folder(tmp)
         os.chmod(tmp, permission_bits(directory=True))
         if out.exists():
-            old = out.with_name(f".{out.name}.old")
+            check_output_folder(out, force)  # it may have appeared while this run computed
+            old = out.with_name(f".{out.name}.{os.getpid()}.old.part")
             shutil.rmtree(old, ignore_errors=True)
             os.replace(out, old)
             os.replace(tmp, out)
