@@ -26,6 +26,27 @@ from motorcap.exceptions import OutputExistsError, OutputPathError
 MARKER = ".motorcap-output"  # inside every folder motorcap writes
 
 
+MAX_INPUT_BYTES = 64 * 1024 * 1024
+
+
+def input_problem(path: str | Path, max_bytes: int = MAX_INPUT_BYTES) -> str | None:
+    """Why ``path`` cannot be read as an input file (missing, a folder, a FIFO or device that
+    could block forever, too large), or None when it is a regular file of sane size."""
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        return "file not found"
+    except OSError as exc:
+        return f"cannot read: {exc.strerror}"
+    if stat.S_ISDIR(st.st_mode):
+        return "is a directory, expected a file"
+    if not stat.S_ISREG(st.st_mode):
+        return "is not a regular file (a FIFO, device or socket); give a file"
+    if st.st_size > max_bytes:
+        return f"file larger than {max_bytes // 2**20} MiB"
+    return None
+
+
 def permission_bits(directory: bool = False) -> int:
     """The mode a new file (or folder) gets under the current umask."""
     umask = os.umask(0)

@@ -13,6 +13,7 @@ import os
 import signal
 import sys
 import threading
+import warnings
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any, NoReturn
 
@@ -505,6 +506,9 @@ def cmd_sweep(args: argparse.Namespace) -> None:
     from motorcap.units import INCH
 
     robot = _load(args)
+    if (args.dh_sd_m or args.dh_sd_rad) and robot.dh is None:
+        raise InvalidParameterError("--dh-sd-m/--dh-sd-rad", (args.dh_sd_m, args.dh_sd_rad),
+                                    f"{robot.name} is not a DH-table robot; DH errors need a DH .toml robot")
     conditions, _ = _human_conditions(args)
     task = _task_choice(args, robot).task
     distances = task.distances_m
@@ -728,6 +732,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(_join_negative_values(sys.argv[1:] if argv is None else argv))
     func: Callable[[argparse.Namespace], None] = args.func
     _SAID.clear()
+    warnings.simplefilter("ignore", RuntimeWarning)  # inputs are validated; numpy's warnings are not one line
     previous = signal.signal(signal.SIGTERM, _on_sigterm) if threading.current_thread() is threading.main_thread() \
         else None
     try:

@@ -500,5 +500,11 @@ def parse_axes(text: str, cartesian: bool, robot: Robot) -> tuple[GridAxis, ...]
         valid: Sequence[str] = ("x", "y", "z") if cartesian else robot.joint_names
         if name not in valid:
             raise InvalidParameterError("grid axis", name, f"must be one of {', '.join(valid)}")
+        if not cartesian:
+            j = robot.joint_names.index(name)
+            lo, hi = float(robot.lower_limits[j]), float(robot.upper_limits[j])
+            if max(start, stop) < lo or min(start, stop) > hi:
+                raise InvalidParameterError(f"grid axis {name}", [start, stop], f"every point is outside the joint's "
+                                            f"limits [{lo:.6g}, {hi:.6g}] rad; give a range inside them")
         axes.append(GridAxis(name, start, stop, int(count)))
     return tuple(axes)

@@ -163,6 +163,8 @@ def unit_direction(direction: ArrayLike | str) -> FloatArray:
     u = np.asarray(direction, dtype=np.float64)
     if u.shape != (3,) or not np.all(np.isfinite(u)):
         raise InvalidParameterError("direction", direction, "must be 3 finite numbers")
+    if np.abs(u).max() > 0:
+        u = u / np.abs(u).max()  # no overflow in the norm of 1e308-sized components
     norm = float(np.linalg.norm(u))
     if norm < 1e-12:
         raise InvalidParameterError("direction", direction, "must have non-zero length")

@@ -26,6 +26,15 @@ def map_figures(ds: Any, folder: Path) -> list[str]:
     dims = [d for d in ds["pIp_along_per_m_s2"].dims]
     sel = {d: ds[d].values[len(ds[d]) // 2] for d in dims[2:]}
     panels = [p for p in PANELS if not np.all(np.isnan(ds[p[0]].values))]
+    if not panels:  # no reachable point: say so in the figure instead of drawing nothing
+        fig, ax = plt.subplots(figsize=(5, 2))
+        ax.axis("off")
+        ax.text(0.5, 0.5, "no reachable, non-singular point in this grid", ha="center", va="center")
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", metadata={"Software": None})
+        plt.close(fig)
+        atomic_write_bytes(folder / "map_heatmaps.png", buf.getvalue())
+        return ["map_heatmaps.png"]
     fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.6), squeeze=False)
     for ax, (name, label, log) in zip(axes[0], panels, strict=True):
         da = ds[name].sel(sel) if sel else ds[name]

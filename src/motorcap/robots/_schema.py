@@ -12,6 +12,7 @@ from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any, NoReturn
 
+from motorcap._io import input_problem
 from motorcap.exceptions import MotorcapError, RobotFileError
 
 _MAX_BYTES = 16 * 1024 * 1024
@@ -28,14 +29,11 @@ def read_toml(path: Path, error: type[MotorcapError] = RobotFileError) -> dict[s
 
 
 def _read_toml(path: Path) -> dict[str, Any]:
+    problem = input_problem(path, _MAX_BYTES)
+    if problem:
+        raise RobotFileError(path, problem)
     try:
-        if path.stat().st_size > _MAX_BYTES:
-            raise RobotFileError(path, f"file larger than {_MAX_BYTES // 2**20} MiB; not a robot description")
         text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise RobotFileError(path, "file not found") from None
-    except IsADirectoryError:
-        raise RobotFileError(path, "is a directory, expected a file") from None
     except UnicodeDecodeError:
         raise RobotFileError(path, "not UTF-8 text") from None
     except OSError as exc:
@@ -44,6 +42,19 @@ def _read_toml(path: Path) -> dict[str, Any]:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise RobotFileError(path, f"invalid TOML: {exc}") from None
+
+
+def _finite_float(value: int | float) -> float | None:
+    """``value`` as a float, or None when it does not fit one (an integer of 400 digits)."""
+    try:
+        return float(value)
+    except OverflowError:
+        return None
+
+
+def _short(value: object) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 class Fields:
@@ -83,10 +94,10 @@ class Fields:
         if value is None:
             self.fail(self.key(name), "is required")
         if isinstance(value, bool) or not isinstance(value, int | float):
-            self.fail(self.key(name), f"must be a number, got {value!r}")
-        x = float(value)
-        if not math.isfinite(x):
-            self.fail(self.key(name), f"must be finite, got {value!r}")
+            self.fail(self.key(name), f"must be a number, got {_short(value)}")
+        x = _finite_float(value)
+        if x is None or not math.isfinite(x):
+            self.fail(self.key(name), f"must be finite, got {_short(value)}")
         if minimum is not None and x < minimum:
             self.fail(self.key(name), f"must be >= {minimum:g}, got {x:g}")
         if positive and x <= 0:
@@ -102,9 +113,10 @@ class Fields:
             self.fail(self.key(name), f"must be a list of {what}, got {value!r}")
         out = []
         for v in value:
-            if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(float(v)):
-                self.fail(self.key(name), f"must hold finite numbers only, got {value!r}")
-            out.append(float(v))
+            x = None if isinstance(v, bool) or not isinstance(v, int | float) else _finite_float(v)
+            if x is None or not math.isfinite(x):
+                self.fail(self.key(name), f"must hold finite numbers only, got {_short(value)}")
+            out.append(x)
         return out
 
     def one_of(self, *names: str) -> str | None:

@@ -44,6 +44,7 @@ import defusedxml
 import defusedxml.ElementTree as SafeET
 import numpy as np
 
+from motorcap._io import input_problem
 from motorcap.exceptions import InvalidParameterError, MotorcapError, RobotFileError
 from motorcap.geometry import xyz_rpy
 from motorcap.robots._drive import drive_fields
@@ -108,9 +109,10 @@ def _number(path: Path, elem: ET.Element, attr: str, default: float | None) -> f
 
 
 def _parse(path: Path) -> ET.Element:
+    problem = input_problem(path, _MAX_BYTES)
+    if problem:
+        raise RobotFileError(path, problem)
     try:
-        if path.stat().st_size > _MAX_BYTES:
-            raise RobotFileError(path, f"file larger than {_MAX_BYTES // 2**20} MiB; not a URDF")
         root: ET.Element = SafeET.parse(str(path), forbid_dtd=False, forbid_entities=True,
                                          forbid_external=True).getroot()
         return root

@@ -23,7 +23,7 @@ from motorcap.capability.constraint import along, quasi_static_error
 from motorcap.control import Controller, ControllerKind, default_controller
 from motorcap.dynamics.lanes import LANES, LaneKernels, lane_kernels
 from motorcap.dynamics.rigid_body import ro, viscous_torques
-from motorcap.exceptions import InvalidParameterError
+from motorcap.exceptions import InvalidParameterError, ResourceLimitError
 from motorcap.robots.model import Robot
 from motorcap.task import ReachingTask
 from motorcap.trials import _servo_kernel as K
@@ -34,6 +34,7 @@ CONTROLLER_CODE = {"pd-feedforward": 0, "computed-torque": 1, "passive": 2}
 DEFAULT_RATE_HZ = 1000.0
 MAX_RATE_HZ = 1e6
 MAX_SUBSTEPS = 4096
+MAX_TRIAL_STEPS = 2e10  # RK4 steps of one closed-loop run: about an hour on 2 cores
 RK4_REAL_STABILITY = 2.785  # RK4 is stable for real eigenvalues h·λ in [-2.785, 0]
 
 
@@ -79,6 +80,10 @@ class ServoSettings:
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
                 raise InvalidParameterError(name, v, "must be finite and >= 0")
+        if int(self.seed) != self.seed or not 0 <= self.seed < 2**63:
+            raise InvalidParameterError("seed", self.seed, "must be a whole number in [0, 2**63)")
+        if not (np.isfinite(self.stiff_ratio) and self.stiff_ratio > 0):
+            raise InvalidParameterError("stiff ratio", self.stiff_ratio, "must be > 0")
         if not (np.isfinite(self.friction_smoothing_rad_s) and self.friction_smoothing_rad_s > 0):
             raise InvalidParameterError("friction smoothing", self.friction_smoothing_rad_s, "must be > 0 rad/s")
         if self.accel_per_s2 is not None and not (np.isfinite(self.accel_per_s2) and self.accel_per_s2 > 0):
@@ -377,6 +382,11 @@ def closed_loop_trials(model: Robot, task: ReachingTask, mass_errors: Sequence[f
     t_acc = rho / accel
     t_read = t_acc + (1.0 + s_pre - 0.5 * accel * t_acc**2) / rho
     t_stop = t_read + 1.0 / settings.rate_hz
+    steps = float(np.sum(np.ceil(t_stop * settings.rate_hz))) * (len(actuals) + 1) * float(settings.substeps or 1)
+    if steps > MAX_TRIAL_STEPS:
+        raise ResourceLimitError("the closed-loop run", f"{steps:.3g} integration steps (hours of work)",
+                                 f"{MAX_TRIAL_STEPS:.0e}", "use fewer movement times, mass errors or distances, a "
+                                 "lower --servo-rate or fewer --substeps")
     tau_servo = servo_time_constant(model, ctrl, task.q_goal)
     J, N = len(actuals), len(speeds)
     # the δ = 0 twins: one per speed, or one per trial when measurement noise makes each trial's own

@@ -80,6 +80,13 @@ def normalize_measured(table: pd.DataFrame, source: str = "measured trials") -> 
         row = int(np.flatnonzero(x <= 0)[0])
         raise TableError(source, f"column {first} row {row + 1}: must be > 0, got {x[row]:g}")
     t_mt = {"t_mt_s": x, "mt_ms": x / 1000.0, "rho_per_s": 1.0 / x}[first]
+    if len(speed) == 2:  # both t_mt_s and rho_per_s: they must agree
+        rho = _numeric(table, "rho_per_s", source)
+        off = np.flatnonzero(~np.isclose(rho * t_mt, 1.0, rtol=1e-9, atol=0))
+        if off.size:
+            r = int(off[0])
+            raise TableError(source, f"row {r + 1}: rho_per_s = {rho[r]:g} but 1/t_mt_s = {1 / t_mt[r]:g}; "
+                                     "give one of the two columns, or make them agree")
     out["t_mt_s"] = t_mt
     out["rho_per_s"] = 1.0 / t_mt
     units = {_one_unit(table, f"d{a}", source) for a in "xyz"}
@@ -96,6 +103,10 @@ def normalize_measured(table: pd.DataFrame, source: str = "measured trials") -> 
     out = out.drop(columns=[c for c in (*source_units, "mt_ms") if c in out.columns])
     if "mode" not in out.columns:
         out["mode"] = "measured"
+    bad = sorted(set(out["mode"].astype(str)) - {"measured"})
+    if bad:
+        raise TableError(source, f"column mode says {bad[0]!r}, but this is a measured table (unit-tagged columns); "
+                                 "set mode to measured or drop the column")
     return out
 
 
@@ -115,6 +126,9 @@ def errors_from_joint_log(robot: Robot, log: pd.DataFrame, q_goal: ArrayLike, *,
     rows = []
     for trial, g in log.groupby("trial", sort=True):
         t = _numeric(g, "t_s", source)
+        if t.size < 2:
+            raise TableError(source, f"trial {trial}: {t.size} sample; a joint log needs at least two rows per "
+                                     "trial (the trajectory must pass G between two samples)")
         if np.any(t < 0) or np.any(np.diff(t) <= 0):
             raise TableError(source, f"trial {trial}: t_s must be >= 0 and strictly increasing")
         qd = np.stack([_numeric(g, f"q_des_{i + 1}", source) for i in range(n)], axis=-1)

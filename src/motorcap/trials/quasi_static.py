@@ -21,6 +21,9 @@ from motorcap.task import ReachingTask
 from motorcap.trials.schema import CORE_COLUMNS, analytic_columns
 
 
+MAX_JOINT_ERROR_RAD = 0.5  # the linear (small-error) theory of the paper stops making sense well before
+
+
 def speeds_grid(task: ReachingTask, t_mt_s: ArrayLike) -> pd.DataFrame:
     """Every distance of the task with every movement time: columns ``distance_index``,
     ``t_mt_s``, ``width_m`` (NaN)."""
@@ -62,7 +65,13 @@ def quasi_static_trials(model: Robot, task: ReachingTask, mass_errors: Sequence[
     tables = []
     for delta in mass_errors:
         actual = model.with_mass_error(float(delta))
-        d, _ = quasi_static_error(model, actual, ctrl, task.q_goal, qd)
+        d, e = quasi_static_error(model, actual, ctrl, task.q_goal, qd)
+        worst = float(np.max(np.abs(e))) if e.size else 0.0
+        if not worst <= MAX_JOINT_ERROR_RAD:
+            raise InvalidParameterError(
+                "gains", ctrl.kp, f"the quasi-static joint error at G reaches {worst:.3g} rad (δ = {delta:g}), beyond "
+                f"{MAX_JOINT_ERROR_RAD:g} rad where the small-error theory holds; raise --kp (or the model is "
+                "far from the robot)")
         pi = pseudo_index(model, actual, ctrl, np.broadcast_to(task.q_goal, task.theta_diff.shape), task.theta_diff)
         D = task.distances_m[idx]
         t = pd.DataFrame({

@@ -72,6 +72,23 @@ def validate_trials(table: pd.DataFrame, source: str = "trials table",
         if (out[c] <= 0).any():
             row = int(np.flatnonzero(out[c].to_numpy() <= 0)[0])
             raise TableError(source, f"column {c} row {row + 1}: must be > 0, got {out[c].iloc[row]}")
+    for c, limit, what in (("distance_m", 1e3, "1 km"), ("rho_per_s", 1e6, "1e6 1/s"), ("dx_m", 1e3, "1 km"),
+                           ("dy_m", 1e3, "1 km"), ("dz_m", 1e3, "1 km")):
+        if c in required and (out[c].abs() > limit).any():
+            row = int(np.flatnonzero(out[c].abs().to_numpy() > limit)[0])
+            raise TableError(source, f"column {c} row {row + 1}: {out[c].iloc[row]:g} is beyond {what}; not a "
+                                     "reaching trial (check the unit in the column name)")
+    if "t_mt_s" in out.columns:
+        t = pd.to_numeric(out["t_mt_s"], errors="coerce").to_numpy(dtype=float)
+        off = np.flatnonzero(~np.isclose(t * out["rho_per_s"].to_numpy(), 1.0, rtol=1e-9, atol=0))
+        if off.size:
+            r = int(off[0])
+            raise TableError(source, f"row {r + 1}: rho_per_s = {out['rho_per_s'].iloc[r]:g} but t_mt_s = "
+                                     f"{t[r]:g}; they must agree (rho = 1/T_mt), or give only one")
+    if "mode" in out.columns:
+        bad = sorted(set(out["mode"].astype(str)) - {"quasi-static", "closed-loop", "measured"})
+        if bad:
+            raise TableError(source, f"column mode has {bad[0]!r}; valid: quasi-static, closed-loop, measured")
     for c, default in (("robot", "unknown"), ("mode", "measured"), ("controller", "unknown")):
         if c not in out.columns:
             out[c] = default
