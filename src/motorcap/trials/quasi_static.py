@@ -20,7 +20,6 @@ from motorcap.robots.model import Robot
 from motorcap.task import ReachingTask
 from motorcap.trials.schema import CORE_COLUMNS, analytic_columns
 
-
 MAX_JOINT_ERROR_RAD = 0.5  # the linear (small-error) theory of the paper stops making sense well before
 
 
