@@ -1,0 +1,112 @@
+"""The compiled-kernel cache: private folders only, version recorded, corrupt entries rebuilt,
+`motorcap cache info|clear`."""
+
+from __future__ import annotations
+
+import json
+import os
+import warnings
+
+import numpy as np
+import pytest
+
+from motorcap import cli
+from motorcap.cli import main
+from motorcap.dynamics import lanes
+
+
+@pytest.fixture
+def fresh(tmp_path, monkeypatch):
+    monkeypatch.setenv("MOTORCAP_CACHE", str(tmp_path / "c"))
+    lanes._BY_STRUCTURE.clear()
+    yield tmp_path / "c" / "kernels"
+    lanes._BY_STRUCTURE.clear()
+
+
+def test_cache_records_the_version_and_is_private(fresh, puma):
+    k = lanes.lane_kernels(puma.chain)
+    assert k.source.parent == fresh
+    assert k.source.read_text().splitlines()[0] == f"# motorcap {lanes._VERSION}"
+    assert (os.stat(fresh).st_mode & 0o077) == 0  # created 700
+    assert lanes.unsafe_folder(fresh) is None
+
+
+@pytest.mark.parametrize("how", ["world-writable", "another user"])
+def test_an_unsafe_cache_folder_is_never_imported_from(tmp_path, monkeypatch, puma, how):
+    folder = tmp_path / "shared" / "kernels"
+    folder.mkdir(parents=True)
+    if how == "world-writable":
+        os.chmod(folder, 0o777)
+    else:
+        if os.getuid() != 0:
+            pytest.skip("changing a folder's owner needs root")
+        os.chown(folder, 12345, 12345)
+    monkeypatch.setenv("MOTORCAP_CACHE", str(tmp_path / "shared"))
+    lanes._BY_STRUCTURE.clear()
+    assert "writable by others" in lanes.unsafe_folder(folder) or "another user" in lanes.unsafe_folder(folder)
+    k = lanes.lane_kernels(puma.chain)
+    assert k.source.parent != folder and not list(folder.glob("lanes_*.py"))
+    q = np.zeros((1, 6))
+    np.testing.assert_allclose(lanes.lane_inverse_dynamics(puma.chain, q, q, q),
+                               puma.inverse_dynamics(q, q, q, friction=False), rtol=1e-12, atol=1e-12)
+    lanes._BY_STRUCTURE.clear()
+
+
+def _forget(name: str) -> None:
+    lanes.sys.modules.pop(name, None)
+
+
+def test_a_corrupt_compiled_entry_is_rebuilt_with_a_warning(fresh, puma):
+    _forget(lanes.lane_kernels(puma.chain).source.stem)  # import it from this fresh folder
+    lanes._BY_STRUCTURE.clear()
+    k = lanes.lane_kernels(puma.chain)
+    index = list(fresh.glob(f"__pycache__/{k.source.stem}.*.nbi"))
+    assert index
+    for f in index:
+        f.write_text("garbage")
+    _forget(k.source.stem)
+    lanes._BY_STRUCTURE.clear()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        k2 = lanes.lane_kernels(puma.chain)
+    assert any(issubclass(w.category, lanes.CacheWarning) for w in caught)
+    q = np.ones((2, 6)) * 0.3
+    np.testing.assert_allclose(lanes.lane_inverse_dynamics(puma.chain, q, q, q),
+                               puma.inverse_dynamics(q, q, q, friction=False), rtol=1e-12, atol=1e-12)
+    assert k2.source == k.source
+
+
+def test_cache_info_and_clear(fresh, puma, capsys):
+    lanes.lane_kernels(puma.chain)
+    assert main(["cache", "info", "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["modules"] >= 1 and info["safe"] is True and lanes._VERSION in info["versions"]
+    monkey_files = cli._package_numba_caches
+    cli._package_numba_caches = lambda: []  # do not drop the package's own compiled kernels here
+    try:
+        assert main(["cache", "clear", "--json"]) == 0
+    finally:
+        cli._package_numba_caches = monkey_files
+    assert json.loads(capsys.readouterr().out)["removed_modules"] >= 1
+    assert not list(fresh.glob("lanes_*.py")) and not list(fresh.glob("__pycache__/lanes_*"))
+
+
+def test_unreadable_numba_cache_is_cleared_and_the_command_rerun(monkeypatch, capsys):
+    calls = []
+    boom = compile("def fail():\n    raise ValueError('invalid literal')\n", "/x/numba/core/caching.py", "exec")
+    scope: dict = {}
+    exec(boom, scope)
+
+    def command(args):
+        calls.append(1)
+        if len(calls) == 1:
+            scope["fail"]()
+        print("ran")
+
+    monkeypatch.setattr(cli, "_package_numba_caches", lambda: [])
+    monkeypatch.setattr(lanes, "clear_cache", lambda: calls.append("cleared") or 0)
+    cli._SAID.clear()
+    cli._run_rebuilding_caches(command, None)
+    assert calls == [1, "cleared", 1]
+    assert "cache was cleared" in cli._SAID[-1]
+    assert capsys.readouterr().out == "ran\n"
