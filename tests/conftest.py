@@ -1,7 +1,7 @@
 """Shared fixtures: motorcap robots and *independent* Pinocchio models of them.
 
 The Pinocchio PUMA 560 is built here straight from the numbers in the package's
-TOML file (read with tomllib, not motorcap's loader), following DESIGN §5; the
+TOML file (read with tomllib, not motorcap's loader), following docs/method.md §14; the
 URDF robots are loaded by Pinocchio's own URDF parser.
 """
 

@@ -19,24 +19,19 @@ from motorcap.task import reaching_task
 from motorcap.units import INCH
 from tests.conftest import file_error
 
-TABLE = "../shared/data/fitts1954_tapping_1oz.csv"
-
-
 @pytest.fixture(scope="module")
 def fitts():
     raw = load_dataset("fitts1954-1oz")
     return raw, analyse_fitts(read_human(raw[["width_in", "amplitude_in", "mt_ms", "error_pct"]]))
 
 
-def test_dataset_is_the_shared_table(fitts):
+def test_dataset_holds_fitts_published_values(fitts):
+    """Fitts (1954), 1-oz stylus: W = 0.25 in at A = 2, 4, 8, 16 in took 392, 484, 580, 731 ms."""
     raw, _ = fitts
-    from pathlib import Path
-
-    shared = Path(__file__).parents[2] / "shared" / "data" / "fitts1954_tapping_1oz.csv"
-    if shared.exists():
-        ref = pd.read_csv(shared, comment="#")
-        pd.testing.assert_frame_equal(raw[ref.columns], ref)
     assert len(raw) == 16
+    narrow = raw[raw["width_in"] == 0.25].sort_values("amplitude_in")
+    assert narrow["amplitude_in"].tolist() == [2, 4, 8, 16]
+    assert narrow["mt_ms"].tolist() == [392, 484, 580, 731]
 
 
 def test_regressions_match_hand_computation(fitts):

@@ -127,7 +127,7 @@ def test_fitts_speeds(puma):
     grid = fitts_grid(task, conds)
     table = quasi_static_trials(puma, task, [-0.01], grid)
     w = table[np.isclose(table["width_m"], 0.25 * INCH)]
-    # DESIGN §4: W = 0.25 in: 2/0.392, 4/0.484, 8/0.580, 16/0.731 in/s
+    # docs/method.md §9: W = 0.25 in: 2/0.392, 4/0.484, 8/0.580, 16/0.731 in/s
     np.testing.assert_allclose(w["speed_m_per_s"] / INCH, [2 / 0.392, 4 / 0.484, 8 / 0.580, 16 / 0.731])
 
 
@@ -155,7 +155,7 @@ def test_singular_target_and_unreachable_start(puma):
         reaching_task(puma, puma.configuration("qs"))
     with pytest.raises(motorcap.UnreachableTargetError, match=r"D = 2\.54 m"):
         reaching_task(puma, puma.configuration("qg"), [100 * INCH])
-    # DESIGN §4: from qn, D = 16 in would drive joint 3 past -225°
+    # docs/method.md §9: from qn, D = 16 in would drive joint 3 past -225°
     with pytest.raises(motorcap.UnreachableTargetError, match=r"16 in.*joint limit of j3"):
         reaching_task(puma, puma.configuration("qn"), np.array([16.0]) * INCH)
     with pytest.raises(motorcap.InvalidParameterError, match="leaves its limits"):

@@ -15,7 +15,7 @@ RAD = np.pi / 180
 
 
 def test_puma_reference_figures(puma):
-    """DESIGN §5: end-effector at qz and qn, gravity at qn (4 significant digits given)."""
+    """docs/method.md §14: end-effector at qz and qn, gravity at qn (4 significant digits given)."""
     fk = puma.forward_kinematics
     np.testing.assert_allclose(fk(puma.configuration("qz")).position, [0.4521, -0.1500, 1.1036], atol=6e-5)
     np.testing.assert_allclose(fk(puma.configuration("qn")).position, [0.5963, -0.1500, 0.6575], atol=6e-5)
@@ -127,7 +127,7 @@ def test_velocity_products_are_quadratic_and_vanish_at_rest(puma):
 
 @pytest.mark.parametrize("delta", [-0.01, -0.006, -0.002, 0.05])
 def test_mass_error_oracle(puma, delta):
-    """DESIGN §3: ΔG = δ g and Δh = δ h to round-off; motor inertia and friction unchanged."""
+    """docs/method.md §10: ΔG = δ g and Δh = δ h to round-off; motor inertia and friction unchanged."""
     actual = puma.with_mass_error(delta)
     q, qd, _ = random_states(puma, 500, seed=8)
     g, h = puma.gravity_torques(q), puma.velocity_product_torques(q, qd)

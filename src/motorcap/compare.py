@@ -1,6 +1,6 @@
 """Robot against human: feasibility of skill transfer, the robot's own Fitts' law, ranking robots.
 
-Tolerance conventions (DESIGN §2): ``paper`` compares the robot's |d| with the target
+Tolerance conventions (docs/method.md §8): ``paper`` compares the robot's |d| with the target
 width W, as Lin and Lee do; ``strict`` compares 2|d| with W (the endpoint must land
 inside a target of width W centred on the goal).  Every verdict names its convention.
 """

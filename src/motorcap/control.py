@@ -1,4 +1,4 @@
-"""Controllers and their steady-state compliance ``K`` (DESIGN §2-3).
+"""Controllers and their steady-state compliance ``K`` (docs/method.md §3).
 
 Under a ramp reference (constant joint velocity, ``qdd_d = 0``) the tracking error
 ``e = q_d - q`` settles to ``K (tau_actual - tau_model)``:
@@ -58,7 +58,7 @@ class Controller:
 
 def default_controller(model: Robot, q_ref: ArrayLike, kind: ControllerKind = "pd-feedforward", *,
                        omega_n: float = 30.0, zeta: float = 1.0) -> Controller:
-    """Gains of DESIGN §3 for ``model`` at its reference configuration ``q_ref`` (n,).
+    """Gains of docs/method.md §3 for ``model`` at its reference configuration ``q_ref`` (n,).
 
     PD + feedforward: ``Kp_i = M_ii(q_ref) ωn²``, ``Kv_i = 2 ζ M_ii(q_ref) ωn`` with the
     model's mass matrix (reflected motor inertia included).  Computed torque: the same

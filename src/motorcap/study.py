@@ -12,7 +12,7 @@ Schema (every key optional unless marked; unknown keys are errors naming the key
     distances_in = [2, 4, 8, 16]      # or distances_m (default: those of 2, 4, 8, 16 in that fit)
     mass_errors = [-0.01, -0.006, -0.002]
     controller = "pd-feedforward"     # or "computed-torque"
-    kp = [...]                        # per joint (default: DESIGN §3 rule)
+    kp = [...]                        # per joint (default: docs/method.md §3 rule)
     kv = [...]
     tmt_s = [0.18, 1.00, 0.01]        # start, stop, step of the T_mt sweep
     [human]
@@ -77,7 +77,7 @@ class Study:
 
 
 def paper_study(quick: bool = False) -> Study:
-    """The paper's study on the embedded PUMA 560 (DESIGN §4)."""
+    """The paper's study on the embedded PUMA 560 (docs/method.md §9)."""
     study = Study(target="qg", direction="x", distances_m=tuple(d * INCH for d in (2.0, 4.0, 8.0, 16.0)),
                   servo_rate_hz=1000.0, substeps=1)
     return study.quick() if quick else study

@@ -1,4 +1,4 @@
-"""The paper's reaching task (DESIGN §4): target G, starts S at distances D along -u, speeds.
+"""The paper's reaching task (docs/method.md §9): target G, starts S at distances D along -u, speeds.
 
 The start of each distance is found by inverse kinematics (same orientation as G
 when the robot has 6 or more joints), polished to round-off.  Motion is joint

@@ -41,7 +41,7 @@ def with_link_mass_scale(robot: Robot, delta: ArrayLike) -> Robot:
 
 
 def with_mass_error(robot: Robot, delta: float) -> Robot:
-    """The actual robot of DESIGN §3: all link masses and inertia tensors times ``1 + delta``.
+    """The actual robot of docs/method.md §10: all link masses and inertia tensors times ``1 + delta``.
 
     Centres of mass, motor inertias and friction are unchanged, so
     ``g_actual = (1 + delta) g_model`` and ``h_actual = (1 + delta) h_model`` exactly.

@@ -7,7 +7,7 @@ the quasi-static Cartesian error of the end-effector (``d = p_actual - p_desired
 
 with ``Δ = actual - model``, ``K`` the controller's compliance and ``J`` the position
 rows of the actual robot's world Jacobian.  With ``qd = ρ qd0`` every term is a
-polynomial in ρ: ``d = a' + b ρ + c ρ²`` and ``pI_p = 1 / |u·c|`` (DESIGN §2).
+polynomial in ρ: ``d = a' + b ρ + c ρ²`` and ``pI_p = 1 / |u·c|`` (docs/method.md §5).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Fitts' law analysis of human data (DESIGN §2).
+"""Fitts' law analysis of human data (docs/method.md §7).
 
 Input is a table of conditions (``distance_m``, ``width_m``, ``mt_s``, optional
 ``error_rate``) or of trials (the same plus ``endpoint_m``, the signed deviation of

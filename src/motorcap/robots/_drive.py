@@ -6,7 +6,7 @@ Keys (all optional), per joint:
 ``coulomb_motor_nm = [Tc+, Tc-]`` (motor side) or ``coulomb_nm = [+, -]`` (joint side);
 ``limits_deg``/``limits_rad``/``limits_m`` = [lower, upper];
 ``velocity_limit_deg_s``/``velocity_limit_rad_s``/``velocity_limit_m_s``; ``torque_limit_nm``.
-Motor-side values become joint side as DESIGN §2: ``G² Jm``, ``G² B``, ``|G| Tc``.
+Motor-side values become joint side as docs/method.md §2: ``G² Jm``, ``G² B``, ``|G| Tc``.
 """
 
 from __future__ import annotations

@@ -7,7 +7,7 @@ along (prismatic) its unit ``axis``; link ``i``'s inertial data are expressed in
 joint ``i``'s frame after that motion.  Units are SI throughout: m, rad, kg,
 kg·m², N·m (N for prismatic joints), s.
 
-Drive data follow DESIGN §2: the reflected motor inertia (armature) is
+Drive data follow docs/method.md §2: the reflected motor inertia (armature) is
 ``gear_ratio**2 * motor_inertia`` and friction is held on the joint side,
 ``viscous * qd + coulomb_pos`` (``qd > 0``) or ``+ coulomb_neg`` (``qd < 0``).
 
@@ -365,7 +365,7 @@ class Robot:
         return self.replace(end_effector=frame)
 
     def with_mass_error(self, delta: float) -> Robot:
-        """The *actual* robot for mass error ``delta`` (DESIGN §3); see :func:`motorcap.uncertainty.with_mass_error`."""
+        """The *actual* robot for mass error ``delta`` (docs/method.md §10); see :func:`motorcap.uncertainty.with_mass_error`."""
         from motorcap.uncertainty import with_mass_error
 
         return with_mass_error(self, delta)

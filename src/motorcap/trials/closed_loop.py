@@ -1,6 +1,6 @@
 """Closed-loop trials: the actual robot driven by the model-based controller in time.
 
-This stands in for the paper's hardware experiment (DESIGN §4 mode 2).  For every
+This stands in for the paper's hardware experiment (docs/method.md §11).  For every
 (mass error, distance, speed) the whole trapezoidal motion is simulated from the
 servo's static equilibrium at the start of the acceleration, at servo rate with
 zero-order hold, torque saturation and RK4; the error is read when the reference

@@ -1,4 +1,4 @@
-"""Quasi-static trials, the paper's simulation (DESIGN §4 mode 1).
+"""Quasi-static trials, the paper's simulation (docs/method.md §11).
 
 For every (mass error δ, distance D, movement time T_mt): the joint error at G is
 ``e = K (rne_actual - rne_model)`` at ``q_G`` with velocity ``θ_diff / T_mt`` and no
@@ -53,7 +53,7 @@ def quasi_static_trials(model: Robot, task: ReachingTask, mass_errors: Sequence[
     """The trials table (:mod:`motorcap.trials.schema`) for each mass error × speed row.
 
     ``speeds`` has ``distance_index``, ``t_mt_s`` and ``width_m`` (see :func:`speeds_grid`,
-    :func:`fitts_grid`).  The controller defaults to DESIGN §3's gains at ``task.q_goal``.
+    :func:`fitts_grid`).  The controller defaults to docs/method.md §3's gains at ``task.q_goal``.
     """
     ctrl = controller or default_controller(model, task.q_goal, controller_kind)
     idx = speeds["distance_index"].to_numpy(dtype=int)
