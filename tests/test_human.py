@@ -19,6 +19,7 @@ from motorcap.task import reaching_task
 from motorcap.units import INCH
 from tests.conftest import file_error
 
+
 @pytest.fixture(scope="module")
 def fitts():
     raw = load_dataset("fitts1954-1oz")

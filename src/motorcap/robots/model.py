@@ -365,7 +365,8 @@ class Robot:
         return self.replace(end_effector=frame)
 
     def with_mass_error(self, delta: float) -> Robot:
-        """The *actual* robot for mass error ``delta`` (docs/method.md §10); see :func:`motorcap.uncertainty.with_mass_error`."""
+        """The *actual* robot for mass error ``delta`` (docs/method.md §10); see
+        :func:`motorcap.uncertainty.with_mass_error`."""
         from motorcap.uncertainty import with_mass_error
 
         return with_mass_error(self, delta)
