@@ -171,3 +171,28 @@ def test_two_runs_to_one_folder_never_replace_each_other(tmp_path):
     loser = next(e for c, e in results if c == 2)
     assert "another motorcap run" in loser or "already exists" in loser
     assert (out / "summary.json").is_file() and not list(tmp_path.glob(".*"))
+
+
+def test_a_truncated_chunk_is_recomputed(tmp_path, capsys):
+    argv = ["map", "puma560", "--joints=j2=0.8:1.6:4,j3=-2.8:-2.0:3", "--chunk-size", "4", "--out", str(tmp_path / "m"),
+            "--json"]
+    assert main(argv) == 0
+    first = capsys.readouterr().out
+    chunk = sorted((tmp_path / "m" / "chunks").glob("chunk_*.npz"))[1]
+    chunk.write_bytes(chunk.read_bytes()[:40])  # a kill mid-write of an older version, a full disk...
+    assert main(argv) == 0
+    again = capsys.readouterr().out
+    assert '"computed_chunks": 1' in again
+    import json
+    a, b = json.loads(first), json.loads(again)
+    assert a["pIp_along_per_m_s2"] == b["pIp_along_per_m_s2"]
+
+
+def test_map_and_sweep_use_the_gains_they_are_given(tmp_path, capsys):
+    import json
+
+    runs = {}
+    for tag, extra in (("default", []), ("stiff", ["--kp=5000,5000,5000,500,500,500"])):
+        assert main(["map", "puma560", "--joints=j2=0.8:1.6:3", "--out", str(tmp_path / tag), "--json", *extra]) == 0
+        runs[tag] = json.loads(capsys.readouterr().out)["pIp_along_per_m_s2"]["median"]
+    assert runs["stiff"] != runs["default"]
