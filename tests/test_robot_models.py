@@ -319,3 +319,22 @@ def test_urdf_without_sidecar_uses_urdf_dynamics(tmp_path):
     assert robot.joints[0].viscous == 0.5 and robot.joints[0].coulomb_pos == 1.2
     assert robot.joints[0].armature == 0.0
     assert any("sidecar" in n for n in robot.notes)
+
+
+def test_rotation_vector_against_scipy():
+    """The IK's orientation residual: rotation vectors of matrices agree with scipy's Rotation
+    (an independent implementation) to 1e-14, near 0 and near π too."""
+    from scipy.spatial.transform import Rotation
+
+    from motorcap.dynamics.kinematics import rotation_vector
+
+    rng = np.random.default_rng(7)
+    rv = rng.normal(size=(5000, 3))
+    rv *= (rng.uniform(0, np.pi, 5000) / np.linalg.norm(rv, axis=1))[:, None]
+    rv[:10] *= 1e-9
+    rv[10:20] *= ((np.pi - 1e-7) / np.linalg.norm(rv[10:20], axis=1))[:, None]
+    R = Rotation.from_rotvec(rv).as_matrix()
+    mine = rotation_vector(R)
+    np.testing.assert_allclose(Rotation.from_rotvec(mine).as_matrix(), R, atol=1e-14)
+    np.testing.assert_allclose(mine[20:], Rotation.from_matrix(R[20:]).as_rotvec(), atol=1e-13)
+    assert rotation_vector(np.eye(3)).tolist() == [0.0, 0.0, 0.0]

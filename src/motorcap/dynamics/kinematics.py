@@ -8,11 +8,11 @@ the end-effector origin and rows 3-5 the angular velocity, both in world axes
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.spatial.transform import Rotation
 
 from motorcap.dynamics import _kernels as K
 from motorcap.dynamics.rigid_body import as_states, ro, to_chain
@@ -93,9 +93,51 @@ def _residual(robot: Robot, q: FloatArray, p_t: FloatArray, R_t: FloatArray | No
     e = p_t - pose.position
     if R_t is None:
         return e
-    rot = Rotation.from_matrix((R_t @ np.swapaxes(pose.rotation, -1, -2)).reshape(-1, 3, 3))
-    er = rot.as_rotvec().reshape(e.shape)
+    er = rotation_vector(R_t @ np.swapaxes(pose.rotation, -1, -2)).reshape(e.shape)
     return np.concatenate([e, er], axis=-1)
+
+
+def rotation_vector(R: ArrayLike) -> FloatArray:
+    """The rotation vectors (..., 3) rad (axis times angle, angle in [0, π]) of rotation
+    matrices (..., 3, 3), through the unit quaternion (Shepperd's branch choice), accurate
+    near 0 and near π."""
+    R = np.asarray(R, dtype=np.float64)
+    tr = np.trace(R, axis1=-2, axis2=-1)
+    d = np.stack([tr, R[..., 0, 0], R[..., 1, 1], R[..., 2, 2]], axis=-1)
+    k = np.argmax(d, axis=-1)  # the largest of w, x, y, z, for a well-conditioned division
+    q = np.empty((*R.shape[:-2], 4))
+    r = lambda i, j: R[..., i, j]  # noqa: E731
+    with np.errstate(divide="ignore", invalid="ignore"):  # each branch is kept only where it was chosen
+        _quaternion_branches(R, tr, k, q, r)
+    q = np.where(q[..., :1] < 0, -q, q)  # w >= 0: angle in [0, π]
+    s = np.linalg.norm(q[..., 1:], axis=-1)
+    angle = 2.0 * np.arctan2(s, q[..., 0])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        scale = np.where(s > 1e-12, angle / np.where(s > 1e-12, s, 1.0), 2.0 / np.maximum(q[..., 0], 1e-300))
+    return np.asarray(q[..., 1:] * scale[..., None], dtype=np.float64)
+
+
+def _quaternion_branches(R: FloatArray, tr: FloatArray, k: NDArray[np.intp], q: FloatArray,
+                         r: Callable[[int, int], FloatArray]) -> None:
+    for branch in range(4):
+        m = k == branch
+        if not m.any():
+            continue
+        if branch == 0:
+            w = 0.5 * np.sqrt(np.maximum(1.0 + tr, 0.0))
+            f = 0.25 / w
+            q[m] = np.stack([w, (r(2, 1) - r(1, 2)) * f, (r(0, 2) - r(2, 0)) * f, (r(1, 0) - r(0, 1)) * f], -1)[m]
+        else:
+            i = branch - 1
+            j, l = (i + 1) % 3, (i + 2) % 3
+            x = 0.5 * np.sqrt(np.maximum(1.0 + 2.0 * R[..., i, i] - tr, 0.0))
+            f = 0.25 / x
+            v = np.empty((*R.shape[:-2], 4))
+            v[..., 0] = (r(l, j) - r(j, l)) * f
+            v[..., 1 + i] = x
+            v[..., 1 + j] = (r(j, i) + r(i, j)) * f
+            v[..., 1 + l] = (r(l, i) + r(i, l)) * f
+            q[m] = v[m]
 
 
 def solve_ik(robot: Robot, position: ArrayLike, rotation: ArrayLike | None = None, *,
