@@ -175,7 +175,7 @@ def test_local_cluster_gives_identical_results(puma, tmp_path, client):
 def test_cli_map_and_sweep(tmp_path, capsys):
     out = tmp_path / "map"
     assert main(["map", "puma560", "--joints=j2=0.8:1.6:5,j3=-2.8:-2.0:4", "--task", "4,0.25,0.484", "--chunk-size",
-                 "6", "--out", str(out), "--json"]) == 0
+                 "6", "--out", str(out), "--json", "--csv"]) == 0
     s = json.loads(capsys.readouterr().out)
     assert s["points"] == 20 and s["computed_chunks"] == 4
     import xarray as xr
@@ -185,7 +185,9 @@ def test_cli_map_and_sweep(tmp_path, capsys):
     assert (out / "map_heatmaps.png").stat().st_size > 1000 and (out / "map.csv").exists()
     assert main(["map", "puma560", "--joints=j2=0.8:1.6:5,j3=-2.8:-2.0:4", "--task", "4,0.25,0.484", "--chunk-size",
                  "6", "--out", str(out), "--json"]) == 0
-    assert json.loads(capsys.readouterr().out)["computed_chunks"] == 0  # all chunks there: resumed, nothing redone
+    again = json.loads(capsys.readouterr().out)
+    assert again["computed_chunks"] == 0  # all chunks there: resumed, nothing redone
+    assert "map.csv" in s["files"] and "map.csv" not in again["files"]  # the CSV only when asked
     assert main(["sweep", "puma560", "--samples", "10", "--chunk-size", "5", "--out", str(tmp_path / "sw"),
                  "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["samples"] == 10

@@ -498,8 +498,8 @@ def cmd_map(args: argparse.Namespace) -> None:
     axes = parse_axes(args.joints or args.cartesian, bool(args.cartesian), robot)
     if args.distances_in:
         raise InvalidParameterError("--distances-in", args.distances_in, "a map has no distances; its task is --task")
-    if args.q:
-        base_q, direction = _configuration(robot, args.q), args.direction or "x"
+    if args.q or "qg" in robot.configurations:
+        base_q, direction = _configuration(robot, args.q or "qg"), args.direction or "x"
     else:  # the target and direction of the reaching task motorcap chooses
         chosen = _task_choice(args, robot).task
         base_q, direction = chosen.q_goal, chosen.direction
@@ -517,7 +517,10 @@ def cmd_map(args: argparse.Namespace) -> None:
     store, computed = _chunked(args, compute_map_chunk, spec, out)
     ds = assemble_map(spec, store)
     write_netcdf(ds, out / "map.nc")
-    atomic_write_text(out / "map.csv", map_table(ds).to_csv(index=False, float_format="%.17g"))
+    files = ["map.nc"]
+    if args.csv:  # opt-in: 10^5 points are 25 MB of text and most of the run's time
+        atomic_write_text(out / "map.csv", map_table(ds).to_csv(index=False, float_format="%.17g"))
+        files.append("map.csv")
     figs = map_figures(ds, out)
     reach = ds["reachable"].values.astype(bool)
     summary = {"out": str(out), "points": spec.points, "chunks": spec.chunks, "computed_chunks": len(computed),
@@ -526,7 +529,7 @@ def cmd_map(args: argparse.Namespace) -> None:
                                       "median": float(np.nanmedian(ds["pIp_along_per_m_s2"].values)),
                                       "max": float(np.nanmax(ds["pIp_along_per_m_s2"].values))},
                "distance_m": float(ds.attrs["distance_m"]),
-               "files": ["map.nc", "map.csv", *figs]}
+               "files": [*files, *figs]}
     if task is not None:
         summary["feasible_points"] = int(np.nansum(ds["margin_m"].values > 0))
     atomic_write_text(out / "summary.json", json.dumps(_finite_json(summary), indent=2) + "\n")
@@ -534,7 +537,7 @@ def cmd_map(args: argparse.Namespace) -> None:
         print_json(summary)
     else:
         print(f"map of {spec.points} points ({summary['reachable_points']} reachable, {summary['singular_points']} "
-              f"singular) written to {out}/map.nc, map.csv, map_heatmaps.png; {len(computed)} of {spec.chunks} "
+              f"singular) written to {out}/{', '.join([*files, *figs])}; {len(computed)} of {spec.chunks} "
               "chunks computed in this run")
 
 
@@ -719,6 +722,7 @@ def get_argument_parser() -> argparse.ArgumentParser:
     s.add_argument("--cartesian", metavar="GRID", help="target grid, --cartesian=x=0.3:0.8:41,z=0.8:1.4:41 (m)")
     s.add_argument("--mass-error", default="-0.01", metavar="DELTA", help="relative mass error (default -0.01)")
     s.add_argument("--task", metavar="D,W,MT", help="task for the feasibility margin: D in, W in, MT s")
+    s.add_argument("--csv", action="store_true", help="also write map.csv (one row per point; large)")
     chunk_args(s, 10_000)
     s.set_defaults(func=cmd_map)
 
