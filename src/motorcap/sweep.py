@@ -351,14 +351,14 @@ def connect(workers: int | None = None, scheduler: str | None = None, timeout_s:
         raise MotorcapError("Dask is not installed; pip install 'motorcap[dask]'") from None
     if scheduler is not None:
         try:
-            return Client(scheduler, timeout=f"{timeout_s}s")
+            return Client(scheduler, timeout=f"{timeout_s}s", set_as_default=False)  # never dask's default
         except (OSError, TimeoutError, ValueError, TypeError) as exc:
             raise MotorcapError(f"cannot reach the Dask scheduler at {scheduler!r} within {timeout_s:g} s "
                                 f"({type(exc).__name__}); check the address or use --workers N") from None
     if workers is None or workers < 1:
         raise InvalidParameterError("--workers", workers, "must be >= 1")
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
-    return Client(cluster)
+    return Client(cluster, set_as_default=False)
 
 
 def run_chunks(fn: Callable[[Any, int], dict[str, np.ndarray]], spec: MapSpec | SweepSpec, store: ChunkStore, *,

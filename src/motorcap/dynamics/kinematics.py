@@ -16,6 +16,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from motorcap.dynamics import _kernels as K
 from motorcap.dynamics.rigid_body import as_states, ro, to_chain
+from motorcap.dynamics.threads import threads_for
 from motorcap.exceptions import InvalidParameterError, UnreachableTargetError
 
 if TYPE_CHECKING:
@@ -39,7 +40,8 @@ def joint_frames(robot: Robot, q: ArrayLike) -> Pose:
     Q = to_chain(robot, Q, True)
     Rw = np.empty((Q.shape[0], c.n, 3, 3))
     ow = np.empty((Q.shape[0], c.n, 3))
-    K.frames_batch(*ro(c.kind, c.place_R, c.place_p, c.axis, c.base_R, c.base_p, Q), Rw, ow)
+    with threads_for(Q.shape[0]):
+        K.frames_batch(*ro(c.kind, c.place_R, c.place_p, c.axis, c.base_R, c.base_p, Q), Rw, ow)
     return Pose(ow.reshape(*batch, c.n, 3), Rw.reshape(*batch, c.n, 3, 3))
 
 

@@ -49,6 +49,7 @@ from motorcap.dynamics import _symbolic as S
 from motorcap.dynamics._kernels import run_lane_kernel
 from motorcap.dynamics._symbolic import Graph, Mat, Sym, Vec, identifiers
 from motorcap.dynamics.chain import Chain
+from motorcap.dynamics.threads import threads_for
 from motorcap.exceptions import MotorcapError
 
 _VERSION = metadata.version("motorcap")
@@ -522,7 +523,8 @@ def _evaluate(kernel: Any, params: FloatArray, inputs: list[FloatArray], n_out: 
     for k, x in enumerate(inputs):
         W[:B, k * n:(k + 1) * n] = x
     W = np.ascontiguousarray(W.reshape(G, LANES, -1).transpose(0, 2, 1))
-    run_lane_kernel(kernel, params, W)
+    with threads_for(B):
+        run_lane_kernel(kernel, params, W)
     return W.transpose(0, 2, 1).reshape(G * LANES, -1)[:B, len(inputs) * n:]
 
 
