@@ -88,6 +88,14 @@ def fig3_ranking(r: StudyResult) -> Figure:
     return fig
 
 
+def _finish(fig: Figure, legend_axes: Any, title: str, legend_size: int = 7) -> Figure:
+    """Legend on ``legend_axes``, the figure's title, a tight layout."""
+    legend_axes.legend(fontsize=legend_size)
+    fig.suptitle(title)
+    fig.tight_layout()
+    return fig
+
+
 def fig_dx_vs_speed(r: StudyResult, delta: float, number: str) -> Figure:
     s = _sweep(r)
     p = _params(r)
@@ -102,11 +110,8 @@ def fig_dx_vs_speed(r: StudyResult, delta: float, number: str) -> Figure:
         ax.set_title(f"D = {D / INCH:g} in:  |c| = {abs(row['c_m_s2']) / INCH:.3e} in·s²")
         ax.set_xlabel("ρ·D (in/s)")
         ax.set_ylabel("|d_x - a'| (in)")
-    axes[0].legend(fontsize=7)
-    fig.suptitle(f"Fig. {number}: velocity-dependent error vs speed, δ = {delta:+.1%} (velocity-independent terms "
-                 "subtracted, as in the paper)")
-    fig.tight_layout()
-    return fig
+    return _finish(fig, axes[0], f"Fig. {number}: velocity-dependent error vs speed, δ = {delta:+.1%} "
+                   "(velocity-independent terms subtracted, as in the paper)")
 
 
 def fig8_coefficients(r: StudyResult) -> Figure:
@@ -203,11 +208,8 @@ def fig_closed_loop(r: StudyResult) -> Figure:
         ax.set_title(f"D = {D / INCH:g} in")
         ax.set_xlabel("T_mt (s)")
         ax.set_ylabel("d along the motion (in)")
-    axes[0].legend(fontsize=6)
-    fig.suptitle(f"Closed loop against quasi-static (δ = {delta:+.1%}): the model-error part is what the theory "
-                 "predicts")
-    fig.tight_layout()
-    return fig
+    return _finish(fig, axes[0], f"Closed loop against quasi-static (δ = {delta:+.1%}): the model-error part is "
+                   "what the theory predicts", legend_size=6)
 
 
 def all_figures(r: StudyResult) -> dict[str, Callable[[], Figure]]:
