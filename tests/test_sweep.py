@@ -225,3 +225,24 @@ def test_different_spec_is_not_mixed(puma, tmp_path):
     ChunkStore(tmp_path / "m", small_map(puma))
     with pytest.raises(motorcap.MotorcapError, match="different run"):
         ChunkStore(tmp_path / "m", small_map(puma, mass_error=-0.02))
+
+
+@pytest.mark.parametrize("name", ["puma560", "gripper_arm"])
+def test_batched_sweep_equals_a_robot_per_sample(name):
+    """Mass and friction errors as one product over per-link and per-joint contributions give the
+    numbers of building an actual robot per sample (to 1e-12 of the samples' scale), and 10^4
+    PUMA samples take a fraction of a second (benchmarked in the closing note, not asserted)."""
+    from motorcap.control import controller_with_gains
+    from motorcap.sweep import _draw, _linear_samples, _robot_per_sample
+    from motorcap.task import choose_task
+    from tests.conftest import DATA
+
+    robot = motorcap.load_robot(name if name == "puma560" else DATA / f"{name}.urdf")
+    task = choose_task(robot).task
+    spec = SweepSpec(name, tuple(task.q_goal), tuple(task.distances_m), (), samples=60, friction_sd=0.1)
+    ctrl = controller_with_gains(robot, task.q_goal, "pd-feedforward", None, None)
+    draws = [_draw(spec, robot, s) for s in range(60)]
+    a1, c1 = _robot_per_sample(robot, task, ctrl, draws)
+    a2, c2 = _linear_samples(robot, task, ctrl, draws)
+    assert np.abs(a1 - a2).max() <= 1e-12 * np.abs(a1).max()
+    assert np.abs(c1 - c2).max() <= 1e-12 * np.abs(c1).max()

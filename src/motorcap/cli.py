@@ -736,7 +736,7 @@ def get_argument_parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", type=int, default=0, help="seed (same seed, same results however run)")
     s.add_argument("--human", metavar="CSV", help="human data (default: the dataset)")
     s.add_argument("--dataset", metavar="NAME", help="a built-in dataset (default fitts1954-1oz)")
-    chunk_args(s, 100)
+    chunk_args(s, 2000)
     s.set_defaults(func=cmd_sweep)
 
     s = sub.add_parser("fit", help="fit d = a + c rho^2 per group and axis; pI_p next to the analytic one")

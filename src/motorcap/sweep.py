@@ -143,7 +143,7 @@ class SweepSpec:
     dh_sd_rad: float = 0.0
     controller: str = "pd-feedforward"
     direction: tuple[float, float, float] = (1.0, 0.0, 0.0)
-    chunk_size: int = 100
+    chunk_size: int = 2000  # samples are one product each (no DH errors): chunks can be large
     kp: tuple[float, ...] | None = None  # per-joint gains (default: the ωn = 30 rad/s rule at the target)
     kv: tuple[float, ...] | None = None
 
@@ -243,45 +243,95 @@ def compute_map_chunk(spec: MapSpec, chunk: int) -> dict[str, np.ndarray]:
 
 
 def compute_sweep_chunk(spec: SweepSpec, chunk: int) -> dict[str, np.ndarray]:
-    """pI_p and intercept along ``u`` per sample and distance, and per-condition feasibility."""
+    """pI_p and intercept along ``u`` per sample and distance, and per-condition feasibility.
+
+    Mass and friction errors enter Eq. 3 linearly (the torques are linear in each link's
+    inertial parameters and each joint's friction), so without DH errors every sample of the
+    chunk is one matrix product over per-link and per-joint contributions computed once
+    (:func:`_linear_samples`); DH errors change the kinematics and take a robot per sample.
+    """
     from motorcap.task import reaching_task
-    from motorcap.uncertainty import with_dh_error, with_friction_error, with_link_mass_scale
 
     model = _robot(spec.robot, spec.end_effector)
     count = min(spec.chunk_size, spec.samples - chunk * spec.chunk_size)
     task = reaching_task(model, np.asarray(spec.target), np.asarray(spec.distances_m), np.asarray(spec.direction))
     ctrl = controller_with_gains(model, task.q_goal, spec.controller, spec.kp, spec.kv)  # type: ignore[arg-type]
-    k, n = task.distances_m.size, model.dof
-    pip = np.empty((count, k))
-    intercept = np.empty((count, k))
-    quad = np.empty((count, k))
+    if (spec.dh_sd_m or spec.dh_sd_rad) and model.dh is None:
+        raise InvalidParameterError("DH error SD", (spec.dh_sd_m, spec.dh_sd_rad),
+                                    f"{model.name} is not a DH-table robot; DH errors need a DH .toml robot")
+    draws = [_draw(spec, model, chunk * spec.chunk_size + s) for s in range(count)]
+    if spec.dh_sd_m or spec.dh_sd_rad:
+        a, c = _robot_per_sample(model, task, ctrl, draws)
+    else:
+        a, c = _linear_samples(model, task, ctrl, draws)
+    with np.errstate(divide="ignore"):
+        pip = np.where(c != 0, 1 / np.abs(np.where(c != 0, c, 1.0)), np.inf)
     cond = np.asarray(spec.conditions, dtype=np.float64).reshape(-1, 3)
     feasible = np.zeros((count, cond.shape[0]), dtype=bool)
-    links = len(model.links)
-    for s in range(count):  # each sample draws from its own stream: the same numbers however chunked
-        rng = np.random.default_rng(np.random.SeedSequence(spec.seed, spawn_key=(chunk * spec.chunk_size + s,)))
-        actual = with_link_mass_scale(model, np.maximum(rng.normal(0.0, spec.mass_sd, links), -0.99))
-        fv, fc = rng.normal(0.0, spec.friction_sd, (2, len(model.joints)))
-        actual = with_friction_error(actual, np.maximum(fv, -0.99), np.maximum(fc, -0.99))
-        if spec.dh_sd_m or spec.dh_sd_rad:
-            if model.dh is None:
-                raise InvalidParameterError("DH error SD", (spec.dh_sd_m, spec.dh_sd_rad),
-                                            f"{model.name} is not a DH-table robot; DH errors need a DH .toml robot")
-            dh = rng.normal(0.0, 1.0, (4, n)) * np.array([[spec.dh_sd_m], [spec.dh_sd_m], [spec.dh_sd_rad],
-                                                         [spec.dh_sd_rad]])
+    for j, (D, W, MT) in enumerate(cond):
+        m = np.flatnonzero(np.isclose(task.distances_m, D))
+        if m.size:
+            feasible[:, j] = np.abs(a[:, m[0]] + c[:, m[0]] / MT**2) <= W
+    return {"pIp_along_per_m_s2": pip, "intercept_along_m": a, "quadratic_along_m_s2": c, "feasible": feasible}
+
+
+def _draw(spec: SweepSpec, model: Robot, sample: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
+    """Sample ``sample``'s model errors from its own stream (the same numbers however chunked):
+    per-link mass scale, viscous and Coulomb friction factors per joint, DH errors (4, n) or None."""
+    rng = np.random.default_rng(np.random.SeedSequence(spec.seed, spawn_key=(sample,)))
+    mass = np.maximum(rng.normal(0.0, spec.mass_sd, len(model.links)), -0.99)
+    fv, fc = rng.normal(0.0, spec.friction_sd, (2, len(model.joints)))
+    dh = None
+    if spec.dh_sd_m or spec.dh_sd_rad:
+        dh = rng.normal(0.0, 1.0, (4, model.dof)) * np.array([[spec.dh_sd_m], [spec.dh_sd_m], [spec.dh_sd_rad],
+                                                             [spec.dh_sd_rad]])
+    return mass, np.maximum(fv, -0.99), np.maximum(fc, -0.99), dh
+
+
+def _robot_per_sample(model: Robot, task: Any, ctrl: Any, draws: list[Any]) -> tuple[np.ndarray, np.ndarray]:
+    """Intercepts and quadratic coefficients along u, (S, k), with an actual robot per sample."""
+    from motorcap.uncertainty import with_dh_error, with_friction_error, with_link_mass_scale
+
+    k, n = task.distances_m.size, model.dof
+    a, c = np.empty((len(draws), k)), np.empty((len(draws), k))
+    for s, (mass, fv, fc, dh) in enumerate(draws):
+        actual = with_friction_error(with_link_mass_scale(model, mass), fv, fc)
+        if dh is not None:
             actual = with_dh_error(actual, d=dh[0], a=dh[1], alpha=dh[2], theta=dh[3])
         pi = pseudo_index(model, actual, ctrl, np.broadcast_to(task.q_goal, (k, n)), task.theta_diff)
-        c = along(pi.quadratic, task.direction)
-        a = along(pi.intercept, task.direction)
-        quad[s], intercept[s] = c, a
-        with np.errstate(divide="ignore"):
-            pip[s] = np.where(c != 0, 1 / np.abs(np.where(c != 0, c, 1.0)), np.inf)
-        for j, (D, W, MT) in enumerate(cond):
-            m = np.flatnonzero(np.isclose(task.distances_m, D))
-            if m.size:
-                feasible[s, j] = abs(a[m[0]] + c[m[0]] / MT**2) <= W
-    return {"pIp_along_per_m_s2": pip, "intercept_along_m": intercept, "quadratic_along_m_s2": quad,
-            "feasible": feasible}
+        a[s], c[s] = along(pi.intercept, task.direction), along(pi.quadratic, task.direction)
+    return a, c
+
+
+def _linear_samples(model: Robot, task: Any, ctrl: Any, draws: list[Any]) -> tuple[np.ndarray, np.ndarray]:
+    """Intercepts and quadratic coefficients along u, (S, k), of Eq. 3 for mass and friction
+    errors as one product: ``Δτ = Σ_i δ_i τ_i`` over each link's own torques (gravity, velocity
+    products) and each joint's own Coulomb friction, mapped by ``−uᵀ J K``."""
+    import dataclasses
+
+    from motorcap.dynamics.rigid_body import coulomb_torques
+    from motorcap.robots.model import Link
+
+    q, theta = task.q_goal, task.theta_diff
+    k = theta.shape[0]
+    pseudo_index(model, model, ctrl, np.broadcast_to(q, theta.shape), theta)  # the same singularity check
+    row = -(task.direction @ model.jacobian(q)[:3] @ ctrl.compliance(model, q))  # (n,): Δτ -> d along u
+    g_links, h_links = [], []
+    for i in range(len(model.links)):
+        alone = model.replace(links=tuple(lk if j == i else Link(lk.name, 0.0, np.zeros(3), np.zeros((3, 3)))
+                                          for j, lk in enumerate(model.links)))
+        g_links.append(alone.gravity_torques(q) @ row)
+        h_links.append(alone.velocity_product_torques(np.broadcast_to(q, theta.shape), theta) @ row)
+    coul = []
+    for j in range(len(model.joints)):
+        one = model.replace(joints=tuple(jt if m == j else dataclasses.replace(jt, coulomb_pos=0.0, coulomb_neg=0.0)
+                                         for m, jt in enumerate(model.joints)))
+        coul.append(coulomb_torques(one, theta) @ row)  # (k,)
+    mass = np.array([d[0] for d in draws]).reshape(len(draws), -1)
+    fc = np.array([d[2] for d in draws]).reshape(len(draws), -1)
+    a = (mass @ np.array(g_links))[:, None] + fc @ np.array(coul).reshape(-1, k)
+    c = mass @ np.array(h_links).reshape(-1, k)
+    return a, c
 
 
 # --- chunk store and execution -----------------------------------------------------------------
