@@ -27,7 +27,7 @@ CASES = {  # name: (files to write, argv with {d} for the folder, expected text 
                                                 "{d}/t.csv"], "at least two rows"),
     "map_outside_limits": ({}, ["map", "puma560", "--joints=j2=10:11:3", "--out", "{d}/m"], "outside the joint"),
     "bad_scheduler": ({}, ["map", "puma560", "--joints=j2=0.5:1:3", "--scheduler", "::not a url::", "--out",
-                           "{d}/m"], "Dask scheduler"),
+                           "{d}/m"], "not a scheduler address"),
     "negative_seed": ({}, ["sweep", "puma560", "--seed=-1", "--samples", "3", "--out", "{d}/s"], "seed"),
     "reproduce_here": ({}, ["reproduce", "--out", ".", "--force"], "current folder"),
     "huge_fit_values": ({"t.csv": "distance_m,rho_per_s,dx_m,dy_m,dz_m\n0.05,1e300,1e300,0,0\n"},

@@ -400,6 +400,13 @@ def connect(workers: int | None = None, scheduler: str | None = None, timeout_s:
     except ImportError:  # pragma: no cover
         raise MotorcapError("Dask is not installed; pip install 'motorcap[dask]'") from None
     if scheduler is not None:
+        from distributed.comm import get_address_host_port
+
+        try:  # a malformed address never reaches Client (whose failed half would hang at exit)
+            get_address_host_port(scheduler)
+        except ValueError as exc:
+            raise InvalidParameterError("--scheduler", scheduler, f"not a scheduler address ({exc}); give "
+                                        "tcp://HOST:PORT") from None
         try:
             return Client(scheduler, timeout=f"{timeout_s}s", set_as_default=False)  # never dask's default
         except (OSError, TimeoutError, ValueError, TypeError) as exc:
