@@ -11,7 +11,6 @@ same count for Pinocchio: ``inverse_dynamics`` against ``pin.rneaInParallel``,
 from __future__ import annotations
 
 import sys
-import time
 from pathlib import Path
 
 import numba
@@ -19,18 +18,10 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from benchmarks.bench_dynamics import best_time
 from tests.conftest import pin_puma
 
 import motorcap
-
-
-def best(fn, repeat: int = 5) -> float:
-    out = float("inf")
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        out = min(out, time.perf_counter() - t0)
-    return out
 
 
 def compare(robot: motorcap.Robot, model, threads: int, batch: int) -> None:
@@ -55,8 +46,8 @@ def compare(robot: motorcap.Robot, model, threads: int, batch: int) -> None:
     ]
     for name, ours, theirs, peer, peer_states in rows:
         ours(), theirs()
-        t_ours = best(ours, reps) / batch * 1e9
-        t_peer = best(theirs, reps) / peer_states * 1e9
+        t_ours = best_time(ours, reps) / batch * 1e9
+        t_peer = best_time(theirs, reps) / peer_states * 1e9
         print(f"batch {batch:>6}: {name:16s} motorcap {t_ours:9.0f} ns/state   {peer:15s} {t_peer:9.0f} ns/state"
               f"   ratio {t_peer / t_ours:5.2f}x")
 
