@@ -400,7 +400,7 @@ def connect(workers: int | None = None, scheduler: str | None = None, timeout_s:
     except ImportError:  # pragma: no cover
         raise MotorcapError("Dask is not installed; pip install 'motorcap[dask]'") from None
     if scheduler is not None:
-        from distributed.comm import get_address_host_port
+        from distributed.comm.addressing import get_address_host_port
 
         try:  # a malformed address never reaches Client (whose failed half would hang at exit)
             get_address_host_port(scheduler)
