@@ -94,16 +94,24 @@ def _package_numba_caches() -> list[Path]:
     return sorted(p for ext in ("nbi", "nbc") for p in root.glob(f"**/__pycache__/*.{ext}"))
 
 
+def _clear_caches() -> tuple[int, int]:
+    """Remove the generated kernel modules and the compiled code of motorcap's own kernels;
+    returns how many of each."""
+    from motorcap.dynamics import lanes
+
+    removed = 0
+    for f in _package_numba_caches():
+        with contextlib.suppress(OSError):
+            f.unlink()
+            removed += 1
+    return lanes.clear_cache(), removed
+
+
 def cmd_cache(args: argparse.Namespace) -> None:
-    from motorcap.dynamics.lanes import cache_dir, cache_entries, clear_cache, unsafe_folder
+    from motorcap.dynamics.lanes import cache_dir, cache_entries, unsafe_folder
 
     if args.action == "clear":
-        n = clear_cache()
-        removed = 0
-        for f in _package_numba_caches():
-            with contextlib.suppress(OSError):
-                f.unlink()
-                removed += 1
+        n, removed = _clear_caches()
         out = {"removed_modules": n, "removed_compiled_files": removed, "folder": str(cache_dir())}
         print_json(out) if args.json else print(f"removed {n} generated kernel modules from {cache_dir()} and "
                                                 f"{removed} compiled-code files of motorcap's own kernels")
@@ -205,12 +213,17 @@ def _mass_errors(text: str) -> list[float]:
     return values
 
 
+def _gains(args: argparse.Namespace, robot: Any) -> tuple[tuple[float, ...] | None, tuple[float, ...] | None]:
+    """``--kp`` and ``--kv`` as per-joint tuples for ``robot`` (None where not given)."""
+    kp = tuple(float(x) for x in parse_floats(args.kp, "--kp", robot.dof)) if args.kp else None
+    kv = tuple(float(x) for x in parse_floats(args.kv, "--kv", robot.dof)) if args.kv else None
+    return kp, kv
+
+
 def _controller(args: argparse.Namespace, robot: Any, q_ref: np.ndarray) -> Any:
     from motorcap.control import controller_with_gains
 
-    kp = parse_floats(args.kp, "--kp", robot.dof) if args.kp else None
-    kv = parse_floats(args.kv, "--kv", robot.dof) if args.kv else None
-    return controller_with_gains(robot, q_ref, args.controller, kp, kv)
+    return controller_with_gains(robot, q_ref, args.controller, *_gains(args, robot))
 
 
 def cmd_pip(args: argparse.Namespace) -> None:
@@ -400,8 +413,7 @@ def cmd_compare(args: argparse.Namespace) -> None:
     for name in args.robots:
         robot = _load(args, name)
         task = _task_choice(args, robot).task
-        kp = parse_floats(args.kp, "--kp", robot.dof) if args.kp else None
-        kv = parse_floats(args.kv, "--kv", robot.dof) if args.kv else None
+        kp, kv = _gains(args, robot)
         for kind in kinds:
             ctrl = controller_with_gains(robot, task.q_goal, kind, kp, kv)  # type: ignore[arg-type]
             for k, D in enumerate(task.distances_m):
@@ -438,7 +450,7 @@ def _run_study(study: Any, args: argparse.Namespace) -> None:
 
         result = run_study(study, progress=step)
         for note in result.choices:
-            _say(f"chose {note}")
+            _say(note if note.startswith(("warning:", "chose")) else f"chose {note}")
         bar.total = len(STEPS) + len(all_figures(result)) + 1
         s = write_report(result, out, force=args.force, progress=step)
     if args.json:
@@ -503,8 +515,7 @@ def cmd_map(args: argparse.Namespace) -> None:
     else:  # the target and direction of the reaching task motorcap chooses
         chosen = _task_choice(args, robot).task
         base_q, direction = chosen.q_goal, chosen.direction
-    kp = tuple(parse_floats(args.kp, "--kp", robot.dof)) if args.kp else None
-    kv = tuple(parse_floats(args.kv, "--kv", robot.dof)) if args.kv else None
+    kp, kv = _gains(args, robot)
     task = None
     if args.task:
         D, W, MT = parse_floats(args.task, "--task", 3)
@@ -558,8 +569,7 @@ def cmd_sweep(args: argparse.Namespace) -> None:
     distances = task.distances_m
     cond = tuple((float(r.distance_m), float(r.width_m), float(r.mt_s)) for r in conditions.itertuples()
                  if np.isclose(distances, r.distance_m).any())
-    kp = tuple(parse_floats(args.kp, "--kp", robot.dof)) if args.kp else None
-    kv = tuple(parse_floats(args.kv, "--kv", robot.dof)) if args.kv else None
+    kp, kv = _gains(args, robot)
     name = args.robot if not Path(args.robot).exists() else str(Path(args.robot).resolve())
     spec = SweepSpec(name, tuple(float(x) for x in task.q_goal), tuple(float(d) for d in distances),
                      cond, args.samples, args.seed, args.ee, args.mass_sd, args.friction_sd, args.dh_sd_m,
@@ -774,12 +784,7 @@ def _run_rebuilding_caches(func: Callable[[argparse.Namespace], None], args: arg
     except Exception as exc:
         if not _from_numba_cache(exc):
             raise
-        for f in _package_numba_caches():
-            with contextlib.suppress(OSError):
-                f.unlink()
-        from motorcap.dynamics.lanes import clear_cache
-
-        clear_cache()
+        _clear_caches()
         _say(f"warning: a compiled-kernel cache file was unreadable ({type(exc).__name__}); the cache was cleared "
              "and the kernels rebuilt")
         func(args)

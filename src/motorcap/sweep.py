@@ -35,8 +35,15 @@ import numpy as np
 import pandas as pd
 
 from motorcap._io import atomic_write_bytes, atomic_write_text, check_output_folder, mark_folder
-from motorcap.capability.constraint import SINGULAR_CONDITION, along, pseudo_index, unit_direction
+from motorcap.capability.constraint import (
+    SINGULAR_CONDITION,
+    along,
+    pseudo_index,
+    regular_condition,
+    unit_direction,
+)
 from motorcap.control import controller_with_gains
+from motorcap.dynamics.rigid_body import coulomb_torques
 from motorcap.exceptions import (
     InvalidParameterError,
     MotorcapError,
@@ -45,7 +52,7 @@ from motorcap.exceptions import (
     ResourceLimitError,
 )
 from motorcap.robots import load_robot
-from motorcap.robots.model import Robot
+from motorcap.robots.model import Link, Robot
 from motorcap.units import INCH
 
 MAP_VARIABLES = ("reachable", "singular", "condition_number", "pIp_x_per_m_s2", "pIp_y_per_m_s2", "pIp_z_per_m_s2",
@@ -307,14 +314,9 @@ def _linear_samples(model: Robot, task: Any, ctrl: Any, draws: list[Any]) -> tup
     """Intercepts and quadratic coefficients along u, (S, k), of Eq. 3 for mass and friction
     errors as one product: ``Δτ = Σ_i δ_i τ_i`` over each link's own torques (gravity, velocity
     products) and each joint's own Coulomb friction, mapped by ``−uᵀ J K``."""
-    import dataclasses
-
-    from motorcap.dynamics.rigid_body import coulomb_torques
-    from motorcap.robots.model import Link
-
     q, theta = task.q_goal, task.theta_diff
     k = theta.shape[0]
-    pseudo_index(model, model, ctrl, np.broadcast_to(q, theta.shape), theta)  # the same singularity check
+    regular_condition(model, q)  # the check pseudo_index makes (the kinematics are the model's)
     row = -(task.direction @ model.jacobian(q)[:3] @ ctrl.compliance(model, q))  # (n,): Δτ -> d along u
     g_links, h_links = [], []
     for i in range(len(model.links)):

@@ -134,14 +134,22 @@ def pseudo_index(model: Robot, actual: Robot, controller: Controller, q: ArrayLi
     its exact elbow singularity is at θ3 = -87.3°), unless ``allow_singular``.
     """
     q = np.asarray(q, dtype=np.float64)
-    cond = position_condition_number(actual, q)
+    cond = regular_condition(actual, q, allow_singular)
+    t = error_terms(model, actual, controller, q, qd0)
+    intercept = t.kinematic + t.gravity + t.coulomb
+    return PseudoIndex(intercept, t.viscous, t.velocity_product, inverse_abs(t.velocity_product), t, cond)
+
+
+def regular_condition(robot: Robot, q: FloatArray, allow_singular: bool = False) -> FloatArray:
+    """Position-Jacobian condition numbers (...) at ``q`` (..., n); raises
+    :class:`SingularConfigurationError` for the first above :data:`SINGULAR_CONDITION` unless
+    ``allow_singular``."""
+    cond = position_condition_number(robot, q)
     if not allow_singular and np.any(~(cond <= SINGULAR_CONDITION)):
         i = int(np.argmax(np.ravel(~(cond <= SINGULAR_CONDITION))))
         raise SingularConfigurationError(np.reshape(q, (-1, q.shape[-1]))[i], float(np.ravel(cond)[i]),
                                          SINGULAR_CONDITION)
-    t = error_terms(model, actual, controller, q, qd0)
-    intercept = t.kinematic + t.gravity + t.coulomb
-    return PseudoIndex(intercept, t.viscous, t.velocity_product, inverse_abs(t.velocity_product), t, cond)
+    return cond
 
 
 def along(vectors: FloatArray, direction: ArrayLike) -> FloatArray:

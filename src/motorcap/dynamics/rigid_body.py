@@ -14,7 +14,6 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from motorcap.dynamics import _kernels as K
-from motorcap.dynamics.chain import Chain
 from motorcap.dynamics.lanes import lane_forward_dynamics
 from motorcap.dynamics.threads import threads_for
 from motorcap.exceptions import InvalidParameterError
@@ -87,18 +86,13 @@ def _rnea(robot: Robot, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, gravity: bo
     a0 = -(c.base_R.T @ c.gravity) if gravity else np.zeros(3)
     tau = np.empty_like(Q)
     with threads_for(Q.shape[0]):
-        _rnea_kernel(c, a0, motor_inertia, friction, zeros, Q, QD, QDD, tau)
+        K.rnea_batch(*ro(c.kind, c.place_R, c.place_p, c.axis, c.mass, c.com, c.inertia, a0,
+                         c.armature if motor_inertia else zeros,
+                         c.viscous if friction else zeros,
+                         c.coulomb_pos if friction else zeros,
+                         c.coulomb_neg if friction else zeros,
+                         Q, QD, QDD), tau)
     return to_dof(robot, tau).reshape(*batch, robot.dof)
-
-
-def _rnea_kernel(c: Chain, a0: FloatArray, motor_inertia: bool, friction: bool, zeros: FloatArray, Q: FloatArray,
-                 QD: FloatArray, QDD: FloatArray, tau: FloatArray) -> None:
-    K.rnea_batch(*ro(c.kind, c.place_R, c.place_p, c.axis, c.mass, c.com, c.inertia, a0,
-                     c.armature if motor_inertia else zeros,
-                     c.viscous if friction else zeros,
-                     c.coulomb_pos if friction else zeros,
-                     c.coulomb_neg if friction else zeros,
-                     Q, QD, QDD), tau)
 
 
 def inverse_dynamics(robot: Robot, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, *, gravity: bool = True,

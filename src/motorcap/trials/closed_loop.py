@@ -286,9 +286,14 @@ def simulate(model: Robot, actual: Robot | Sequence[Robot], controller: Controll
         part = _simulate_structure(model, [robots[i] for i in idx], [kernels[i] for i in idx], controller,
                                    [x[rows] for x in trials], ids[rows], np.searchsorted(idx, which[rows]), settings, k,
                                    max(record_every, 1), friction)
-        for name, v in part.items():
-            merged.setdefault(name, np.zeros((B, *v.shape[1:]), dtype=v.dtype))[rows] = v
+        _merge_rows(merged, part, rows, B)
     return merged
+
+
+def _merge_rows(merged: dict[str, np.ndarray], part: dict[str, np.ndarray], rows: np.ndarray, B: int) -> None:
+    """Put the outputs ``part`` of trials ``rows`` into ``merged`` (arrays of B trials)."""
+    for name, v in part.items():
+        merged.setdefault(name, np.zeros((B, *v.shape[1:]), dtype=v.dtype))[rows] = v
 
 
 def _simulate_structure(model: Robot, robots: list[Robot], kernels: list[LaneKernels], controller: Controller | None,
@@ -468,8 +473,7 @@ def _simulate_in_parts(model: Robot, actuals: list[Robot], ctrl: Controller, til
         rows = np.arange(lo, min(B, lo + size))
         part = simulate(model, actuals, ctrl, q_pre[rows], theta[rows], rho[rows], accel[rows], t_read[rows],
                         t_stop[rows], settings, actual_index=which[rows], start=start[rows], trial_ids=ids[rows])
-        for name, v in part.items():
-            merged.setdefault(name, np.zeros((B, *v.shape[1:]), dtype=v.dtype))[rows] = v
+        _merge_rows(merged, part, rows, B)
         progress(int(rows[-1]) + 1, B)
     return merged
 
