@@ -25,22 +25,23 @@ class InvalidParameterError(MotorcapError, ValueError):
         super().__init__(f"{name} = {_short(value)}: {reason}")
 
 
-class RobotFileError(MotorcapError):
+class _PathError(MotorcapError):
+    """Something wrong with a file or folder: ``path`` and ``reason``, said as ``PREFIX path: reason``."""
+
+    prefix = ""
+
+    def __init__(self, path: str | Path, reason: str) -> None:
+        self.path = str(path)
+        self.reason = reason
+        super().__init__(f"{self.prefix}{self.path}: {reason}")
+
+
+class RobotFileError(_PathError):
     """A robot description file (URDF, DH TOML, sidecar) is missing or malformed."""
 
-    def __init__(self, path: str | Path, reason: str) -> None:
-        self.path = str(path)
-        self.reason = reason
-        super().__init__(f"{self.path}: {reason}")
 
-
-class StudyFileError(MotorcapError):
+class StudyFileError(_PathError):
     """A study file (TOML) has an unknown key, a wrong type or an impossible value."""
-
-    def __init__(self, path: str | Path, reason: str) -> None:
-        self.path = str(path)
-        self.reason = reason
-        super().__init__(f"{self.path}: {reason}")
 
 
 class OutputExistsError(MotorcapError):
@@ -52,13 +53,10 @@ class OutputExistsError(MotorcapError):
                          "to replace it")
 
 
-class OutputPathError(MotorcapError):
+class OutputPathError(_PathError):
     """An output path cannot be written safely (not a regular file, a symlink, in use...)."""
 
-    def __init__(self, path: str | Path, reason: str) -> None:
-        self.path = str(path)
-        self.reason = reason
-        super().__init__(f"--out {self.path}: {reason}")
+    prefix = "--out "
 
 
 class ResourceLimitError(MotorcapError):
