@@ -45,17 +45,18 @@ def puma_table() -> dict:
     return tomllib.loads(text)
 
 
-def pin_puma():
-    """(model, ee_frame_id) of the PUMA 560 in Pinocchio, from the raw DH numbers."""
+def pin_puma(da_m: float = 0.0, dalpha_rad: float = 0.0):
+    """(model, ee_frame_id) of the PUMA 560 in Pinocchio, from the raw DH numbers, with every
+    link length ``a`` and twist ``alpha`` off by ``da_m`` and ``dalpha_rad``."""
     pin = pytest.importorskip("pinocchio")
     rows = puma_table()["joints"]
     model = pin.Model()
     model.gravity.linear = np.array([0.0, 0.0, -9.81])
 
     def dh(row: dict) -> pin.SE3:
-        al = math.radians(row["alpha_deg"])
+        al = math.radians(row["alpha_deg"]) + dalpha_rad
         R = np.array([[1, 0, 0], [0, math.cos(al), -math.sin(al)], [0, math.sin(al), math.cos(al)]])
-        return pin.SE3(R, np.array([row["a_m"], 0.0, row["d_m"]]))  # Tz(d) Tx(a) Rx(alpha)
+        return pin.SE3(R, np.array([row["a_m"] + da_m, 0.0, row["d_m"]]))  # Tz(d) Tx(a) Rx(alpha)
 
     parent, placement = 0, pin.SE3.Identity()
     arm = []

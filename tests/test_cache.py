@@ -12,7 +12,12 @@ import pytest
 
 from motorcap import cli
 from motorcap.cli import main
-from motorcap.dynamics import lanes
+from motorcap.dynamics import kernel_cache, lanes
+from motorcap.dynamics.emit import VERSION
+
+# Pinocchio's rnea of the PUMA 560 (tests.conftest.pin_puma) at q = qd = qdd = 0.3 rad (/s, /s²)
+TAU_AT_03 = [0.7478412386335758, 31.707015992044347, -4.381592137657323, 0.05942523944729535,
+             0.031091848322207412, 0.05824734477356941]
 
 
 @pytest.fixture
@@ -24,11 +29,11 @@ def fresh(tmp_path, monkeypatch):
 
 
 def test_cache_records_the_version_and_is_private(fresh, puma):
-    k = lanes.lane_kernels(puma.chain)
+    k = lanes.lane_kernel(puma.chain, "rnea")
     assert k.source.parent == fresh
-    assert k.source.read_text().splitlines()[0] == f"# motorcap {lanes._VERSION}"
+    assert k.source.read_text().splitlines()[0] == f"# motorcap {VERSION}"
     assert (os.stat(fresh).st_mode & 0o077) == 0  # created 700
-    assert lanes.unsafe_folder(fresh) is None
+    assert kernel_cache.unsafe_folder(fresh) is None
 
 
 @pytest.mark.parametrize("how", ["world-writable", "another user"])
@@ -43,23 +48,23 @@ def test_an_unsafe_cache_folder_is_never_imported_from(tmp_path, monkeypatch, pu
         os.chown(folder, 12345, 12345)
     monkeypatch.setenv("MOTORCAP_CACHE", str(tmp_path / "shared"))
     lanes._BY_STRUCTURE.clear()
-    assert "writable by others" in lanes.unsafe_folder(folder) or "another user" in lanes.unsafe_folder(folder)
-    k = lanes.lane_kernels(puma.chain)
+    why = kernel_cache.unsafe_folder(folder)
+    assert "writable by others" in why or "another user" in why
+    k = lanes.lane_kernel(puma.chain, "rnea")
     assert k.source.parent != folder and not list(folder.glob("lanes_*.py"))
-    q = np.zeros((1, 6))
-    np.testing.assert_allclose(lanes.lane_inverse_dynamics(puma.chain, q, q, q),
-                               puma.inverse_dynamics(q, q, q, friction=False), rtol=1e-12, atol=1e-12)
+    q = np.full((1, 6), 0.3)
+    np.testing.assert_allclose(lanes.evaluate(k, [q, q, q]), [TAU_AT_03], rtol=1e-12)
     lanes._BY_STRUCTURE.clear()
 
 
 def _forget(name: str) -> None:
-    lanes.sys.modules.pop(name, None)
+    kernel_cache.sys.modules.pop(name, None)
 
 
 def test_a_corrupt_compiled_entry_is_rebuilt_with_a_warning(fresh, puma):
-    _forget(lanes.lane_kernels(puma.chain).source.stem)  # import it from this fresh folder
+    _forget(lanes.lane_kernel(puma.chain, "rnea").source.stem)  # import it from this fresh folder
     lanes._BY_STRUCTURE.clear()
-    k = lanes.lane_kernels(puma.chain)
+    k = lanes.lane_kernel(puma.chain, "rnea")
     index = list(fresh.glob(f"__pycache__/{k.source.stem}.*.nbi"))
     assert index
     for f in index:
@@ -68,19 +73,18 @@ def test_a_corrupt_compiled_entry_is_rebuilt_with_a_warning(fresh, puma):
     lanes._BY_STRUCTURE.clear()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        k2 = lanes.lane_kernels(puma.chain)
-    assert any(issubclass(w.category, lanes.CacheWarning) for w in caught)
+        k2 = lanes.lane_kernel(puma.chain, "rnea")
+    assert any(issubclass(w.category, kernel_cache.CacheWarning) for w in caught)
     q = np.ones((2, 6)) * 0.3
-    np.testing.assert_allclose(lanes.lane_inverse_dynamics(puma.chain, q, q, q),
-                               puma.inverse_dynamics(q, q, q, friction=False), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(lanes.evaluate(k2, [q, q, q]), [TAU_AT_03] * 2, rtol=1e-12)
     assert k2.source == k.source
 
 
 def test_cache_info_and_clear(fresh, puma, capsys):
-    lanes.lane_kernels(puma.chain)
+    lanes.lane_kernel(puma.chain, "rnea")
     assert main(["cache", "info", "--json"]) == 0
     info = json.loads(capsys.readouterr().out)
-    assert info["modules"] >= 1 and info["safe"] is True and lanes._VERSION in info["versions"]
+    assert info["modules"] >= 1 and info["safe"] is True and VERSION in info["versions"]
     monkey_files = cli._package_numba_caches
     cli._package_numba_caches = lambda: []  # do not drop the package's own compiled kernels here
     try:
@@ -104,7 +108,7 @@ def test_unreadable_numba_cache_is_cleared_and_the_command_rerun(monkeypatch, ca
         print("ran")
 
     monkeypatch.setattr(cli, "_package_numba_caches", lambda: [])
-    monkeypatch.setattr(lanes, "clear_cache", lambda: calls.append("cleared") or 0)
+    monkeypatch.setattr(kernel_cache, "clear_cache", lambda: calls.append("cleared") or 0)
     cli._SAID.clear()
     cli._run_rebuilding_caches(command, None)
     assert calls == [1, "cleared", 1]

@@ -120,22 +120,45 @@ def test_continuous_joint_is_unlimited(tmp_path):
     assert robot.joints[1].torque_limit == 100
 
 
-def test_lane_kernels(case):
-    """The generated lane kernels of the servo loop (structure folded, vectorised, own sin/cos)."""
-    from motorcap.dynamics.lanes import lane_forward_dynamics, lane_inverse_dynamics
-
-    robot, q, qd, qdd, ref = case
-    assert rel_err(lane_inverse_dynamics(robot.chain, q, qd, qdd), ref["tau"]) <= RTOL
-    assert rel_err(lane_forward_dynamics(robot.chain, q, qd, 0.5 * ref["tau"] + 3.0), ref["qdd"]) <= 1e-9
-
-
-def test_lane_kernels_of_a_robot_with_dh_errors(puma):
-    """Off-nominal twists leave nothing to fold: the general code against the scalar kernels."""
-    from motorcap.dynamics.lanes import lane_forward_dynamics, lane_inverse_dynamics
+def test_dh_errors_leave_nothing_to_fold(puma):
+    """Off-nominal twists and lengths fold nothing: the general generated code against
+    Pinocchio's model of the same DH table, on 37 states (not a whole number of lanes)."""
     from motorcap.robots.dh import with_dh_error
 
     robot = with_dh_error(puma, a=np.full(6, 1e-3), alpha=np.full(6, 1e-3))
-    q, qd, qdd = random_states(robot, 37, seed=4)  # not a whole number of lanes
-    tau = robot.inverse_dynamics(q, qd, qdd, friction=False)
-    assert rel_err(lane_inverse_dynamics(robot.chain, q, qd, qdd), tau) <= RTOL
-    assert rel_err(lane_forward_dynamics(robot.chain, q, qd, tau), qdd) <= 1e-9
+    model, fid = pin_puma(da_m=1e-3, dalpha_rad=1e-3)
+    q, qd, qdd = random_states(robot, 37, seed=4)
+    ref = pin_reference(model, fid, q, qd, qdd)
+    assert rel_err(robot.inverse_dynamics(q, qd, qdd, friction=False), ref["tau"]) <= RTOL
+    assert rel_err(robot.mass_matrix(q), ref["M"]) <= RTOL
+    assert rel_err(robot.forward_dynamics(q, qd, 0.5 * ref["tau"] + 3.0, friction=False), ref["qdd"]) <= 1e-9
+    assert rel_err(robot.forward_kinematics(q).position, ref["p"]) <= RTOL
+
+
+@pytest.mark.parametrize("gravity, motor_inertia", [(False, True), (True, False), (False, False)])
+def test_gravity_and_motor_inertia_switches(puma, gravity, motor_inertia):
+    """``gravity=False`` and ``motor_inertia=False`` zero parameters of the same compiled code:
+    against Pinocchio with zero gravity / zero armature."""
+    model, fid = pin_puma()
+    if not gravity:
+        model.gravity.linear = np.zeros(3)
+    if not motor_inertia:
+        model.armature = np.zeros(6)
+    q, qd, qdd = random_states(puma, 101, seed=5)
+    ref = pin_reference(model, fid, q, qd, qdd)
+    kw = {"gravity": gravity, "motor_inertia": motor_inertia, "friction": False}
+    assert rel_err(puma.inverse_dynamics(q, qd, qdd, **kw), ref["tau"]) <= RTOL
+    assert rel_err(puma.forward_dynamics(q, qd, 0.5 * ref["tau"] + 3.0, **kw), ref["qdd"]) <= 1e-9
+    assert rel_err(puma.mass_matrix(q, motor_inertia=motor_inertia), ref["M"]) <= RTOL
+
+
+def test_friction_is_added_outside_the_kernels(puma):
+    """τ with friction = rigid-body τ + viscous qd + Coulomb by the sign of qd, per joint."""
+    q, qd, qdd = random_states(puma, 20, seed=6)
+    qd[0, 2] = 0.0  # at rest: no Coulomb
+    c = puma.chain
+    coul = np.where(qd > 0, c.coulomb_pos, np.where(qd < 0, c.coulomb_neg, 0.0))
+    np.testing.assert_allclose(puma.inverse_dynamics(q, qd, qdd) - puma.inverse_dynamics(q, qd, qdd, friction=False),
+                               c.viscous * qd + coul, rtol=1e-9, atol=1e-9)
+    assert coul[0, 2] == 0.0
+

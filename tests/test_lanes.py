@@ -5,15 +5,14 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pytest
 
-from motorcap.dynamics import lanes
-from motorcap.dynamics._symbolic import Graph
+from motorcap.dynamics import emit, lanes
+from motorcap.dynamics.symbolic import Graph
 
 
 def test_sincos_within_two_ulp_of_libm():
     g = Graph()
-    s, c = lanes._sincos(g, g.name("x"))
+    s, c = emit.sincos(g, g.name("x"))
     code = "\n".join(g.body([("out_s", s), ("out_c", c)]))
     fn = compile(code, "<sincos>", "exec")
     xs = np.concatenate([np.linspace(-60.0, 60.0, 20001), [0.0, -0.0, math.pi / 4, math.pi / 2, math.pi, 1e-300]])
@@ -38,12 +37,12 @@ def test_tracer_folds_structural_zeros_and_ones():
 def test_cache_file_rewritten_when_corrupt(tmp_path, monkeypatch, puma):
     monkeypatch.setenv("MOTORCAP_CACHE", str(tmp_path))
     lanes._BY_STRUCTURE.clear()
-    k = lanes.lane_kernels(puma.chain)
+    k = lanes.lane_kernel(puma.chain, "rnea")
     assert k.source.parent == tmp_path / "kernels"
     good = k.source.read_text()
     k.source.write_text("garbage = (")
     lanes._BY_STRUCTURE.clear()
-    lanes.lane_kernels(puma.chain)
+    lanes.lane_kernel(puma.chain, "rnea")
     assert k.source.read_text() == good
     assert not list((tmp_path / "kernels").glob(".*"))  # written atomically: no temporary left
 
@@ -53,20 +52,47 @@ def test_unwritable_cache_falls_back_to_temp(tmp_path, monkeypatch, puma):
     blocker.write_text("")
     monkeypatch.setenv("MOTORCAP_CACHE", str(blocker / "sub"))  # a path under a file: cannot be created
     lanes._BY_STRUCTURE.clear()
-    k = lanes.lane_kernels(puma.chain)
+    q = np.full((1, 6), 0.4)
+    want = puma.inverse_dynamics(q, q, q)  # from the usual cache
+    lanes._BY_STRUCTURE.clear()
+    k = lanes.lane_kernel(puma.chain, "rnea")
     assert not str(k.source).startswith(str(blocker))
-    q = np.zeros((1, 6))
-    assert lanes.lane_inverse_dynamics(puma.chain, q, q, q) == pytest.approx(puma.inverse_dynamics(q, q, q,
-                                                                                                  friction=False))
+    np.testing.assert_array_equal(puma.inverse_dynamics(q, q, q), want)
 
 
 def test_a_mass_error_reuses_the_structure_with_its_own_parameters(puma):
     actual = puma.with_mass_error(-0.01)
-    k0, k1 = lanes.lane_kernels(puma.chain), lanes.lane_kernels(actual.chain)
-    assert k0.source == k1.source and k0.aba is k1.aba
-    assert not np.array_equal(k0.aba_params, k1.aba_params)
+    for algorithm in ("aba", "rnea", "crba", "frames"):
+        k0, k1 = lanes.lane_kernel(puma.chain, algorithm), lanes.lane_kernel(actual.chain, algorithm)
+        assert k0.source == k1.source and k0.fn is k1.fn
+        assert np.array_equal(k0.params, k1.params) == (algorithm == "frames")  # frames carry no masses
     rng = np.random.default_rng(3)
     q, qd, qdd = rng.uniform(-2, 2, (3, 20, 6))
-    tau = actual.inverse_dynamics(q, qd, qdd, friction=False)
-    np.testing.assert_allclose(lanes.lane_inverse_dynamics(actual.chain, q, qd, qdd), tau, rtol=1e-12, atol=1e-12)
-    np.testing.assert_allclose(lanes.lane_forward_dynamics(actual.chain, q, qd, tau), qdd, rtol=1e-10, atol=1e-10)
+    tau = actual.inverse_dynamics(q, qd, qdd)
+    # the mass error scales every inertial parameter, so the rigid-body torques scale with it
+    np.testing.assert_allclose(actual.inverse_dynamics(q, qd, qdd, friction=False, motor_inertia=False),
+                               0.99 * puma.inverse_dynamics(q, qd, qdd, friction=False, motor_inertia=False),
+                               rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(actual.forward_dynamics(q, qd, tau), qdd, rtol=1e-10, atol=1e-10)
+
+
+def test_each_algorithm_is_its_own_module_compiled_when_first_needed(tmp_path, monkeypatch, puma):
+    monkeypatch.setenv("MOTORCAP_CACHE", str(tmp_path))
+    lanes._BY_STRUCTURE.clear()
+    try:
+        puma.gravity_torques(np.zeros(6))
+        assert len(list((tmp_path / "kernels").glob("lanes_*.py"))) == 1
+        puma.mass_matrix(np.zeros(6))
+        assert len(list((tmp_path / "kernels").glob("lanes_*.py"))) == 2
+    finally:
+        lanes._BY_STRUCTURE.clear()
+
+
+def test_every_state_is_evaluated_whatever_the_batch_and_threads(puma):
+    """Padding the last group, broadcasting one row and splitting over threads change nothing."""
+    rng = np.random.default_rng(9)
+    q, qd = rng.uniform(-2, 2, (2, 5000, 6))
+    k = lanes.lane_kernel(puma.chain, "rnea")
+    full = lanes.evaluate(k, [q, qd, np.zeros((1, 6))])
+    for b in (1, 7, 9, 4097):
+        np.testing.assert_array_equal(lanes.evaluate(k, [q[:b], qd[:b], np.zeros((b, 6))]), full[:b])

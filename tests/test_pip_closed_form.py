@@ -67,8 +67,12 @@ def test_pip_matches_closed_form(planar, kind):
         M, h, _, _, J = closed_form(q, qd0)
         K = np.diag(1 / kp) if kind == "pd-feedforward" else np.diag(1 / kp) @ np.linalg.inv(M)
         c = -J @ K @ (delta * h)  # the signed quadratic coefficient per axis (ρ dimensionless)
+        # errors relative to the coefficient's size in the plane: an axis where c crosses 0 by
+        # chance has no relative accuracy of its own
+        scale = np.abs(c[[0, 2]]).max()
         for axis in (0, 2):
-            worst = max(worst, abs(res.quadratic[axis] / c[axis] - 1), abs(res.pIp[axis] * abs(c[axis]) - 1))
+            worst = max(worst, abs(res.quadratic[axis] - c[axis]) / scale,
+                        abs(1 / res.pIp[axis] - abs(c[axis])) / scale)
         assert res.quadratic[1] == 0.0 and res.pIp[1] == np.inf  # no motion out of the plane
     assert worst <= 1e-9, worst
 

@@ -97,18 +97,18 @@ def _package_numba_caches() -> list[Path]:
 def _clear_caches() -> tuple[int, int]:
     """Remove the generated kernel modules and the compiled code of motorcap's own kernels;
     returns how many of each."""
-    from motorcap.dynamics import lanes
+    from motorcap.dynamics import kernel_cache
 
     removed = 0
     for f in _package_numba_caches():
         with contextlib.suppress(OSError):
             f.unlink()
             removed += 1
-    return lanes.clear_cache(), removed
+    return kernel_cache.clear_cache(), removed
 
 
 def cmd_cache(args: argparse.Namespace) -> None:
-    from motorcap.dynamics.lanes import cache_dir, cache_entries, unsafe_folder
+    from motorcap.dynamics.kernel_cache import cache_dir, cache_entries, unsafe_folder
 
     if args.action == "clear":
         n, removed = _clear_caches()

@@ -14,9 +14,8 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from motorcap.dynamics import _kernels as K
-from motorcap.dynamics.rigid_body import as_states, ro, to_chain
-from motorcap.dynamics.threads import threads_for
+from motorcap.dynamics.lanes import evaluate, lane_kernel
+from motorcap.dynamics.rigid_body import as_states, to_chain
 from motorcap.exceptions import InvalidParameterError, UnreachableTargetError
 
 if TYPE_CHECKING:
@@ -37,12 +36,8 @@ def joint_frames(robot: Robot, q: ArrayLike) -> Pose:
     for ``q`` (..., n) (``m = n`` unless mimic joints follow their leaders)."""
     c = robot.chain
     batch, (Q,) = as_states(robot, q, names=("q",))
-    Q = to_chain(robot, Q, True)
-    Rw = np.empty((Q.shape[0], c.n, 3, 3))
-    ow = np.empty((Q.shape[0], c.n, 3))
-    with threads_for(Q.shape[0]):
-        K.frames_batch(*ro(c.kind, c.place_R, c.place_p, c.axis, c.base_R, c.base_p, Q), Rw, ow)
-    return Pose(ow.reshape(*batch, c.n, 3), Rw.reshape(*batch, c.n, 3, 3))
+    out = evaluate(lane_kernel(c, "frames"), [to_chain(robot, Q, True)]).reshape(*batch, c.n, 12)
+    return Pose(out[..., 9:].copy(), out[..., :9].reshape(*batch, c.n, 3, 3))
 
 
 def _ee_pose(robot: Robot, frames: Pose) -> Pose:

@@ -2,8 +2,11 @@
 
 Every function takes arrays of shape ``(..., n)`` (broadcast against each other)
 and returns ``(..., n)`` or ``(..., n, n)``.  SI units: rad, rad/s, rad/s², N·m.
-The work is done by the numba kernels in :mod:`motorcap.dynamics._kernels`, forward
-dynamics by the generated lane kernels of :mod:`motorcap.dynamics.lanes`.
+Every call runs on the robot's generated lane kernels (:mod:`motorcap.dynamics.lanes`):
+Newton-Euler for inverse dynamics and its parts, the articulated-body algorithm for forward
+dynamics, composite bodies for the mass matrix.  ``gravity=False`` and ``motor_inertia=False``
+zero their parameters of the same compiled code (nothing is computed and then cancelled);
+friction is added outside the kernels by :func:`friction_torques`.
 """
 
 from __future__ import annotations
@@ -13,9 +16,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from motorcap.dynamics import _kernels as K
-from motorcap.dynamics.lanes import lane_forward_dynamics
-from motorcap.dynamics.threads import threads_for
+from motorcap.dynamics.lanes import Kernel, evaluate, lane_kernel
 from motorcap.exceptions import InvalidParameterError
 
 if TYPE_CHECKING:
@@ -77,21 +78,19 @@ def to_dof(robot: Robot, F: FloatArray) -> FloatArray:
     return F if robot.coupling is None else np.asarray(F @ robot.coupling[0], dtype=np.float64)
 
 
+def _switched(kernel: Kernel, gravity: bool, motor_inertia: bool) -> FloatArray:
+    """The kernel's parameters without gravity and/or motor inertia."""
+    return kernel.zeroed(*(() if gravity else ("a0",)), *(() if motor_inertia else ("arm",)))
+
+
 def _rnea(robot: Robot, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, gravity: bool,
           motor_inertia: bool, friction: bool) -> FloatArray:
-    c = robot.chain
     batch, (Q, QD, QDD) = as_states(robot, q, qd, qdd, names=("q", "qd", "qdd"))
-    Q, QD, QDD = to_chain(robot, Q, True), to_chain(robot, QD, False), to_chain(robot, QDD, False)
-    zeros = np.zeros(c.n)
-    a0 = -(c.base_R.T @ c.gravity) if gravity else np.zeros(3)
-    tau = np.empty_like(Q)
-    with threads_for(Q.shape[0]):
-        K.rnea_batch(*ro(c.kind, c.place_R, c.place_p, c.axis, c.mass, c.com, c.inertia, a0,
-                         c.armature if motor_inertia else zeros,
-                         c.viscous if friction else zeros,
-                         c.coulomb_pos if friction else zeros,
-                         c.coulomb_neg if friction else zeros,
-                         Q, QD, QDD), tau)
+    QD = to_chain(robot, QD, False)
+    k = lane_kernel(robot.chain, "rnea")
+    tau = evaluate(k, [to_chain(robot, Q, True), QD, to_chain(robot, QDD, False)], _switched(k, gravity, motor_inertia))
+    if friction:
+        tau += chain_friction(robot, QD)
     return to_dof(robot, tau).reshape(*batch, robot.dof)
 
 
@@ -107,36 +106,45 @@ def inverse_dynamics(robot: Robot, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, 
 
 def gravity_torques(robot: Robot, q: ArrayLike) -> FloatArray:
     """Gravity torques ``g(q)``, (..., n) N·m."""
-    qa = np.asarray(q, dtype=np.float64)
-    zero = np.zeros_like(qa)
-    return _rnea(robot, qa, zero, zero, True, False, False)
+    zero = np.zeros(robot.dof)
+    return _rnea(robot, q, zero, zero, True, False, False)
 
 
 def velocity_product_torques(robot: Robot, q: ArrayLike, qd: ArrayLike) -> FloatArray:
     """Coriolis and centrifugal torques ``h(q, qd)`` (no gravity, no friction), (..., n) N·m."""
-    qa = np.asarray(q, dtype=np.float64)
-    return _rnea(robot, qa, qd, np.zeros(qa.shape[-1:]), False, False, False)
+    return _rnea(robot, q, qd, np.zeros(robot.dof), False, False, False)
+
+
+def chain_friction(robot: Robot, qd_chain: FloatArray, coulomb: bool = True, viscous: bool = True) -> FloatArray:
+    """Friction of every chain joint at chain velocities ``qd_chain`` (..., m), N·m or N:
+    ``viscous qd + coulomb⁺ (qd > 0) + coulomb⁻ (qd < 0)`` (zero Coulomb at rest).  The
+    one place the friction law is written (the servo's plant smooths it, see ``docs/method.md``)."""
+    c = robot.chain
+    out = c.viscous * qd_chain if viscous else np.zeros_like(qd_chain)
+    if coulomb:
+        out = out + np.where(qd_chain > 0, c.coulomb_pos, np.where(qd_chain < 0, c.coulomb_neg, 0.0))
+    return np.asarray(out, dtype=np.float64)
+
+
+def _friction(robot: Robot, qd: ArrayLike, coulomb: bool, viscous: bool) -> FloatArray:
+    batch, (QD,) = as_states(robot, qd, names=("qd",))
+    F = chain_friction(robot, to_chain(robot, QD, False), coulomb, viscous)
+    return to_dof(robot, F).reshape(*batch, robot.dof)
 
 
 def friction_torques(robot: Robot, qd: ArrayLike) -> FloatArray:
     """Joint friction ``F(qd) = viscous qd + coulomb(sign qd)``, (..., n) N·m (zero Coulomb at rest)."""
-    return coulomb_torques(robot, qd) + viscous_torques(robot, qd)
+    return _friction(robot, qd, True, True)
 
 
 def coulomb_torques(robot: Robot, qd: ArrayLike) -> FloatArray:
     """The Coulomb part of :func:`friction_torques`, (..., n) N·m (zero at rest)."""
-    c = robot.chain
-    batch, (QD,) = as_states(robot, qd, names=("qd",))
-    QD = to_chain(robot, QD, False)
-    coul = np.where(QD > 0, c.coulomb_pos, np.where(QD < 0, c.coulomb_neg, 0.0))
-    return to_dof(robot, coul).reshape(*batch, robot.dof)
+    return _friction(robot, qd, True, False)
 
 
 def viscous_torques(robot: Robot, qd: ArrayLike) -> FloatArray:
     """The viscous part of :func:`friction_torques`, (..., n) N·m."""
-    c = robot.chain
-    batch, (QD,) = as_states(robot, qd, names=("qd",))
-    return to_dof(robot, c.viscous * to_chain(robot, QD, False)).reshape(*batch, robot.dof)
+    return _friction(robot, qd, False, True)
 
 
 def kinetic_energy(robot: Robot, q: ArrayLike, qd: ArrayLike) -> FloatArray:
@@ -160,11 +168,12 @@ def mass_matrix(robot: Robot, q: ArrayLike, *, motor_inertia: bool = True) -> Fl
     """Joint-space inertia matrix ``M(q)``, (..., n, n) kg·m², with reflected motor inertia if asked."""
     c = robot.chain
     batch, (Q,) = as_states(robot, q, names=("q",))
+    k = lane_kernel(c, "crba")
+    low = evaluate(k, [to_chain(robot, Q, True)], _switched(k, True, motor_inertia))
+    i, j = np.tril_indices(c.n)
     M = np.empty((Q.shape[0], c.n, c.n))
-    with threads_for(Q.shape[0]):
-        K.mass_matrix_batch(*ro(c.kind, c.place_R, c.place_p, c.axis, c.mass, c.com, c.inertia,
-                                c.armature if motor_inertia else np.zeros(c.n), c.base_R, c.base_p,
-                                to_chain(robot, Q, True)), M)
+    M[:, i, j] = low
+    M[:, j, i] = low
     if robot.coupling is not None:
         G = robot.coupling[0]
         M = G.T @ M @ G
@@ -187,13 +196,12 @@ def forward_dynamics(robot: Robot, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, 
         except np.linalg.LinAlgError:
             raise InvalidParameterError("mass matrix", robot.name, "singular at some states") from None
         return np.asarray(qdd.reshape(*batch, robot.dof), dtype=np.float64)
-    net = TAU
-    if friction:
-        net = net - friction_torques(robot, QD)
-    if not gravity:  # M qdd + h + g = (tau + g) - g - ...: the kernel's gravity cancels
-        net = net + gravity_torques(robot, Q)
-    qdd = lane_forward_dynamics(c, Q, QD, net, None if motor_inertia else np.zeros_like(Q))
-    bad = int(np.isnan(qdd).any(axis=-1).sum())
+    net = TAU - chain_friction(robot, QD) if friction else TAU
+    k = lane_kernel(c, "aba")
+    out = evaluate(k, [Q, QD, net, (c.armature if motor_inertia else np.zeros(c.n))[None]],
+                   _switched(k, gravity, True))
+    qdd = out[:, :-1]
+    bad = int(np.count_nonzero(~(out[:, -1] > 0)))
     if bad:
         raise InvalidParameterError("mass matrix", bad, "not positive definite at some states "
                                     "(a massless chain end without motor inertia?)")

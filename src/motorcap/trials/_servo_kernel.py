@@ -95,7 +95,7 @@ def simulate_batch(aba, aba_P, a_arm, a_visc, a_cpos, a_cneg, tau_lim, vel_lim, 
     """Run every trial until ``t_stop`` and read the state at ``t_read`` (interpolated).
 
     ``aba, rnea`` are the lane kernels of the actual robots and of the model (C function
-    pointers, :class:`motorcap.dynamics.lanes.LaneKernels`).  There are R actual robots of
+    pointers, :class:`motorcap.dynamics.lanes.Kernel`).  There are R actual robots of
     one structure: ``aba_P`` (R, p) their parameter vectors, ``a_*`` (R, n) their armature,
     friction, torque and velocity limits; group ``g`` (trials ``g L .. g L + L - 1``, B a
     multiple of ``L``, the kernels' lane count) drives robot ``group_robot[g]``.  ``rnea_P`` (p,) and ``m_*`` (n,)

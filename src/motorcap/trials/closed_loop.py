@@ -21,7 +21,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from motorcap.capability.constraint import along, quasi_static_error
 from motorcap.control import Controller, ControllerKind, default_controller
-from motorcap.dynamics.lanes import LANES, LaneKernels, lane_kernels
+from motorcap.dynamics.lanes import LANES, Kernel, lane_kernel
 from motorcap.dynamics.rigid_body import ro, viscous_torques
 from motorcap.exceptions import InvalidParameterError, ResourceLimitError
 from motorcap.robots.model import Robot
@@ -276,11 +276,11 @@ def simulate(model: Robot, actual: Robot | Sequence[Robot], controller: Controll
         q_pre, theta_diff, rho, accel, t_read, t_stop, q_pre if start is None else start,
         np.zeros((B, n)) if start_velocity is None else start_velocity)]
     k = int(np.ceil(np.max(t_stop) * settings.rate_hz / record_every)) + 1 if record_every and B else 0
-    kernels = [lane_kernels(r.chain) for r in robots]
+    kernels = [lane_kernel(r.chain, "aba") for r in robots]
     # one kernel call runs robots of one structure: split by structure, then merge
     merged: dict[str, np.ndarray] = {}
-    for aba in dict.fromkeys(kn.aba for kn in kernels):
-        idx = [i for i, kn in enumerate(kernels) if kn.aba is aba]
+    for aba in dict.fromkeys(kn.fn for kn in kernels):
+        idx = [i for i, kn in enumerate(kernels) if kn.fn is aba]
         rows = np.flatnonzero(np.isin(which, idx))
         ids = np.arange(B) if trial_ids is None else np.asarray(trial_ids, dtype=np.int64)
         part = _simulate_structure(model, [robots[i] for i in idx], [kernels[i] for i in idx], controller,
@@ -296,7 +296,7 @@ def _merge_rows(merged: dict[str, np.ndarray], part: dict[str, np.ndarray], rows
         merged.setdefault(name, np.zeros((B, *v.shape[1:]), dtype=v.dtype))[rows] = v
 
 
-def _simulate_structure(model: Robot, robots: list[Robot], kernels: list[LaneKernels], controller: Controller | None,
+def _simulate_structure(model: Robot, robots: list[Robot], kernels: list[Kernel], controller: Controller | None,
                         trials: list[FloatArray], ids: np.ndarray, which: np.ndarray, settings: ServoSettings,
                         k: int, record_every: int, friction: bool) -> dict[str, np.ndarray]:
     """:func:`simulate` for actual robots that share their lane kernels; ``ids`` (B,) are
@@ -329,17 +329,17 @@ def _simulate_structure(model: Robot, robots: list[Robot], kernels: list[LaneKer
     fr = [np.array([getattr(c, f) for c in chains]) if friction else np.zeros((len(robots), n))
           for f in ("viscous", "coulomb_pos", "coulomb_neg")]
     frm = (m.viscous, m.coulomb_pos, m.coulomb_neg) if friction else (zeros, zeros, zeros)
-    km = lane_kernels(m)
+    km = lane_kernel(m, "rnea")
     mdiag = np.array([np.diagonal(r.mass_matrix(np.mean(trials[0][which == j], axis=0) if np.any(which == j)
                                                 else np.zeros(n))) for j, r in enumerate(robots)])
-    actual_in = ro(np.array([kn.aba_params for kn in kernels]), np.array([c.armature for c in chains]), *fr,
+    actual_in = ro(np.array([kn.params for kn in kernels]), np.array([c.armature for c in chains]), *fr,
                    np.array([r.torque_limits for r in robots]), np.array([r.velocity_limits for r in robots]),
                    which[order[::LANES]], mdiag)
     settings_in = ro(kp, kv, np.full(n, settings.friction_smoothing_rad_s), np.full(n, settings.quantization_rad),
                      np.full(n, settings.noise_rad))
     with numba.parallel_chunksize(1):  # groups differ in length: hand them out one by one
         K.simulate_batch(
-            kernels[0].aba, *actual_in, km.rnea, km.rnea_params, *ro(*frm),
+            kernels[0].fn, *actual_in, km.fn, km.params, *ro(*frm),
             CONTROLLER_CODE[kind], *settings_in, int(settings.seed), 1.0 / rate, substeps,
             float(settings.stiff_ratio), MAX_SUBSTEPS,
             ro(ids[order].astype(np.int64))[0], *ro(*(np.ascontiguousarray(x[order]) for x in trials)),
