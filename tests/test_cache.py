@@ -23,9 +23,9 @@ TAU_AT_03 = [0.7478412386335758, 31.707015992044347, -4.381592137657323, 0.05942
 @pytest.fixture
 def fresh(tmp_path, monkeypatch):
     monkeypatch.setenv("MOTORCAP_CACHE", str(tmp_path / "c"))
-    lanes._BY_STRUCTURE.clear()
+    lanes.forget_kernels()
     yield tmp_path / "c" / "kernels"
-    lanes._BY_STRUCTURE.clear()
+    lanes.forget_kernels()
 
 
 def test_cache_records_the_version_and_is_private(fresh, puma):
@@ -47,14 +47,14 @@ def test_an_unsafe_cache_folder_is_never_imported_from(tmp_path, monkeypatch, pu
             pytest.skip("changing a folder's owner needs root")
         os.chown(folder, 12345, 12345)
     monkeypatch.setenv("MOTORCAP_CACHE", str(tmp_path / "shared"))
-    lanes._BY_STRUCTURE.clear()
+    lanes.forget_kernels()
     why = kernel_cache.unsafe_folder(folder)
     assert "writable by others" in why or "another user" in why
     k = lanes.lane_kernel(puma.chain, "rnea")
     assert k.source.parent != folder and not list(folder.glob("lanes_*.py"))
     q = np.full((1, 6), 0.3)
     np.testing.assert_allclose(lanes.evaluate(k, [q, q, q]), [TAU_AT_03], rtol=1e-12)
-    lanes._BY_STRUCTURE.clear()
+    lanes.forget_kernels()
 
 
 def _forget(name: str) -> None:
@@ -63,14 +63,14 @@ def _forget(name: str) -> None:
 
 def test_a_corrupt_compiled_entry_is_rebuilt_with_a_warning(fresh, puma):
     _forget(lanes.lane_kernel(puma.chain, "rnea").source.stem)  # import it from this fresh folder
-    lanes._BY_STRUCTURE.clear()
+    lanes.forget_kernels()
     k = lanes.lane_kernel(puma.chain, "rnea")
     index = list(fresh.glob(f"__pycache__/{k.source.stem}.*.nbi"))
     assert index
     for f in index:
         f.write_text("garbage")
     _forget(k.source.stem)
-    lanes._BY_STRUCTURE.clear()
+    lanes.forget_kernels()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         k2 = lanes.lane_kernel(puma.chain, "rnea")

@@ -36,12 +36,12 @@ def test_tracer_folds_structural_zeros_and_ones():
 
 def test_cache_file_rewritten_when_corrupt(tmp_path, monkeypatch, puma):
     monkeypatch.setenv("MOTORCAP_CACHE", str(tmp_path))
-    lanes._BY_STRUCTURE.clear()
+    lanes.forget_kernels()
     k = lanes.lane_kernel(puma.chain, "rnea")
     assert k.source.parent == tmp_path / "kernels"
     good = k.source.read_text()
     k.source.write_text("garbage = (")
-    lanes._BY_STRUCTURE.clear()
+    lanes.forget_kernels()
     lanes.lane_kernel(puma.chain, "rnea")
     assert k.source.read_text() == good
     assert not list((tmp_path / "kernels").glob(".*"))  # written atomically: no temporary left
@@ -51,10 +51,10 @@ def test_unwritable_cache_falls_back_to_temp(tmp_path, monkeypatch, puma):
     blocker = tmp_path / "file"
     blocker.write_text("")
     monkeypatch.setenv("MOTORCAP_CACHE", str(blocker / "sub"))  # a path under a file: cannot be created
-    lanes._BY_STRUCTURE.clear()
+    lanes.forget_kernels()
     q = np.full((1, 6), 0.4)
     want = puma.inverse_dynamics(q, q, q)  # from the usual cache
-    lanes._BY_STRUCTURE.clear()
+    lanes.forget_kernels()
     k = lanes.lane_kernel(puma.chain, "rnea")
     assert not str(k.source).startswith(str(blocker))
     np.testing.assert_array_equal(puma.inverse_dynamics(q, q, q), want)
@@ -78,14 +78,14 @@ def test_a_mass_error_reuses_the_structure_with_its_own_parameters(puma):
 
 def test_each_algorithm_is_its_own_module_compiled_when_first_needed(tmp_path, monkeypatch, puma):
     monkeypatch.setenv("MOTORCAP_CACHE", str(tmp_path))
-    lanes._BY_STRUCTURE.clear()
+    lanes.forget_kernels()
     try:
         puma.gravity_torques(np.zeros(6))
         assert len(list((tmp_path / "kernels").glob("lanes_*.py"))) == 1
         puma.mass_matrix(np.zeros(6))
         assert len(list((tmp_path / "kernels").glob("lanes_*.py"))) == 2
     finally:
-        lanes._BY_STRUCTURE.clear()
+        lanes.forget_kernels()
 
 
 def test_every_state_is_evaluated_whatever_the_batch_and_threads(puma):

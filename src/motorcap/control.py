@@ -55,6 +55,17 @@ class Controller:
             return np.broadcast_to(kinv, (*q.shape[:-1], model.dof, model.dof)).copy()
         return kinv @ np.linalg.inv(model.mass_matrix(q))
 
+    def joint_error(self, model: Robot, q: ArrayLike, dtau: ArrayLike) -> FloatArray:
+        """Steady-state joint error ``e = K Δτ`` (..., n) rad for torque errors ``dtau`` (..., n) N·m
+        at ``q`` (..., n).  Under PD + feedforward ``K`` is diagonal and this is ``Δτ / Kp``,
+        the same numbers as the matrix product without its zero terms."""
+        dtau = np.asarray(dtau, dtype=np.float64)
+        if self.kind == "pd-feedforward":
+            if self.kp.shape != (model.dof,):
+                raise InvalidParameterError("kp", self.kp, f"need {model.dof} gains for {model.name}")
+            return np.asarray(dtau * (1.0 / self.kp), dtype=np.float64)
+        return np.asarray(np.einsum("...ij,...j->...i", self.compliance(model, q), dtau), dtype=np.float64)
+
 
 def default_controller(model: Robot, q_ref: ArrayLike, kind: ControllerKind = "pd-feedforward", *,
                        omega_n: float = 30.0, zeta: float = 1.0) -> Controller:

@@ -38,6 +38,7 @@ from motorcap._io import atomic_write_bytes, atomic_write_text, check_output_fol
 from motorcap.capability.constraint import (
     SINGULAR_CONDITION,
     along,
+    position_jacobian,
     pseudo_index,
     regular_condition,
     unit_direction,
@@ -223,10 +224,10 @@ def compute_map_chunk(spec: MapSpec, chunk: int) -> dict[str, np.ndarray]:
     actual = model.with_mass_error(spec.mass_error)
     ctrl = controller_with_gains(model, base, spec.controller, spec.kp, spec.kv)  # type: ignore[arg-type]
     u = unit_direction(np.asarray(spec.direction))
-    J = model.jacobian(q)[:, :3, :]
+    J = position_jacobian(actual, q)  # the model's too: a mass error leaves the kinematics alone
     # joint velocity of a straight move of D along u in T_mt = 1/ρ: ρ D u, so ρ = 1/T_mt as in the trials
     qd0 = map_distance(spec) * np.einsum("bji,i->bj", np.linalg.pinv(J), u)
-    pi = pseudo_index(model, actual, ctrl, q, qd0, allow_singular=True)
+    pi = pseudo_index(model, actual, ctrl, q, qd0, allow_singular=True, jacobian=J)
     out = {"q": q, "reachable": reachable, "condition_number": pi.condition_number,
            "singular": ~(pi.condition_number <= SINGULAR_CONDITION)}
     for i, a in enumerate("xyz"):

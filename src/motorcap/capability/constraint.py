@@ -18,6 +18,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from motorcap.control import Controller
+from motorcap.dynamics.kinematics import same_kinematics
 from motorcap.dynamics.rigid_body import coulomb_torques, viscous_torques
 from motorcap.exceptions import InvalidParameterError, SingularConfigurationError
 from motorcap.robots.model import Robot
@@ -44,23 +45,37 @@ def _check_pair(model: Robot, actual: Robot) -> None:
         raise InvalidParameterError("actual robot", actual.dof, f"must have the model's {model.dof} joints")
 
 
-def error_terms(model: Robot, actual: Robot, controller: Controller, q: ArrayLike, qd: ArrayLike) -> ErrorTerms:
-    """The terms of Eq. 3 at ``q`` (..., n) and ``qd`` (..., n)."""
+def position_jacobian(robot: Robot, q: ArrayLike) -> FloatArray:
+    """The position rows (..., 3, n) of the end-effector's world Jacobian at ``q`` (..., n)."""
+    return robot.jacobian(q)[..., :3, :]
+
+
+def kinematic_error(model: Robot, actual: Robot, q: FloatArray) -> FloatArray:
+    """``C(q)``: the actual end-effector position minus the model's (..., 3) m; exactly 0
+    without a kinematic error (only masses or friction differ)."""
+    if same_kinematics(model, actual):
+        return np.zeros((*np.shape(q)[:-1], 3))
+    return actual.forward_kinematics(q).position - model.forward_kinematics(q).position
+
+
+def error_terms(model: Robot, actual: Robot, controller: Controller, q: ArrayLike, qd: ArrayLike, *,
+                jacobian: FloatArray | None = None) -> ErrorTerms:
+    """The terms of Eq. 3 at ``q`` (..., n) and ``qd`` (..., n); ``jacobian`` is the actual
+    robot's :func:`position_jacobian` at ``q`` when the caller has it already."""
     _check_pair(model, actual)
     q = np.asarray(q, dtype=np.float64)
     qd = np.asarray(qd, dtype=np.float64)
     q, qd = np.broadcast_arrays(q, qd)
-    K = controller.compliance(model, q)
-    J = actual.jacobian(q)[..., :3, :]
+    J = position_jacobian(actual, q) if jacobian is None else jacobian
     dtau = {
         "gravity": actual.gravity_torques(q) - model.gravity_torques(q),
         "coulomb": coulomb_torques(actual, qd) - coulomb_torques(model, qd),
         "viscous": viscous_torques(actual, qd) - viscous_torques(model, qd),
         "velocity_product": actual.velocity_product_torques(q, qd) - model.velocity_product_torques(q, qd),
     }
-    joint = {k: np.einsum("...ij,...j->...i", K, v) for k, v in dtau.items()}
+    joint = {k: controller.joint_error(model, q, v) for k, v in dtau.items()}
     cart = {k: -np.einsum("...ij,...j->...i", J, v) for k, v in joint.items()}
-    kin = actual.forward_kinematics(q).position - model.forward_kinematics(q).position
+    kin = kinematic_error(model, actual, q)
     total = kin + cart["gravity"] + cart["coulomb"] + cart["viscous"] + cart["velocity_product"]
     return ErrorTerms(kin, cart["gravity"], cart["coulomb"], cart["viscous"], cart["velocity_product"], total,
                       sum(joint.values()))  # type: ignore[arg-type]
@@ -75,10 +90,9 @@ def quasi_static_error(model: Robot, actual: Robot, controller: Controller, q: A
     q, qd = np.broadcast_arrays(np.asarray(q, dtype=np.float64), np.asarray(qd, dtype=np.float64))
     zero = np.zeros(q.shape[-1])
     dtau = actual.inverse_dynamics(q, qd, zero) - model.inverse_dynamics(q, qd, zero)
-    e = np.einsum("...ij,...j->...i", controller.compliance(model, q), dtau)
-    J = actual.jacobian(q)[..., :3, :]
-    kin = actual.forward_kinematics(q).position - model.forward_kinematics(q).position
-    return kin - np.einsum("...ij,...j->...i", J, e), e
+    e = controller.joint_error(model, q, dtau)
+    J = position_jacobian(actual, q)
+    return kinematic_error(model, actual, q) - np.einsum("...ij,...j->...i", J, e), e
 
 
 class PseudoIndex(NamedTuple):
@@ -101,13 +115,14 @@ def inverse_abs(c: ArrayLike) -> FloatArray:
         return np.where(c > 0, 1.0 / np.where(c > 0, c, 1.0), np.inf)
 
 
-def position_condition_number(robot: Robot, q: ArrayLike) -> FloatArray:
-    """Condition number (...) of the position Jacobian over its generic rank.
+def position_condition_number(robot: Robot, q: ArrayLike, *, jacobian: FloatArray | None = None) -> FloatArray:
+    """Condition number (...) of the position Jacobian over its generic rank (``jacobian``: the
+    :func:`position_jacobian` at ``q`` when the caller has it already).
 
     A planar arm's Jacobian never spans 3 directions; its generic rank (at random
     configurations) is what a regular configuration reaches.
     """
-    J = robot.jacobian(q)[..., :3, :]
+    J = position_jacobian(robot, q) if jacobian is None else jacobian
     s = np.linalg.svd(J, compute_uv=False)
     rank = generic_position_rank(robot)
     with np.errstate(divide="ignore", invalid="ignore"):  # a zero Jacobian is infinitely ill-conditioned
@@ -126,7 +141,7 @@ def generic_position_rank(robot: Robot) -> int:
 
 
 def pseudo_index(model: Robot, actual: Robot, controller: Controller, q: ArrayLike, qd0: ArrayLike, *,
-                 allow_singular: bool = False) -> PseudoIndex:
+                 allow_singular: bool = False, jacobian: FloatArray | None = None) -> PseudoIndex:
     """Intercept ``a'``, linear and quadratic coefficients and pI_p (Eqs. 8-9) at ``q`` for ``qd0``.
 
     Raises :class:`SingularConfigurationError` where the position Jacobian's condition
@@ -134,17 +149,19 @@ def pseudo_index(model: Robot, actual: Robot, controller: Controller, q: ArrayLi
     its exact elbow singularity is at θ3 = -87.3°), unless ``allow_singular``.
     """
     q = np.asarray(q, dtype=np.float64)
-    cond = regular_condition(actual, q, allow_singular)
-    t = error_terms(model, actual, controller, q, qd0)
+    J = position_jacobian(actual, q) if jacobian is None else jacobian
+    cond = regular_condition(actual, q, allow_singular, jacobian=J)
+    t = error_terms(model, actual, controller, q, qd0, jacobian=J)
     intercept = t.kinematic + t.gravity + t.coulomb
     return PseudoIndex(intercept, t.viscous, t.velocity_product, inverse_abs(t.velocity_product), t, cond)
 
 
-def regular_condition(robot: Robot, q: FloatArray, allow_singular: bool = False) -> FloatArray:
+def regular_condition(robot: Robot, q: FloatArray, allow_singular: bool = False, *,
+                      jacobian: FloatArray | None = None) -> FloatArray:
     """Position-Jacobian condition numbers (...) at ``q`` (..., n); raises
     :class:`SingularConfigurationError` for the first above :data:`SINGULAR_CONDITION` unless
     ``allow_singular``."""
-    cond = position_condition_number(robot, q)
+    cond = position_condition_number(robot, q, jacobian=jacobian)
     if not allow_singular and np.any(~(cond <= SINGULAR_CONDITION)):
         i = int(np.argmax(np.ravel(~(cond <= SINGULAR_CONDITION))))
         raise SingularConfigurationError(np.reshape(q, (-1, q.shape[-1]))[i], float(np.ravel(cond)[i]),

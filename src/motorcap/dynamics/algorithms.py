@@ -9,7 +9,7 @@ algorithm     inputs (rows of W, n each)          outputs (rows after the inputs
 ============  ==================================  =========================================
 ``aba``       q, qd, τ net of friction, armature  qdd (n), smallest articulated inertia (1)
 ``rnea``      q, qd, qdd                          τ = M qdd + h + g with armature (n)
-``crba``      q                                   M (lower triangle, row-major, n(n+1)/2)
+``crba``      q                                   M (n × n, row-major)
 ``frames``    q                                   world R (9, row-major) and origin (3) per joint
 ============  ==================================  =========================================
 
@@ -214,7 +214,7 @@ def crba(ch: Chain, src: dict[str, FloatArray]) -> tuple[Graph, Params, int, lis
                    for a in range(3)]
         mp, hp, Ip = comp[i - 1]
         comp[i - 1] = (mp + m, S.add(hp, S.add(hR, S.scale(m, r))), S.symmetric(S.madd(Ip, shifted)))
-    return g, P, n, [M[a, b] for a in range(n) for b in range(a + 1)]
+    return g, P, n, [M[max(a, b), min(a, b)] for a in range(n) for b in range(n)]
 
 
 def frames(ch: Chain, src: dict[str, FloatArray]) -> tuple[Graph, Params, int, list[Sym]]:

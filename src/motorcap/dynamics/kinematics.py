@@ -51,6 +51,22 @@ def _ee_pose(robot: Robot, frames: Pose) -> Pose:
     return Pose(o + R @ c.ee_p, R @ c.ee_R)
 
 
+_KINEMATIC_FIELDS = ("kind", "place_R", "place_p", "axis", "base_R", "base_p", "ee_link", "ee_R", "ee_p")
+
+
+def same_kinematics(a: Robot, b: Robot) -> bool:
+    """Whether ``a`` and ``b`` place every joint frame and the end-effector identically
+    (a mass or friction error leaves the kinematics alone)."""
+    if a is b:
+        return True
+    ca, cb = a.chain, b.chain
+    if a.coupling is None or b.coupling is None:
+        coupled = a.coupling is b.coupling
+    else:
+        coupled = all(np.array_equal(x, y) for x, y in zip(a.coupling, b.coupling, strict=True))
+    return coupled and all(np.array_equal(getattr(ca, f), getattr(cb, f)) for f in _KINEMATIC_FIELDS)
+
+
 def forward_kinematics(robot: Robot, q: ArrayLike) -> Pose:
     """End-effector pose in the world for ``q`` (..., n)."""
     return _ee_pose(robot, joint_frames(robot, q))

@@ -18,6 +18,7 @@ on the threads :func:`motorcap.dynamics.threads.threads_for` grants.
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -31,9 +32,9 @@ from motorcap.dynamics.emit import HEADER, LANES, FloatArray, Slot, function, so
 from motorcap.dynamics.kernel_cache import load
 from motorcap.dynamics.threads import threads_for
 
-__all__ = ["LANES", "Kernel", "evaluate", "lane_kernel"]
+__all__ = ["LANES", "Kernel", "evaluate", "forget_kernels", "lane_kernel"]
 
-INPUT_ROWS = {"aba": 4, "rnea": 3, "crba": 1, "frames": 1}  # inputs of n values each
+INPUT_ROWS = {"aba": 4, "rnea": 3, "crba": 1, "frames": 1}  # inputs of n values each  # inputs of n values each
 
 
 @dataclass(frozen=True, eq=False)
@@ -60,12 +61,34 @@ class Kernel:
 
 
 _BY_STRUCTURE: dict[tuple[bytes, str], tuple[Any, tuple[Slot, ...], int, Path]] = {}
+_RECENT: OrderedDict[tuple[int, str], tuple[Chain, Kernel]] = OrderedDict()  # by chain identity
+_RECENT_SIZE = 256
 
 
 def lane_kernel(chain: Chain, algorithm: str) -> Kernel:
     """The ``algorithm`` (``aba``, ``rnea``, ``crba`` or ``frames``) kernel of ``chain``:
     generated and compiled once per structure, so a robot with other masses (a mass error)
-    reuses it with its own parameter vector."""
+    reuses it with its own parameter vector.  The kernels of the last few chains asked for are
+    kept, so a call on a small batch costs microseconds, not a new parameter vector."""
+    key = (id(chain), algorithm)
+    hit = _RECENT.get(key)
+    if hit is not None and hit[0] is chain:
+        _RECENT.move_to_end(key)
+        return hit[1]
+    kernel = _new_kernel(chain, algorithm)
+    _RECENT[key] = (chain, kernel)
+    if len(_RECENT) > _RECENT_SIZE:
+        _RECENT.popitem(last=False)
+    return kernel
+
+
+def forget_kernels() -> None:
+    """Drop the compiled kernels held in memory (they are reloaded from the disk cache)."""
+    _BY_STRUCTURE.clear()
+    _RECENT.clear()
+
+
+def _new_kernel(chain: Chain, algorithm: str) -> Kernel:
     src = sources(chain)
     key = (structure(chain, src), algorithm)
     if key not in _BY_STRUCTURE:

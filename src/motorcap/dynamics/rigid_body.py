@@ -169,11 +169,7 @@ def mass_matrix(robot: Robot, q: ArrayLike, *, motor_inertia: bool = True) -> Fl
     c = robot.chain
     batch, (Q,) = as_states(robot, q, names=("q",))
     k = lane_kernel(c, "crba")
-    low = evaluate(k, [to_chain(robot, Q, True)], _switched(k, True, motor_inertia))
-    i, j = np.tril_indices(c.n)
-    M = np.empty((Q.shape[0], c.n, c.n))
-    M[:, i, j] = low
-    M[:, j, i] = low
+    M = evaluate(k, [to_chain(robot, Q, True)], _switched(k, True, motor_inertia)).reshape(-1, c.n, c.n)
     if robot.coupling is not None:
         G = robot.coupling[0]
         M = G.T @ M @ G
