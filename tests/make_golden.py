@@ -11,7 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
-from motorcap.sweep import GridAxis, MapSpec, SweepSpec, compute_map_chunk, compute_sweep_chunk
+from motorcap.capability.maps import GridAxis, MapSpec, compute_map_chunk
+from motorcap.montecarlo.sweep import SweepSpec, compute_sweep_chunk
 
 OUT = Path(__file__).parent / "data" / "golden_capability.npz"
 QG = tuple(float(x) for x in np.radians([0.0, 70.0, -145.0, 0.0, 45.0, 0.0]))  # the PUMA's qg

@@ -13,8 +13,10 @@ import pytest
 import motorcap
 from motorcap.cli import main
 from motorcap.task import choose_task, reaching_task
-from motorcap.trials.closed_loop import ServoSettings, choose_servo, closed_loop_trials, plant_stiffness
+from motorcap.trials.agreement import agreement
+from motorcap.trials.closed_loop import closed_loop_trials
 from motorcap.trials.quasi_static import speeds_grid
+from motorcap.trials.servo import ServoChoice, ServoSettings, choose_servo, plant_stiffness
 from motorcap.units import INCH
 from tests.conftest import DATA, cli_error
 
@@ -152,7 +154,7 @@ def test_chosen_task_is_reproducible_valid_and_named():
     assert a.chosen == ("target", "direction")
     np.testing.assert_allclose(a.task.distances_m, np.array([2, 4, 8, 16]) * INCH)
     assert np.all(a.task.q_pre >= robot.lower_limits) and np.all(a.task.q_end <= robot.upper_limits)
-    from motorcap.capability.constraint import position_condition_number
+    from motorcap.constraint.conditioning import position_condition_number
 
     assert position_condition_number(robot, a.task.q_goal) < 10
     assert a.notes[0].startswith("target G = [") and "°" in a.notes[0]
@@ -210,11 +212,11 @@ def test_a_diverging_trial_is_a_flagged_row_not_an_abort(monkeypatch):
 
     robot = motorcap.load_robot(STIFF)
     task = choose_task(robot).task
-    monkeypatch.setattr(cl, "choose_servo", lambda m, c, q, s, a=(): cl.ServoChoice(
+    monkeypatch.setattr(cl, "choose_servo", lambda m, c, q, s, a=(): ServoChoice(
         ServoSettings(rate_hz=1000.0, substeps=1), ()))
     table = cl.closed_loop_trials(robot, task, [-0.01], speeds_grid(task, [1.0]))
     assert table["diverged"].all() and table["dx_m"].isna().all()
-    assert (cl.compare_modes(table)["reason"] == "diverged").all()
+    assert (agreement(table)["reason"] == "diverged").all()
 
 
 def test_servo_rate_raised_for_stiff_gains_and_said():
@@ -223,7 +225,7 @@ def test_servo_rate_raised_for_stiff_gains_and_said():
     ctrl = motorcap.control.default_controller(robot, task.q_goal)
     hot = motorcap.control.Controller("pd-feedforward", ctrl.kp * 100, ctrl.kv * 10)
     choice = choose_servo(robot, hot, task.q_goal, ServoSettings())
-    from motorcap.trials.closed_loop import minimum_servo_rate
+    from motorcap.trials.servo import minimum_servo_rate
 
     need = minimum_servo_rate(robot, hot, task.q_goal)
     assert choice.settings.rate_hz >= 1.2 * need and choice.settings.rate_hz % 250 == 0

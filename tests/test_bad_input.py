@@ -123,7 +123,6 @@ def test_unknown_configuration_lists_valid(puma):
 
 
 def test_argparse_errors_are_one_line(capsys):
-    with pytest.raises(SystemExit) as info:
-        main(["frobnicate"])
-    assert info.value.code == 2
-    assert capsys.readouterr().err.count("\n") == 1
+    assert main(["frobnicate"]) == 2  # main returns the status; the console script exits with it
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "invalid choice: 'frobnicate'" in err

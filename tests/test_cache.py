@@ -10,8 +10,8 @@ import warnings
 import numpy as np
 import pytest
 
-from motorcap import cli
-from motorcap.cli import main
+from motorcap.cli import caches, main, output
+from motorcap.cli import run as cli_run
 from motorcap.dynamics import kernel_cache, lanes
 from motorcap.dynamics.emit import VERSION
 
@@ -85,12 +85,9 @@ def test_cache_info_and_clear(fresh, puma, capsys):
     assert main(["cache", "info", "--json"]) == 0
     info = json.loads(capsys.readouterr().out)
     assert info["modules"] >= 1 and info["safe"] is True and VERSION in info["versions"]
-    monkey_files = cli._package_numba_caches
-    cli._package_numba_caches = lambda: []  # do not drop the package's own compiled kernels here
-    try:
+    with pytest.MonkeyPatch.context() as mp:  # do not drop the package's own compiled kernels here
+        mp.setattr(caches, "package_numba_caches", lambda: [])
         assert main(["cache", "clear", "--json"]) == 0
-    finally:
-        cli._package_numba_caches = monkey_files
     assert json.loads(capsys.readouterr().out)["removed_modules"] >= 1
     assert not list(fresh.glob("lanes_*.py")) and not list(fresh.glob("__pycache__/lanes_*"))
 
@@ -107,10 +104,10 @@ def test_unreadable_numba_cache_is_cleared_and_the_command_rerun(monkeypatch, ca
             scope["fail"]()
         print("ran")
 
-    monkeypatch.setattr(cli, "_package_numba_caches", lambda: [])
+    monkeypatch.setattr(caches, "package_numba_caches", lambda: [])
     monkeypatch.setattr(kernel_cache, "clear_cache", lambda: calls.append("cleared") or 0)
-    cli._SAID.clear()
-    cli._run_rebuilding_caches(command, None)
+    output.SAID.clear()
+    cli_run.run_rebuilding_caches(command, None)
     assert calls == [1, "cleared", 1]
-    assert "cache was cleared" in cli._SAID[-1]
+    assert "cache was cleared" in output.SAID[-1]
     assert capsys.readouterr().out == "ran\n"

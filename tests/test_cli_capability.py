@@ -8,9 +8,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from motorcap.capability.constraint import pseudo_index
 from motorcap.cli import main
-from motorcap.control import default_controller
+from motorcap.constraint.error import pseudo_index
+from motorcap.control.controller import default_controller
 from tests.conftest import cli_error, file_error
 
 QD0 = "--qdot0=0,-0.3,0.5,0,-0.2,0"

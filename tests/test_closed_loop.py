@@ -11,12 +11,14 @@ import pytest
 
 import motorcap
 from motorcap.cli import main
-from motorcap.control import default_controller
-from motorcap.dynamics.rigid_body import kinetic_energy, potential_energy
+from motorcap.control.controller import default_controller
+from motorcap.dynamics.energy import kinetic_energy, potential_energy
 from motorcap.task import reaching_task
-from motorcap.trials.closed_loop import ServoSettings, closed_loop_trials, compare_modes, simulate
+from motorcap.trials.agreement import agreement
+from motorcap.trials.closed_loop import closed_loop_trials, simulate
 from motorcap.trials.measured import errors_from_joint_log, normalize_measured
 from motorcap.trials.quasi_static import speeds_grid
+from motorcap.trials.servo import ServoSettings
 from motorcap.units import INCH
 from tests.conftest import file_error
 
@@ -82,7 +84,7 @@ def test_saturation_never_exceeds_torque_limits(puma, task):
     assert table["saturated"].any()
     assert (table["peak_torque_ratio"] > 1).any()
     assert (table["peak_applied_torque_ratio"] <= 1.0 + 1e-15).all()
-    cmp = compare_modes(table)
+    cmp = agreement(table)
     assert "torque saturation" in set(cmp["reason"])
 
 
@@ -129,7 +131,7 @@ def test_several_actual_robots_in_one_call(puma, task):
 
 def test_a_diverging_trial_is_flagged_and_stops_alone(puma, task):
     """A trial that blows up is flagged failed; its lane neighbour is untouched."""
-    from motorcap.control import controller_with_gains
+    from motorcap.control.controller import controller_with_gains
 
     ctrl = default_controller(puma, task.q_goal)
     T = np.array([0.5, 0.5])
@@ -153,7 +155,7 @@ def test_servo_discretisation_matches_the_matrix_exponential(puma, task):
     """The closed-form ZOH discretisation of the double integrator against scipy's expm."""
     import scipy.linalg
 
-    from motorcap.trials.closed_loop import minimum_servo_rate, servo_spectral_radius
+    from motorcap.trials.servo import minimum_servo_rate, servo_spectral_radius
 
     ctrl = default_controller(puma, task.q_goal)
     n, Minv = 6, np.linalg.inv(puma.mass_matrix(task.q_goal))
@@ -171,7 +173,7 @@ def test_servo_discretisation_matches_the_matrix_exponential(puma, task):
 
 def test_short_cruise_breaks_the_prediction(puma, task):
     table = closed_loop_trials(puma, task, [-0.01], speeds_grid(task, [0.2, 2.0]))
-    cmp = compare_modes(table)
+    cmp = agreement(table)
     long_2in = cmp[(cmp["t_mt_s"] == 2.0) & np.isclose(cmp["distance_m"], 2 * INCH)]
     assert long_2in["holds"].all()
     short = cmp[cmp["t_mt_s"] == 0.2]

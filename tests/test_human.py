@@ -11,8 +11,9 @@ from scipy import stats
 
 import motorcap
 from motorcap.cli import main
-from motorcap.compare import RankEntry, feasibility, max_speed_for_tolerance, rank_robots, robot_fitts
-from motorcap.control import default_controller
+from motorcap.compare.ranking import RankEntry, rank_robots
+from motorcap.compare.transfer import feasibility, max_speed_for_tolerance, robot_fitts
+from motorcap.control.controller import default_controller
 from motorcap.human.datasets import load_dataset
 from motorcap.human.fitts import analyse_fitts, read_human
 from motorcap.task import reaching_task
@@ -96,7 +97,7 @@ def test_feasibility_names_binding_limit(puma):
 
 
 def test_speed_band():
-    from motorcap.compare import speed_band_for_tolerance
+    from motorcap.compare.transfer import speed_band_for_tolerance
 
     lo, hi = speed_band_for_tolerance(-5.0, 2.0, 1.0)  # -5 + 2ρ² in [-1, 1]: ρ² in [2, 3]
     assert lo == pytest.approx(np.sqrt(2)) and hi == pytest.approx(np.sqrt(3))

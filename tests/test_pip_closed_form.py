@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import motorcap
-from motorcap.capability.constraint import pseudo_index
-from motorcap.control import Controller
+from motorcap.constraint.error import pseudo_index
+from motorcap.control.controller import Controller
 from tests.conftest import DATA
 
 # tests/data/planar2.urdf

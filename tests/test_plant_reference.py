@@ -12,7 +12,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from motorcap.control import default_controller
+from motorcap.control.controller import default_controller
 from motorcap.task import reaching_task
 from motorcap.trials.closed_loop import closed_loop_trials
 from motorcap.trials.quasi_static import speeds_grid

@@ -7,15 +7,10 @@ import pandas as pd
 import pytest
 
 import motorcap
-from motorcap.capability.constraint import (
-    error_terms,
-    index_of_difficulty,
-    index_of_performance,
-    pseudo_index,
-    quasi_static_error,
-)
 from motorcap.capability.fit import fit_speed_accuracy
-from motorcap.control import Controller, default_controller
+from motorcap.constraint.error import error_terms, pseudo_index, quasi_static_error
+from motorcap.constraint.indices import index_of_difficulty, index_of_performance
+from motorcap.control.controller import Controller, default_controller
 from motorcap.task import reaching_task, tmt_sweep
 from motorcap.trials.quasi_static import fitts_grid, quasi_static_trials, speeds_grid
 from motorcap.units import INCH

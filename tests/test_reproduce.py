@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 from motorcap.cli import main
-from motorcap.pipeline import run_study
 from motorcap.report.figures import all_figures
-from motorcap.study import load_study, paper_study
+from motorcap.study.pipeline import run_study
+from motorcap.study.spec import load_study, paper_study
 from tests.conftest import file_error
 
 EXAMPLES = Path(__file__).parents[1] / "examples"
@@ -125,7 +125,7 @@ def test_bad_study_files(case, tmp_path, capsys):
 
 
 def test_quick_study_values_match_api():
-    from motorcap.capability.constraint import pseudo_index
+    from motorcap.constraint.error import pseudo_index
 
     r = run_study(paper_study(quick=True))
     p = r.fit.params

@@ -7,15 +7,17 @@ import pytest
 
 from motorcap.task import reaching_task
 from motorcap.trials import _servo_kernel as K
-from motorcap.trials.closed_loop import ServoSettings, closed_loop_trials, with_comparison
+from motorcap.trials.agreement import with_agreement
+from motorcap.trials.closed_loop import closed_loop_trials
 from motorcap.trials.quasi_static import speeds_grid
+from motorcap.trials.servo import ServoSettings
 from motorcap.units import INCH
 
 
 @pytest.fixture(scope="module")
 def table(puma):
     task = reaching_task(puma, puma.configuration("qg"), np.array([2.0, 16.0]) * INCH)
-    return with_comparison(closed_loop_trials(puma, task, [-0.01, -0.002], speeds_grid(task, [0.3, 0.95, 1.0])))
+    return with_agreement(closed_loop_trials(puma, task, [-0.01, -0.002], speeds_grid(task, [0.3, 0.95, 1.0])))
 
 
 def test_servo_own_error_is_the_same_trial_without_model_error(puma, table):

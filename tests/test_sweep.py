@@ -11,21 +11,12 @@ import numpy as np
 import pytest
 
 import motorcap
-from motorcap.capability.constraint import pseudo_index
+from motorcap.capability.maps import GridAxis, MapSpec, assemble_map, compute_map_chunk
 from motorcap.cli import main
-from motorcap.control import default_controller
-from motorcap.sweep import (
-    ChunkStore,
-    ChunkStoreError,
-    GridAxis,
-    MapSpec,
-    SweepSpec,
-    assemble_map,
-    compute_map_chunk,
-    compute_sweep_chunk,
-    run_chunks,
-    summarize_sweep,
-)
+from motorcap.constraint.error import pseudo_index
+from motorcap.control.controller import default_controller
+from motorcap.distributed.chunks import ChunkStore, ChunkStoreError, run_chunks
+from motorcap.montecarlo.sweep import SweepSpec, compute_sweep_chunk, summarize_sweep
 from motorcap.units import INCH
 
 
@@ -41,7 +32,7 @@ def test_map_values_equal_pip_at_sample_points(puma, tmp_path, capsys):
     ds = assemble_map(spec, store)
     ctrl = default_controller(puma, puma.configuration("qg"))
     for i2, i3 in ((0, 0), (3, 2), (6, 5)):
-        q = ds["q_rad"].values[i2, i3]
+        q = ds["q_rad"][i2, i3]
         J = puma.jacobian(q)[:3]
         qd0 = ds.attrs["distance_m"] * np.linalg.pinv(J) @ np.array([1.0, 0, 0])  # a move of D in T_mt = 1/ρ
         def opt(name, values):
@@ -51,12 +42,12 @@ def test_map_values_equal_pip_at_sample_points(puma, tmp_path, capsys):
                 "--direction", "x", "--json"]
         assert main(argv) == 0
         out = json.loads(capsys.readouterr().out)
-        assert ds["pIp_along_per_m_s2"].values[i2, i3] == pytest.approx(out["direction"]["pIp_per_m"], rel=1e-12)
-        assert ds["intercept_along_m"].values[i2, i3] == pytest.approx(out["direction"]["intercept_m"], rel=1e-12)
+        assert ds["pIp_along_per_m_s2"][i2, i3] == pytest.approx(out["direction"]["pIp_per_m"], rel=1e-12)
+        assert ds["intercept_along_m"][i2, i3] == pytest.approx(out["direction"]["intercept_m"], rel=1e-12)
         ref = pseudo_index(puma, puma.with_mass_error(-0.01), ctrl, q, qd0)
         _, W, MT = spec.task
         margin = W - abs(ref.intercept[0] + ref.quadratic[0] / MT**2)
-        assert ds["margin_m"].values[i2, i3] == pytest.approx(margin, rel=1e-12)
+        assert ds["margin_m"][i2, i3] == pytest.approx(margin, rel=1e-12)
 
 
 def test_cartesian_map_marks_unreachable(puma, tmp_path):
@@ -65,13 +56,13 @@ def test_cartesian_map_marks_unreachable(puma, tmp_path):
     store = ChunkStore(tmp_path / "c", spec)
     run_chunks(compute_map_chunk, spec, store)
     ds = assemble_map(spec, store)
-    reach = ds["reachable"].values.astype(bool)
+    reach = ds["reachable"].astype(bool)
     assert ds["pIp_along_per_m_s2"].shape == (7, 3)  # unreachable points kept
     assert reach.any() and (~reach).any()
-    assert np.isnan(ds["pIp_along_per_m_s2"].values[~reach]).all()
-    assert np.isfinite(ds["pIp_along_per_m_s2"].values[reach & (ds["singular"].values == 0)]).all()
-    p = puma.forward_kinematics(ds["q_rad"].values[reach]).position
-    xs = np.broadcast_to(ds["x"].values[:, None], (7, 3))[reach]
+    assert np.isnan(ds["pIp_along_per_m_s2"][~reach]).all()
+    assert np.isfinite(ds["pIp_along_per_m_s2"][reach & (ds["singular"] == 0)]).all()
+    p = puma.forward_kinematics(ds["q_rad"][reach]).position
+    xs = np.broadcast_to(ds["x"][:, None], (7, 3))[reach]
     np.testing.assert_allclose(p[:, 0], xs, atol=1e-8)
 
 
@@ -87,11 +78,11 @@ def test_resume_recomputes_only_missing_chunks(puma, tmp_path):
     full = ChunkStore(tmp_path / "ref", spec)
     run_chunks(compute_map_chunk, spec, full)
     a, b = assemble_map(spec, again), assemble_map(spec, full)
-    np.testing.assert_array_equal(a["pIp_along_per_m_s2"].values, b["pIp_along_per_m_s2"].values)
+    np.testing.assert_array_equal(a["pIp_along_per_m_s2"], b["pIp_along_per_m_s2"])
 
 
 def test_disk_full_keeps_completed_chunks(puma, tmp_path, monkeypatch):
-    import motorcap.sweep as sw
+    import motorcap.distributed.chunks as sw
 
     spec = small_map(puma)
     store = ChunkStore(tmp_path / "m", spec)
@@ -124,7 +115,7 @@ def test_sweep_distribution_and_probability(puma, tmp_path):
     store = ChunkStore(tmp_path / "s", spec)
     run_chunks(compute_sweep_chunk, spec, store)
     ds, summary = summarize_sweep(spec, store)
-    x = ds["pIp_along_per_m_s2"].values
+    x = ds["pIp_along_per_m_s2"]
     assert x.shape == (24, 2) and np.all(x > 0) and np.unique(x[:, 0]).size == 24
     row = summary["per_distance"][0]["pIp_along_per_m_s2"]
     assert row["p2_5"] <= row["median"] <= row["p97_5"]
@@ -141,7 +132,7 @@ def test_sweep_samples_do_not_depend_on_chunking(puma, tmp_path):
         spec = dataclasses.replace(sweep_spec(puma), chunk_size=size)
         store = ChunkStore(tmp_path / f"c{size}", spec)
         run_chunks(compute_sweep_chunk, spec, store)
-        out[size] = summarize_sweep(spec, store)[0]["pIp_along_per_m_s2"].values
+        out[size] = summarize_sweep(spec, store)[0]["pIp_along_per_m_s2"]
     np.testing.assert_array_equal(out[5], out[24])
     np.testing.assert_array_equal(out[7], out[24])
 
@@ -163,13 +154,13 @@ def test_local_cluster_gives_identical_results(puma, tmp_path, client):
     run_chunks(compute_map_chunk, spec, remote, client=client)
     a, b = assemble_map(spec, local), assemble_map(spec, remote)
     for name in ("pIp_along_per_m_s2", "intercept_along_m", "margin_m", "q_rad"):
-        np.testing.assert_array_equal(a[name].values, b[name].values)
+        np.testing.assert_array_equal(a[name], b[name])
     sspec = sweep_spec(puma)
     sl, sr = ChunkStore(tmp_path / "sl", sspec), ChunkStore(tmp_path / "sr", sspec)
     run_chunks(compute_sweep_chunk, sspec, sl)
     run_chunks(compute_sweep_chunk, sspec, sr, client=client)
-    np.testing.assert_array_equal(summarize_sweep(sspec, sl)[0]["pIp_along_per_m_s2"].values,
-                                  summarize_sweep(sspec, sr)[0]["pIp_along_per_m_s2"].values)
+    np.testing.assert_array_equal(summarize_sweep(sspec, sl)[0]["pIp_along_per_m_s2"],
+                                  summarize_sweep(sspec, sr)[0]["pIp_along_per_m_s2"])
 
 
 def test_cli_map_and_sweep(tmp_path, capsys):
@@ -232,8 +223,8 @@ def test_batched_sweep_equals_a_robot_per_sample(name):
     """Mass and friction errors as one product over per-link and per-joint contributions give the
     numbers of building an actual robot per sample (to 1e-12 of the samples' scale), and 10^4
     PUMA samples take a fraction of a second (benchmarked in the closing note, not asserted)."""
-    from motorcap.control import controller_with_gains
-    from motorcap.sweep import _draw, _linear_samples, _robot_per_sample
+    from motorcap.control.controller import controller_with_gains
+    from motorcap.montecarlo.sweep import _draw, _linear_samples, _robot_per_sample
     from motorcap.task import choose_task
     from tests.conftest import DATA
 

@@ -23,9 +23,9 @@ _WHERE = {
     "DHTable": "motorcap.robots", "Frame": "motorcap.robots", "Joint": "motorcap.robots", "Link": "motorcap.robots",
     "Robot": "motorcap.robots", "builtin_robots": "motorcap.robots", "load_dh_toml": "motorcap.robots",
     "load_robot": "motorcap.robots", "load_urdf": "motorcap.robots", "published_robots": "motorcap.robots",
-    "with_dh_error": "motorcap.uncertainty", "with_friction_error": "motorcap.uncertainty",
-    "with_joint_placement_error": "motorcap.uncertainty", "with_link_mass_scale": "motorcap.uncertainty",
-    "with_mass_error": "motorcap.uncertainty",
+    "with_dh_error": "motorcap.robots.errors", "with_friction_error": "motorcap.robots.errors",
+    "with_joint_placement_error": "motorcap.robots.errors", "with_link_mass_scale": "motorcap.robots.errors",
+    "with_mass_error": "motorcap.robots.errors",
 }
 
 __all__ = [
@@ -75,7 +75,7 @@ if TYPE_CHECKING:  # the same names, for type checkers and IDEs
         load_urdf,
         published_robots,
     )
-    from motorcap.uncertainty import (
+    from motorcap.robots.errors import (
         with_dh_error,
         with_friction_error,
         with_joint_placement_error,

@@ -10,6 +10,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
+import numpy as np
+
 
 class MotorcapError(Exception):
     """Root of every exception motorcap raises on purpose."""
@@ -119,8 +121,6 @@ class TableError(MotorcapError):
 
 def _short(value: object) -> str:
     """A compact, one-line rendering of a value for messages."""
-    import numpy as np
-
     if isinstance(value, np.generic):
         value = value.item()
     if isinstance(value, float):

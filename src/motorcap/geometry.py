@@ -1,9 +1,12 @@
-"""Homogeneous transforms (4, 4) used to describe robots. Angles in rad, lengths in m."""
+"""Homogeneous transforms (4, 4) used to describe robots, and task directions. Angles in rad,
+lengths in m."""
 
 from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from motorcap.exceptions import InvalidParameterError
 
 FloatArray = NDArray[np.float64]
 
@@ -53,3 +56,34 @@ def small_motion(dp: ArrayLike, drot: ArrayLike) -> FloatArray:
     from scipy.spatial.transform import Rotation
 
     return transform(Rotation.from_rotvec(np.array(drot, dtype=np.float64)).as_matrix(), dp)
+
+
+# --- directions ---------------------------------------------------------------------------------
+AXES = ("x", "y", "z")
+
+
+def along(vectors: FloatArray, direction: ArrayLike) -> FloatArray:
+    """Components ``u·v`` (...) of vectors (..., 3) along the unit ``direction`` (3,)."""
+    return np.asarray(np.einsum("...i,i->...", vectors, unit_direction(direction)), dtype=np.float64)
+
+
+def unit_direction(direction: ArrayLike | str) -> FloatArray:
+    """A unit 3-vector from ``'x'``, ``'-y'``... or three numbers; zero length is an error."""
+    if isinstance(direction, str):
+        text = direction.strip().lower()
+        sign = -1.0 if text.startswith("-") else 1.0
+        name = text.lstrip("+-")
+        if name in AXES:
+            u = np.zeros(3)
+            u[AXES.index(name)] = sign
+            return u
+        raise InvalidParameterError("direction", direction, "must be x, y, z (optionally signed) or ux,uy,uz")
+    u = np.asarray(direction, dtype=np.float64)
+    if u.shape != (3,) or not np.all(np.isfinite(u)):
+        raise InvalidParameterError("direction", direction, "must be 3 finite numbers")
+    if np.abs(u).max() > 0:
+        u = u / np.abs(u).max()  # no overflow in the norm of 1e308-sized components
+    norm = float(np.linalg.norm(u))
+    if norm < 1e-12:
+        raise InvalidParameterError("direction", direction, "must have non-zero length")
+    return np.asarray(u / norm, dtype=np.float64)

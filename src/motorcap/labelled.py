@@ -26,9 +26,14 @@ _CHAR, _DIMENSION, _VARIABLE, _ATTRIBUTE = 2, 10, 11, 12
 
 
 def _frozen(a: Any) -> np.ndarray:
+    """A read-only copy in a netCDF-3 type: flags as int8, indices as int32 (when they fit)."""
     out: np.ndarray = np.array(a)
     if out.dtype == bool:
         out = out.astype(np.int8)
+    elif out.dtype.kind in "iu" and out.dtype not in _TYPES:
+        if out.size and (out.min() < np.iinfo(np.int32).min or out.max() > np.iinfo(np.int32).max):
+            raise ValueError("integers beyond int32 have no netCDF-3 type")
+        out = out.astype(np.int32)
     out.setflags(write=False)
     return out
 

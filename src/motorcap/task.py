@@ -14,7 +14,8 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from motorcap.capability.constraint import SINGULAR_CONDITION, position_condition_number, unit_direction
+from motorcap.arrays import frozen_array
+from motorcap.constraint.conditioning import SINGULAR_CONDITION, position_condition_number
 from motorcap.dynamics.kinematics import solve_ik
 from motorcap.exceptions import (
     InvalidParameterError,
@@ -22,7 +23,8 @@ from motorcap.exceptions import (
     SingularConfigurationError,
     UnreachableTargetError,
 )
-from motorcap.robots.model import Robot, frozen_array
+from motorcap.geometry import unit_direction
+from motorcap.robots.model import Robot
 from motorcap.units import INCH
 
 FloatArray = NDArray[np.float64]

@@ -16,7 +16,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from motorcap.capability.constraint import inverse_abs
+from motorcap.constraint.error import inverse_abs
 from motorcap.exceptions import TableError
 from motorcap.trials.schema import ERROR_COLUMNS, FIT_AXES, GROUP_COLUMNS, analytic_columns, validate_trials
 

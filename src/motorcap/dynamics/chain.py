@@ -1,71 +1,71 @@
-"""The flat, read-only arrays of a robot that the numba kernels read."""
+"""A serial chain as flat, read-only arrays: the one value the dynamics code reads.
+
+``dynamics`` knows nothing of robots files or models: a :class:`~motorcap.robots.model.Robot`
+builds its :class:`Chain` (``robot.chain``) and every function of this package takes anything
+with a ``chain`` attribute (:class:`HasChain`), a ``Chain`` included.
+
+Joint ``i`` sits at ``place_R[i], place_p[i]`` in the frame of body ``i - 1`` (the base frame
+for ``i = 0``), moves about/along ``axis[i]`` (a unit vector in its own frame; ``kind[i]`` 0 =
+revolute, 1 = prismatic) and carries body ``i``: mass ``mass[i]``, centre of mass ``com[i]``
+and rotational inertia ``inertia[i]`` about the centre of mass, both in the joint frame after
+its motion.  Friction and armature are joint side; ``gravity`` is in the world frame.  SI units.
+"""
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, NamedTuple
+from typing import NamedTuple, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
-if TYPE_CHECKING:
-    from motorcap.robots.model import Robot
-
-
-def _ro(a: NDArray) -> NDArray:  # type: ignore[type-arg]
-    a = np.ascontiguousarray(a)
-    a.setflags(write=False)
-    return a
+FloatArray = NDArray[np.float64]
 
 
 class Chain(NamedTuple):
-    """A robot as arrays, ``n`` joints (see :mod:`motorcap.dynamics._kernels`).
+    """A robot's serial chain as arrays: ``m`` chain joints, ``n`` degrees of freedom (``m > n``
+    when mimic joints follow their leaders: chain coordinates ``q_chain = G q + offset``)."""
 
-    Friction and armature are joint side; ``gravity`` is in the world frame.
-    """
-
-    kind: NDArray[np.int64]  # (n,) 0 revolute, 1 prismatic
-    place_R: NDArray[np.float64]  # (n, 3, 3)
-    place_p: NDArray[np.float64]  # (n, 3)
-    axis: NDArray[np.float64]  # (n, 3)
-    mass: NDArray[np.float64]  # (n,)
-    com: NDArray[np.float64]  # (n, 3)
-    inertia: NDArray[np.float64]  # (n, 3, 3)
-    armature: NDArray[np.float64]  # (n,)
-    viscous: NDArray[np.float64]  # (n,)
-    coulomb_pos: NDArray[np.float64]  # (n,)
-    coulomb_neg: NDArray[np.float64]  # (n,)
-    base_R: NDArray[np.float64]  # (3, 3)
-    base_p: NDArray[np.float64]  # (3,)
-    gravity: NDArray[np.float64]  # (3,)
-    ee_link: int
-    ee_R: NDArray[np.float64]  # (3, 3)
-    ee_p: NDArray[np.float64]  # (3,)
+    name: str
+    kind: NDArray[np.int64]  # (m,) 0 revolute, 1 prismatic
+    place_R: FloatArray  # (m, 3, 3)
+    place_p: FloatArray  # (m, 3)
+    axis: FloatArray  # (m, 3)
+    mass: FloatArray  # (m,)
+    com: FloatArray  # (m, 3)
+    inertia: FloatArray  # (m, 3, 3)
+    armature: FloatArray  # (m,)
+    viscous: FloatArray  # (m,)
+    coulomb_pos: FloatArray  # (m,)
+    coulomb_neg: FloatArray  # (m,)
+    base_R: FloatArray  # (3, 3)
+    base_p: FloatArray  # (3,)
+    gravity: FloatArray  # (3,)
+    ee_link: int  # the chain body that carries the end-effector (-1: the base)
+    ee_R: FloatArray  # (3, 3)
+    ee_p: FloatArray  # (3,)
+    joint_names: tuple[str, ...]  # (n,) the degrees of freedom
+    lower: FloatArray  # (n,) joint limits, rad or m (±inf: none)
+    upper: FloatArray  # (n,)
+    coupling: tuple[FloatArray, FloatArray] | None  # (G (m, n), offset (m,)), None without mimic joints
 
     @property
     def n(self) -> int:
+        """Chain joints ``m``."""
         return int(self.kind.shape[0])
 
-    @classmethod
-    def from_robot(cls, robot: Robot) -> Chain:
-        J, L = robot.joints, robot.links
-        ee = robot.end_effector
-        assert ee is not None
-        return cls(
-            kind=_ro(np.array([0 if j.kind == "revolute" else 1 for j in J], dtype=np.int64)),
-            place_R=_ro(np.array([j.placement[:3, :3] for j in J])),
-            place_p=_ro(np.array([j.placement[:3, 3] for j in J])),
-            axis=_ro(np.array([j.axis for j in J])),
-            mass=_ro(np.array([link.mass for link in L])),
-            com=_ro(np.array([link.com for link in L])),
-            inertia=_ro(np.array([link.inertia for link in L])),
-            armature=_ro(np.array([j.armature for j in J])),
-            viscous=_ro(np.array([j.viscous for j in J])),
-            coulomb_pos=_ro(np.array([j.coulomb_pos for j in J])),
-            coulomb_neg=_ro(np.array([j.coulomb_neg for j in J])),
-            base_R=_ro(robot.base[:3, :3].copy()),
-            base_p=_ro(robot.base[:3, 3].copy()),
-            gravity=_ro(robot.gravity.copy()),
-            ee_link=int(ee.link),
-            ee_R=_ro(ee.offset[:3, :3].copy()),
-            ee_p=_ro(ee.offset[:3, 3].copy()),
-        )
+    @property
+    def dof(self) -> int:
+        """Degrees of freedom ``n``."""
+        return len(self.joint_names)
+
+    @property
+    def chain(self) -> Chain:
+        """Itself: a chain is a :class:`HasChain`."""
+        return self
+
+
+class HasChain(Protocol):
+    """Anything with a :class:`Chain`, e.g. a :class:`~motorcap.robots.model.Robot`."""
+
+    @property
+    def chain(self) -> Chain: ...

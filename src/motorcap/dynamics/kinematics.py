@@ -9,17 +9,15 @@ the end-effector origin and rows 3-5 the angular velocity, both in world axes
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import TYPE_CHECKING, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from motorcap.dynamics.chain import HasChain
 from motorcap.dynamics.lanes import evaluate, lane_kernel
-from motorcap.dynamics.rigid_body import as_states, to_chain
+from motorcap.dynamics.states import as_states, to_chain
 from motorcap.exceptions import InvalidParameterError, UnreachableTargetError
-
-if TYPE_CHECKING:
-    from motorcap.robots.model import Robot
 
 FloatArray = NDArray[np.float64]
 
@@ -31,7 +29,7 @@ class Pose(NamedTuple):
     rotation: FloatArray
 
 
-def joint_frames(robot: Robot, q: ArrayLike) -> Pose:
+def joint_frames(robot: HasChain, q: ArrayLike) -> Pose:
     """World pose of every chain joint's frame after its motion: (..., m, 3) and (..., m, 3, 3)
     for ``q`` (..., n) (``m = n`` unless mimic joints follow their leaders)."""
     c = robot.chain
@@ -40,7 +38,7 @@ def joint_frames(robot: Robot, q: ArrayLike) -> Pose:
     return Pose(out[..., 9:].copy(), out[..., :9].reshape(*batch, c.n, 3, 3))
 
 
-def _ee_pose(robot: Robot, frames: Pose) -> Pose:
+def _ee_pose(robot: HasChain, frames: Pose) -> Pose:
     c = robot.chain
     if c.ee_link < 0:
         shape = frames.position.shape[:-2]
@@ -54,25 +52,25 @@ def _ee_pose(robot: Robot, frames: Pose) -> Pose:
 _KINEMATIC_FIELDS = ("kind", "place_R", "place_p", "axis", "base_R", "base_p", "ee_link", "ee_R", "ee_p")
 
 
-def same_kinematics(a: Robot, b: Robot) -> bool:
+def same_kinematics(a: HasChain, b: HasChain) -> bool:
     """Whether ``a`` and ``b`` place every joint frame and the end-effector identically
     (a mass or friction error leaves the kinematics alone)."""
     if a is b:
         return True
     ca, cb = a.chain, b.chain
-    if a.coupling is None or b.coupling is None:
-        coupled = a.coupling is b.coupling
+    if a.chain.coupling is None or b.chain.coupling is None:
+        coupled = a.chain.coupling is b.chain.coupling
     else:
-        coupled = all(np.array_equal(x, y) for x, y in zip(a.coupling, b.coupling, strict=True))
+        coupled = all(np.array_equal(x, y) for x, y in zip(a.chain.coupling, b.chain.coupling, strict=True))
     return coupled and all(np.array_equal(getattr(ca, f), getattr(cb, f)) for f in _KINEMATIC_FIELDS)
 
 
-def forward_kinematics(robot: Robot, q: ArrayLike) -> Pose:
+def forward_kinematics(robot: HasChain, q: ArrayLike) -> Pose:
     """End-effector pose in the world for ``q`` (..., n)."""
     return _ee_pose(robot, joint_frames(robot, q))
 
 
-def jacobian(robot: Robot, q: ArrayLike) -> FloatArray:
+def jacobian(robot: HasChain, q: ArrayLike) -> FloatArray:
     """Geometric Jacobian of the end-effector, (..., 6, n), world axes, at the end-effector origin."""
     c = robot.chain
     frames = joint_frames(robot, q)
@@ -84,7 +82,7 @@ def jacobian(robot: Robot, q: ArrayLike) -> FloatArray:
     J = np.concatenate([lin, ang], axis=-1)  # (..., n, 6)
     J[..., np.arange(c.n) > c.ee_link, :] = 0.0
     J = np.swapaxes(J, -1, -2)
-    return J if robot.coupling is None else np.asarray(J @ robot.coupling[0], dtype=np.float64)
+    return J if robot.chain.coupling is None else np.asarray(J @ robot.chain.coupling[0], dtype=np.float64)
 
 
 class IKResult(NamedTuple):
@@ -101,7 +99,7 @@ class IKResult(NamedTuple):
     at_limit: NDArray[np.bool_]
 
 
-def _residual(robot: Robot, q: FloatArray, p_t: FloatArray, R_t: FloatArray | None) -> FloatArray:
+def _residual(robot: HasChain, q: FloatArray, p_t: FloatArray, R_t: FloatArray | None) -> FloatArray:
     pose = forward_kinematics(robot, q)
     e = p_t - pose.position
     if R_t is None:
@@ -153,7 +151,7 @@ def _quaternion_branches(R: FloatArray, tr: FloatArray, k: NDArray[np.intp], q: 
             q[m] = v[m]
 
 
-def solve_ik(robot: Robot, position: ArrayLike, rotation: ArrayLike | None = None, *,
+def solve_ik(robot: HasChain, position: ArrayLike, rotation: ArrayLike | None = None, *,
              q0: ArrayLike | None = None, tol_m: float = 1e-10, tol_rad: float = 1e-10,
              max_iter: int = 300) -> IKResult:
     """Damped least squares inverse kinematics, batched, respecting joint limits.
@@ -164,7 +162,7 @@ def solve_ik(robot: Robot, position: ArrayLike, rotation: ArrayLike | None = Non
     Marquardt), ending with undamped steps that polish the solution to round-off.
     Never raises for an unreachable target: see ``converged``.
     """
-    n = robot.dof
+    n = robot.chain.dof
     p_t = np.asarray(position, dtype=np.float64)
     if p_t.shape[-1:] != (3,) or not np.all(np.isfinite(p_t)):
         raise InvalidParameterError("position", p_t, "must be finite, shape (..., 3) m")
@@ -173,7 +171,7 @@ def solve_ik(robot: Robot, position: ArrayLike, rotation: ArrayLike | None = Non
         R_t = np.asarray(rotation, dtype=np.float64)
         if R_t.shape[-2:] != (3, 3) or not np.all(np.isfinite(R_t)):
             raise InvalidParameterError("rotation", R_t, "must be finite, shape (..., 3, 3)")
-    lo, hi = robot.lower_limits, robot.upper_limits
+    lo, hi = robot.chain.lower, robot.chain.upper
     if q0 is None:
         mid = np.where(np.isfinite(lo) & np.isfinite(hi), 0.5 * (lo + hi), 0.0)
         q0 = mid
@@ -214,7 +212,7 @@ def solve_ik(robot: Robot, position: ArrayLike, rotation: ArrayLike | None = Non
                     converged.reshape(batch), at_limit.reshape(*batch, n))
 
 
-def inverse_kinematics(robot: Robot, position: ArrayLike, rotation: ArrayLike | None = None, *,
+def inverse_kinematics(robot: HasChain, position: ArrayLike, rotation: ArrayLike | None = None, *,
                        q0: ArrayLike | None = None, tol_m: float = 1e-10, tol_rad: float = 1e-10) -> FloatArray:
     """Like :func:`solve_ik` but returns ``q`` (..., n) and raises
     :class:`UnreachableTargetError` naming the first target that was not reached."""
@@ -222,10 +220,10 @@ def inverse_kinematics(robot: Robot, position: ArrayLike, rotation: ArrayLike | 
     bad = np.argwhere(~np.atleast_1d(res.converged))
     if bad.size:
         i = int(bad[0, 0])
-        flat_lim = np.atleast_2d(res.at_limit.reshape(-1, robot.dof))[i]
+        flat_lim = np.atleast_2d(res.at_limit.reshape(-1, robot.chain.dof))[i]
         target = np.atleast_2d(np.asarray(position, dtype=np.float64).reshape(-1, 3))
         target_i = target[min(i, target.shape[0] - 1)]
-        pinned = [robot.joint_names[j] for j in np.flatnonzero(flat_lim)]
+        pinned = [robot.chain.joint_names[j] for j in np.flatnonzero(flat_lim)]
         reason = (f"joint limit of {', '.join(pinned)} blocks it" if pinned
                   else "outside the workspace or at a singularity")
         raise UnreachableTargetError(target_i, float(np.ravel(res.position_error_m)[i]),

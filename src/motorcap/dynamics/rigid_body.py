@@ -1,4 +1,4 @@
-"""Batched rigid-body dynamics of a :class:`~motorcap.robots.model.Robot`.
+"""Batched rigid-body dynamics of a chain (a :class:`~motorcap.dynamics.chain.HasChain`: a robot).
 
 Every function takes arrays of shape ``(..., n)`` (broadcast against each other)
 and returns ``(..., n)`` or ``(..., n, n)``.  SI units: rad, rad/s, rad/s², N·m.
@@ -11,71 +11,15 @@ friction is added outside the kernels by :func:`friction_torques`.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from motorcap.dynamics.chain import HasChain
 from motorcap.dynamics.lanes import Kernel, evaluate, lane_kernel
+from motorcap.dynamics.states import as_states, to_chain, to_dof
 from motorcap.exceptions import InvalidParameterError
 
-if TYPE_CHECKING:
-    from motorcap.robots.model import Robot
-
 FloatArray = NDArray[np.float64]
-
-
-def ro(*arrays: ArrayLike) -> list[FloatArray]:
-    """Read-only views (no copy) of kernel inputs.
-
-    Numba compiles one specialisation per mix of read-only and writable arrays; passing
-    every input read-only (and every output writable) keeps it to one per kernel.
-    """
-    out = []
-    for a in arrays:
-        v = np.asarray(a).view()
-        v.flags.writeable = False
-        out.append(v)
-    return out
-
-
-def as_states(robot: Robot, *arrays: ArrayLike, names: tuple[str, ...]) -> tuple[tuple[int, ...], list[FloatArray]]:
-    """Broadcast joint arrays to a common ``(..., n)`` and flatten them to ``(B, n)``.
-
-    Returns the batch shape ``...`` and the C-contiguous float64 ``(B, n)`` arrays.
-    Raises :class:`InvalidParameterError` for a wrong last dimension or non-finite values.
-    """
-    n = robot.dof
-    arrs = []
-    for name, a in zip(names, arrays, strict=True):
-        arr = np.asarray(a, dtype=np.float64)
-        if arr.ndim == 0 or arr.shape[-1] != n:
-            raise InvalidParameterError(name, arr.shape, f"last dimension must be the {n} joints of {robot.name}")
-        if not np.all(np.isfinite(arr)):
-            raise InvalidParameterError(name, arr, "must be finite (no NaN or inf)")
-        arrs.append(arr)
-    try:
-        shape = np.broadcast_shapes(*(a.shape for a in arrs))
-    except ValueError as exc:
-        raise InvalidParameterError(",".join(names), [a.shape for a in arrs], "shapes do not broadcast") from exc
-    flat = [np.ascontiguousarray(a.reshape(-1, n)) if a.shape == shape
-            else np.broadcast_to(a, shape).reshape(-1, n).copy() for a in arrs]
-    return shape[:-1], flat
-
-
-def to_chain(robot: Robot, X: FloatArray, position: bool) -> FloatArray:
-    """DOF values ``X`` (B, n) as chain-joint values (B, m): mimic followers filled in
-    (``q_chain = G q + offset``, velocities and accelerations without the offset)."""
-    if robot.coupling is None:
-        return X
-    G, offset = robot.coupling
-    out = X @ G.T
-    return np.ascontiguousarray(out + offset if position else out)
-
-
-def to_dof(robot: Robot, F: FloatArray) -> FloatArray:
-    """Chain-joint generalised forces ``F`` (..., m) projected on the DOF, ``Gᵀ F`` (..., n)."""
-    return F if robot.coupling is None else np.asarray(F @ robot.coupling[0], dtype=np.float64)
 
 
 def _switched(kernel: Kernel, gravity: bool, motor_inertia: bool) -> FloatArray:
@@ -83,7 +27,7 @@ def _switched(kernel: Kernel, gravity: bool, motor_inertia: bool) -> FloatArray:
     return kernel.zeroed(*(() if gravity else ("a0",)), *(() if motor_inertia else ("arm",)))
 
 
-def _rnea(robot: Robot, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, gravity: bool,
+def _rnea(robot: HasChain, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, gravity: bool,
           motor_inertia: bool, friction: bool) -> FloatArray:
     batch, (Q, QD, QDD) = as_states(robot, q, qd, qdd, names=("q", "qd", "qdd"))
     QD = to_chain(robot, QD, False)
@@ -91,10 +35,10 @@ def _rnea(robot: Robot, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, gravity: bo
     tau = evaluate(k, [to_chain(robot, Q, True), QD, to_chain(robot, QDD, False)], _switched(k, gravity, motor_inertia))
     if friction:
         tau += chain_friction(robot, QD)
-    return to_dof(robot, tau).reshape(*batch, robot.dof)
+    return to_dof(robot, tau).reshape(*batch, robot.chain.dof)
 
 
-def inverse_dynamics(robot: Robot, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, *, gravity: bool = True,
+def inverse_dynamics(robot: HasChain, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, *, gravity: bool = True,
                      motor_inertia: bool = True, friction: bool = True) -> FloatArray:
     """Recursive Newton-Euler: ``tau = M(q) qdd + h(q, qd) + g(q) + F(qd)``, shape (..., n) N·m.
 
@@ -104,18 +48,18 @@ def inverse_dynamics(robot: Robot, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, 
     return _rnea(robot, q, qd, qdd, gravity, motor_inertia, friction)
 
 
-def gravity_torques(robot: Robot, q: ArrayLike) -> FloatArray:
+def gravity_torques(robot: HasChain, q: ArrayLike) -> FloatArray:
     """Gravity torques ``g(q)``, (..., n) N·m."""
-    zero = np.zeros(robot.dof)
+    zero = np.zeros(robot.chain.dof)
     return _rnea(robot, q, zero, zero, True, False, False)
 
 
-def velocity_product_torques(robot: Robot, q: ArrayLike, qd: ArrayLike) -> FloatArray:
+def velocity_product_torques(robot: HasChain, q: ArrayLike, qd: ArrayLike) -> FloatArray:
     """Coriolis and centrifugal torques ``h(q, qd)`` (no gravity, no friction), (..., n) N·m."""
-    return _rnea(robot, q, qd, np.zeros(robot.dof), False, False, False)
+    return _rnea(robot, q, qd, np.zeros(robot.chain.dof), False, False, False)
 
 
-def chain_friction(robot: Robot, qd_chain: FloatArray, coulomb: bool = True, viscous: bool = True) -> FloatArray:
+def chain_friction(robot: HasChain, qd_chain: FloatArray, coulomb: bool = True, viscous: bool = True) -> FloatArray:
     """Friction of every chain joint at chain velocities ``qd_chain`` (..., m), N·m or N:
     ``viscous qd + coulomb⁺ (qd > 0) + coulomb⁻ (qd < 0)`` (zero Coulomb at rest).  The
     one place the friction law is written (the servo's plant smooths it, see ``docs/method.md``)."""
@@ -126,72 +70,55 @@ def chain_friction(robot: Robot, qd_chain: FloatArray, coulomb: bool = True, vis
     return np.asarray(out, dtype=np.float64)
 
 
-def _friction(robot: Robot, qd: ArrayLike, coulomb: bool, viscous: bool) -> FloatArray:
+def _friction(robot: HasChain, qd: ArrayLike, coulomb: bool, viscous: bool) -> FloatArray:
     batch, (QD,) = as_states(robot, qd, names=("qd",))
     F = chain_friction(robot, to_chain(robot, QD, False), coulomb, viscous)
-    return to_dof(robot, F).reshape(*batch, robot.dof)
+    return to_dof(robot, F).reshape(*batch, robot.chain.dof)
 
 
-def friction_torques(robot: Robot, qd: ArrayLike) -> FloatArray:
+def friction_torques(robot: HasChain, qd: ArrayLike) -> FloatArray:
     """Joint friction ``F(qd) = viscous qd + coulomb(sign qd)``, (..., n) N·m (zero Coulomb at rest)."""
     return _friction(robot, qd, True, True)
 
 
-def coulomb_torques(robot: Robot, qd: ArrayLike) -> FloatArray:
+def coulomb_torques(robot: HasChain, qd: ArrayLike) -> FloatArray:
     """The Coulomb part of :func:`friction_torques`, (..., n) N·m (zero at rest)."""
     return _friction(robot, qd, True, False)
 
 
-def viscous_torques(robot: Robot, qd: ArrayLike) -> FloatArray:
+def viscous_torques(robot: HasChain, qd: ArrayLike) -> FloatArray:
     """The viscous part of :func:`friction_torques`, (..., n) N·m."""
     return _friction(robot, qd, False, True)
 
 
-def kinetic_energy(robot: Robot, q: ArrayLike, qd: ArrayLike) -> FloatArray:
-    """``½ qdᵀ M(q) qd`` (...) J, motor inertia included."""
-    M = mass_matrix(robot, q)
-    v = np.asarray(qd, dtype=np.float64)
-    return np.asarray(0.5 * np.einsum("...i,...ij,...j->...", v, M, v), dtype=np.float64)
-
-
-def potential_energy(robot: Robot, q: ArrayLike) -> FloatArray:
-    """Gravitational potential ``-Σ m_i g·c_i`` (...) J of the links' centres of mass in the world."""
-    from motorcap.dynamics.kinematics import joint_frames
-
-    c = robot.chain
-    frames = joint_frames(robot, q)
-    com_world = frames.position + np.einsum("...kij,kj->...ki", frames.rotation, c.com)
-    return np.asarray(-np.einsum("k,...ki,i->...", c.mass, com_world, c.gravity), dtype=np.float64)
-
-
-def mass_matrix(robot: Robot, q: ArrayLike, *, motor_inertia: bool = True) -> FloatArray:
+def mass_matrix(robot: HasChain, q: ArrayLike, *, motor_inertia: bool = True) -> FloatArray:
     """Joint-space inertia matrix ``M(q)``, (..., n, n) kg·m², with reflected motor inertia if asked."""
     c = robot.chain
     batch, (Q,) = as_states(robot, q, names=("q",))
     k = lane_kernel(c, "crba")
     M = evaluate(k, [to_chain(robot, Q, True)], _switched(k, True, motor_inertia)).reshape(-1, c.n, c.n)
-    if robot.coupling is not None:
-        G = robot.coupling[0]
+    if robot.chain.coupling is not None:
+        G = robot.chain.coupling[0]
         M = G.T @ M @ G
-    return M.reshape(*batch, robot.dof, robot.dof)
+    return M.reshape(*batch, robot.chain.dof, robot.chain.dof)
 
 
-def forward_dynamics(robot: Robot, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, *, gravity: bool = True,
+def forward_dynamics(robot: HasChain, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, *, gravity: bool = True,
                      motor_inertia: bool = True, friction: bool = True) -> FloatArray:
     """Joint accelerations ``qdd = M⁻¹ (tau - h - g - F)``, (..., n) rad/s², by the
     articulated-body algorithm (O(n)) of the generated lane kernels
     (:mod:`motorcap.dynamics.lanes`, compiled once per robot structure)."""
     c = robot.chain
     batch, (Q, QD, TAU) = as_states(robot, q, qd, tau, names=("q", "qd", "tau"))
-    if robot.coupling is not None:  # no ABA for coupled chains: solve the reduced M qdd = tau - bias
+    if robot.chain.coupling is not None:  # no ABA for coupled chains: solve the reduced M qdd = tau - bias
         zero = np.zeros_like(Q)
         bias = _rnea(robot, Q, QD, zero, gravity, False, friction)
         M = mass_matrix(robot, Q, motor_inertia=motor_inertia)
         try:
             qdd = np.linalg.solve(M, (TAU - bias)[..., None])[..., 0]
         except np.linalg.LinAlgError:
-            raise InvalidParameterError("mass matrix", robot.name, "singular at some states") from None
-        return np.asarray(qdd.reshape(*batch, robot.dof), dtype=np.float64)
+            raise InvalidParameterError("mass matrix", robot.chain.name, "singular at some states") from None
+        return np.asarray(qdd.reshape(*batch, robot.chain.dof), dtype=np.float64)
     net = TAU - chain_friction(robot, QD) if friction else TAU
     k = lane_kernel(c, "aba")
     out = evaluate(k, [Q, QD, net, (c.armature if motor_inertia else np.zeros(c.n))[None]],

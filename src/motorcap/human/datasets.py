@@ -7,10 +7,13 @@ I. S. MacKenzie (PhD thesis, 1991, ch. 2, Table 1).  16 conditions (W, A, MT, er
 from __future__ import annotations
 
 from importlib import resources
+from pathlib import Path
 
 import pandas as pd
 
-from motorcap.exceptions import UnknownNameError
+from motorcap.exceptions import InvalidParameterError, UnknownNameError
+from motorcap.human.fitts import read_human
+from motorcap.tables import read_csv
 from motorcap.units import INCH
 
 DATASETS = {"fitts1954-1oz": "fitts1954_tapping_1oz.csv"}
@@ -29,3 +32,18 @@ def load_dataset(name: str) -> pd.DataFrame:
     out["mt_s"] = raw["mt_ms"] / 1000.0
     out["error_rate"] = raw["error_pct"] / 100.0
     return out
+
+
+DEFAULT_DATASET = "fitts1954-1oz"
+
+
+def human_conditions(csv: str | Path | None = None, dataset: str | None = None) -> tuple[pd.DataFrame, str]:
+    """The human conditions (:func:`motorcap.human.fitts.read_human`) of a CSV file or a built-in
+    dataset (default :data:`DEFAULT_DATASET`), and where they came from."""
+    if csv and dataset:
+        raise InvalidParameterError("--human/--dataset", (csv, dataset), "give one of them")
+    if csv:
+        return read_human(read_csv(csv), str(csv)), str(csv)
+    name = dataset or DEFAULT_DATASET
+    raw = load_dataset(name)
+    return read_human(raw[["width_in", "amplitude_in", "mt_ms", "error_pct"]], name), name

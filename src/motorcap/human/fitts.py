@@ -25,7 +25,7 @@ import pandas as pd
 from scipy import stats
 
 from motorcap.exceptions import TableError
-from motorcap.trials.measured import length_values as _length
+from motorcap.tables import length_values as _length
 
 ID_FORMS = ("fitts", "shannon", "effective")
 MIN_ERROR_RATE = 0.000049  # MacKenzie's floor for "no errors"

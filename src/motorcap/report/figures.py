@@ -1,6 +1,6 @@
 """The report's figures, one per paper figure reproduced, as PNG and SVG.
 
-Figures only read a :class:`~motorcap.pipeline.StudyResult`.  Lengths are shown in
+Figures only read a :class:`~motorcap.study.pipeline.StudyResult`.  Lengths are shown in
 inches (the paper's unit); ρ = 1/T_mt in 1/s.  Output is deterministic (fixed SVG
 hash salt, no dates in metadata).
 """
@@ -14,13 +14,15 @@ from typing import Any
 import matplotlib
 
 matplotlib.use("Agg")
+import io
+
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
 from motorcap._io import atomic_write_bytes
-from motorcap.pipeline import StudyResult
+from motorcap.study.pipeline import StudyResult
 from motorcap.units import INCH
 
 plt.rcParams.update({"svg.hashsalt": "motorcap", "figure.dpi": 100, "savefig.dpi": 110, "font.size": 9,
@@ -234,8 +236,6 @@ def all_figures(r: StudyResult) -> dict[str, Callable[[], Figure]]:
 
 def save_figure(fig: Figure, folder: Path, stem: str) -> dict[str, Any]:
     """Write ``stem.png`` and ``stem.svg`` (atomically); returns their names and the PNG bytes."""
-    import io
-
     out: dict[str, Any] = {}
     for ext, meta in (("png", {"Software": None}), ("svg", {"Date": None, "Creator": None})):
         buf = io.BytesIO()

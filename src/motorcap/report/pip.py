@@ -6,8 +6,9 @@ from typing import Any
 
 import numpy as np
 
-from motorcap.capability.constraint import AXES, PseudoIndex, along, inverse_abs
-from motorcap.control import Controller
+from motorcap.constraint.error import PseudoIndex, inverse_abs
+from motorcap.control.controller import Controller
+from motorcap.geometry import AXES, along
 
 
 def _xyz(v: np.ndarray) -> dict[str, float]:

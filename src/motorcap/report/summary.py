@@ -10,8 +10,8 @@ from typing import Any
 
 import numpy as np
 
-from motorcap.pipeline import StudyResult
-from motorcap.trials.closed_loop import comparison_counts, comparison_sentence
+from motorcap.study.pipeline import StudyResult
+from motorcap.trials.agreement import agreement_counts, agreement_sentence
 
 PACKAGES = ("numpy", "scipy", "pandas", "numba", "matplotlib")
 
@@ -58,8 +58,8 @@ def summary(r: StudyResult, figures: list[str]) -> dict[str, Any]:
     cl = r.trials[r.trials["mode"] == "closed-loop"]
     closed: dict[str, Any] = {}
     if not cl.empty:
-        closed = comparison_counts(cl)
-        closed["verdict"] = comparison_sentence(closed)
+        closed = agreement_counts(cl)
+        closed["verdict"] = agreement_sentence(closed)
     human: dict[str, Any] = {}
     if r.human is not None:
         human = {form: {"a_s": f.a_s, "b_s_per_bit": f.b_s_per_bit, "r2": f.r2,

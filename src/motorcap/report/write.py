@@ -15,6 +15,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pandas as pd
 
 from motorcap._io import (
@@ -26,7 +27,10 @@ from motorcap._io import (
     remove_dead_staging,
     staging_folder,
 )
-from motorcap.pipeline import StudyResult
+from motorcap.report import figures as F
+from motorcap.report.html import render
+from motorcap.report.summary import summary
+from motorcap.study.pipeline import StudyResult
 from motorcap.units import INCH
 
 
@@ -69,10 +73,6 @@ def write_report(result: StudyResult, out: str | Path, *, force: bool = False,
 
 
 def _write_claimed(result: StudyResult, out: Path, force: bool, progress: Callable[[str], Any]) -> dict[str, Any]:
-    from motorcap.report import figures as F
-    from motorcap.report.html import render
-    from motorcap.report.summary import summary
-
     tmp = staging_folder(out)
     try:
         pngs: dict[str, bytes] = {}
@@ -106,8 +106,6 @@ def _write_claimed(result: StudyResult, out: Path, force: bool, progress: Callab
 
 
 def _json_default(obj: Any) -> Any:
-    import numpy as np
-
     if isinstance(obj, np.generic):
         return obj.item()
     if isinstance(obj, tuple):

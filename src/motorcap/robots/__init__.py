@@ -8,7 +8,8 @@ from importlib import metadata, resources
 from pathlib import Path
 
 from motorcap.exceptions import RobotFileError, UnknownNameError
-from motorcap.robots.dh import DHTable, load_dh_toml, robot_from_dh, with_dh_error
+from motorcap.robots.dh import load_dh_toml, robot_from_dh, with_dh_error
+from motorcap.robots.dh_table import DHTable
 from motorcap.robots.model import Frame, Joint, Link, Robot
 from motorcap.robots.urdf import load_urdf
 
@@ -96,3 +97,15 @@ def load_robot(name_or_path: str | Path, *, end_effector: str | None = None) -> 
     if end_effector is not None:
         robot = robot.with_end_effector(end_effector)
     return robot
+
+
+_LOADED: dict[tuple[str, str | None], Robot] = {}
+
+
+def loaded_robot(name_or_path: str, end_effector: str | None = None) -> Robot:
+    """:func:`load_robot`, once per process: the chunks of a map or sweep that one worker
+    computes share the robot (and its compiled kernels)."""
+    key = (name_or_path, end_effector)
+    if key not in _LOADED:
+        _LOADED[key] = load_robot(name_or_path, end_effector=end_effector)
+    return _LOADED[key]

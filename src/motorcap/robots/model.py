@@ -23,31 +23,20 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
 from types import MappingProxyType
-from typing import TYPE_CHECKING, Literal
+from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from motorcap.arrays import frozen_array, read_only, relative_errors
+from motorcap.dynamics import kinematics, rigid_body
+from motorcap.dynamics.chain import Chain
+from motorcap.dynamics.kinematics import Pose
 from motorcap.exceptions import InvalidParameterError, UnknownNameError
-
-if TYPE_CHECKING:
-    from motorcap.dynamics.chain import Chain
-    from motorcap.dynamics.kinematics import Pose
-    from motorcap.robots.dh import DHTable
+from motorcap.robots.dh_table import DHTable
 
 FloatArray = NDArray[np.float64]
 JointKind = Literal["revolute", "prismatic"]
-
-
-def frozen_array(value: ArrayLike, shape: tuple[int, ...], name: str) -> FloatArray:
-    """A read-only float64 copy of ``value`` with the given shape; finite values only."""
-    arr = np.array(value, dtype=np.float64)
-    if arr.shape != shape:
-        raise InvalidParameterError(name, value, f"expected shape {shape}, got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise InvalidParameterError(name, value, "must be finite (no NaN or inf)")
-    arr.setflags(write=False)
-    return arr
 
 
 def _check_transform(T: FloatArray, name: str) -> None:
@@ -343,10 +332,34 @@ class Robot:
 
     @cached_property
     def chain(self) -> Chain:
-        """The flat arrays the dynamics kernels read (derived, read-only)."""
-        from motorcap.dynamics.chain import Chain
-
-        return Chain.from_robot(self)
+        """The flat, read-only arrays the dynamics code reads (derived)."""
+        J, L = self.joints, self.links
+        ee = self.end_effector
+        assert ee is not None
+        return Chain(
+            name=self.name,
+            kind=read_only(np.array([0 if j.kind == "revolute" else 1 for j in J], dtype=np.int64)),
+            place_R=read_only(np.array([j.placement[:3, :3] for j in J])),
+            place_p=read_only(np.array([j.placement[:3, 3] for j in J])),
+            axis=read_only(np.array([j.axis for j in J])),
+            mass=read_only(np.array([link.mass for link in L])),
+            com=read_only(np.array([link.com for link in L])),
+            inertia=read_only(np.array([link.inertia for link in L])),
+            armature=read_only(np.array([j.armature for j in J])),
+            viscous=read_only(np.array([j.viscous for j in J])),
+            coulomb_pos=read_only(np.array([j.coulomb_pos for j in J])),
+            coulomb_neg=read_only(np.array([j.coulomb_neg for j in J])),
+            base_R=read_only(self.base[:3, :3]),
+            base_p=read_only(self.base[:3, 3]),
+            gravity=read_only(self.gravity),
+            ee_link=int(ee.link),
+            ee_R=read_only(ee.offset[:3, :3]),
+            ee_p=read_only(ee.offset[:3, 3]),
+            joint_names=self.joint_names,
+            lower=read_only(self.lower_limits),
+            upper=read_only(self.upper_limits),
+            coupling=self.coupling,
+        )
 
     # --- changes return new robots ---------------------------------------------------------
     def replace(self, **changes: object) -> Robot:
@@ -364,68 +377,62 @@ class Robot:
             frame = Frame(f"{name}+tool", frame.link, frame.offset @ T)
         return self.replace(end_effector=frame)
 
-    def with_mass_error(self, delta: float) -> Robot:
-        """The *actual* robot for mass error ``delta`` (docs/method.md §10); see
-        :func:`motorcap.uncertainty.with_mass_error`."""
-        from motorcap.uncertainty import with_mass_error
+    def with_link_mass_scale(self, delta: ArrayLike) -> Robot:
+        """Every link ``i``'s mass and inertia tensor times ``1 + delta[i]`` (COMs, drives unchanged).
 
-        return with_mass_error(self, delta)
+        ``delta`` is a scalar or one value per chain link (``len(links)``; the DOF ``n`` unless
+        mimic joints follow their leaders), relative (``-0.01`` = -1 %), each > -1.
+        """
+        d = relative_errors("mass error", delta, len(self.links))
+        return self.replace(links=tuple(link.scaled(1.0 + di) for link, di in zip(self.links, d, strict=True)))
+
+    def with_mass_error(self, delta: float) -> Robot:
+        """The *actual* robot of docs/method.md §10: all link masses and inertia tensors times
+        ``1 + delta``.  Centres of mass, motor inertias and friction are unchanged, so
+        ``g_actual = (1 + delta) g_model`` and ``h_actual = (1 + delta) h_model`` exactly."""
+        if not isinstance(delta, int | float) or not math.isfinite(delta):
+            raise InvalidParameterError("mass error", delta, "must be a finite number")
+        return self.with_link_mass_scale(float(delta))
 
     # --- dynamics and kinematics, batched (..., n) ------------------------------------------
     def inverse_dynamics(self, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, *, gravity: bool = True,
                          motor_inertia: bool = True, friction: bool = True) -> FloatArray:
         """Joint torques (..., n) N·m for ``q`` rad, ``qd`` rad/s, ``qdd`` rad/s², each (..., n)."""
-        from motorcap.dynamics.rigid_body import inverse_dynamics
-
-        return inverse_dynamics(self, q, qd, qdd, gravity=gravity, motor_inertia=motor_inertia, friction=friction)
+        return rigid_body.inverse_dynamics(self, q, qd, qdd, gravity=gravity, motor_inertia=motor_inertia,
+                                           friction=friction)
 
     def mass_matrix(self, q: ArrayLike, *, motor_inertia: bool = True) -> FloatArray:
         """Joint-space inertia (..., n, n) kg·m² at ``q`` (..., n)."""
-        from motorcap.dynamics.rigid_body import mass_matrix
-
-        return mass_matrix(self, q, motor_inertia=motor_inertia)
+        return rigid_body.mass_matrix(self, q, motor_inertia=motor_inertia)
 
     def gravity_torques(self, q: ArrayLike) -> FloatArray:
         """Gravity torques g(q) (..., n) N·m."""
-        from motorcap.dynamics.rigid_body import gravity_torques
-
-        return gravity_torques(self, q)
+        return rigid_body.gravity_torques(self, q)
 
     def velocity_product_torques(self, q: ArrayLike, qd: ArrayLike) -> FloatArray:
         """Coriolis/centrifugal torques h(q, qd) (..., n) N·m."""
-        from motorcap.dynamics.rigid_body import velocity_product_torques
-
-        return velocity_product_torques(self, q, qd)
+        return rigid_body.velocity_product_torques(self, q, qd)
 
     def friction_torques(self, qd: ArrayLike) -> FloatArray:
         """Joint friction torques F(qd) (..., n) N·m."""
-        from motorcap.dynamics.rigid_body import friction_torques
-
-        return friction_torques(self, qd)
+        return rigid_body.friction_torques(self, qd)
 
     def forward_dynamics(self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, *, gravity: bool = True,
                          motor_inertia: bool = True, friction: bool = True) -> FloatArray:
         """Joint accelerations (..., n) rad/s² under torques ``tau`` (..., n) N·m."""
-        from motorcap.dynamics.rigid_body import forward_dynamics
-
-        return forward_dynamics(self, q, qd, tau, gravity=gravity, motor_inertia=motor_inertia, friction=friction)
+        return rigid_body.forward_dynamics(self, q, qd, tau, gravity=gravity, motor_inertia=motor_inertia,
+                                           friction=friction)
 
     def forward_kinematics(self, q: ArrayLike) -> Pose:
         """End-effector pose: position (..., 3) m and rotation (..., 3, 3) in the world."""
-        from motorcap.dynamics.kinematics import forward_kinematics
-
-        return forward_kinematics(self, q)
+        return kinematics.forward_kinematics(self, q)
 
     def jacobian(self, q: ArrayLike) -> FloatArray:
         """World-aligned geometric Jacobian (..., 6, n): rows 0-2 linear (m/rad), 3-5 angular."""
-        from motorcap.dynamics.kinematics import jacobian
-
-        return jacobian(self, q)
+        return kinematics.jacobian(self, q)
 
     def inverse_kinematics(self, position: ArrayLike, rotation: ArrayLike | None = None,
                            q0: ArrayLike | None = None) -> FloatArray:
         """Joint vector (n,) reaching ``position`` (3,) m [and ``rotation`` (3, 3)]; see
         :func:`motorcap.dynamics.kinematics.inverse_kinematics`."""
-        from motorcap.dynamics.kinematics import inverse_kinematics
-
-        return inverse_kinematics(self, position, rotation, q0=q0)
+        return kinematics.inverse_kinematics(self, position, rotation, q0=q0)

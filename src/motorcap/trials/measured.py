@@ -21,45 +21,7 @@ from numpy.typing import ArrayLike
 
 from motorcap.exceptions import TableError
 from motorcap.robots.model import Robot
-from motorcap.units import INCH
-
-LENGTH_UNITS = {"m": 1.0, "mm": 1e-3, "in": INCH}
-
-
-def length_column(table: pd.DataFrame, stems: tuple[str, ...], source: str, required: bool = True) -> str | None:
-    """The one column giving a length under any of ``stems`` in any unit (``distance_in``...),
-    or None; two (mixed units) or none (when required) are errors."""
-    present = [f"{s}_{u}" for s in stems for u in LENGTH_UNITS if f"{s}_{u}" in table.columns]
-    if len(present) > 1:
-        raise TableError(source, f"mixed units: {', '.join(present)}; give one")
-    if not present:
-        if required:
-            raise TableError(source, f"missing column {stems[0]}_m (or {stems[0]}_mm, {stems[0]}_in)")
-        return None
-    return present[0]
-
-
-def length_values(table: pd.DataFrame, stems: tuple[str, ...], source: str,
-                  required: bool = True) -> np.ndarray | None:
-    """That column's values in metres (finite), or None."""
-    col = length_column(table, stems, source, required)
-    if col is None:
-        return None
-    return _numeric(table, col, source) * LENGTH_UNITS[col.rsplit("_", 1)[1]]
-
-
-def _one_unit(table: pd.DataFrame, stem: str, source: str, required: bool = True) -> str | None:
-    col = length_column(table, (stem,), source, required)
-    return None if col is None else col.rsplit("_", 1)[1]
-
-
-def _numeric(table: pd.DataFrame, col: str, source: str) -> np.ndarray:
-    values = pd.to_numeric(table[col], errors="coerce").to_numpy(dtype=float)
-    bad = ~np.isfinite(values)
-    if bad.any():
-        row = int(np.flatnonzero(bad)[0])
-        raise TableError(source, f"column {col} row {row + 1}: {table[col].iloc[row]!r} is not a finite number")
-    return values
+from motorcap.tables import LENGTH_UNITS, numeric_column, one_unit
 
 
 def normalize_measured(table: pd.DataFrame, source: str = "measured trials") -> pd.DataFrame:
@@ -67,21 +29,21 @@ def normalize_measured(table: pd.DataFrame, source: str = "measured trials") -> 
     ``dx_m, dy_m, dz_m`` (the non-SI source columns are replaced); ``mode = measured``
     unless given."""
     out = table.copy()
-    u = _one_unit(table, "distance", source)
-    out["distance_m"] = _numeric(table, f"distance_{u}", source) * LENGTH_UNITS[str(u)]
+    u = one_unit(table, "distance", source)
+    out["distance_m"] = numeric_column(table, f"distance_{u}", source) * LENGTH_UNITS[str(u)]
     speed = [c for c in ("t_mt_s", "mt_ms", "rho_per_s") if c in table.columns]
     if not speed:
         raise TableError(source, "missing a speed column: t_mt_s, mt_ms or rho_per_s")
     if len(speed) > 1 and not {"t_mt_s", "rho_per_s"} >= set(speed):
         raise TableError(source, f"mixed units: {', '.join(speed)}; give one of t_mt_s, mt_ms, rho_per_s")
     first = speed[0]
-    x = _numeric(table, first, source)
+    x = numeric_column(table, first, source)
     if np.any(x <= 0):
         row = int(np.flatnonzero(x <= 0)[0])
         raise TableError(source, f"column {first} row {row + 1}: must be > 0, got {x[row]:g}")
     t_mt = {"t_mt_s": x, "mt_ms": x / 1000.0, "rho_per_s": 1.0 / x}[first]
     if len(speed) == 2:  # both t_mt_s and rho_per_s: they must agree
-        rho = _numeric(table, "rho_per_s", source)
+        rho = numeric_column(table, "rho_per_s", source)
         off = np.flatnonzero(~np.isclose(rho * t_mt, 1.0, rtol=1e-9, atol=0))
         if off.size:
             r = int(off[0])
@@ -89,15 +51,15 @@ def normalize_measured(table: pd.DataFrame, source: str = "measured trials") -> 
                                      "give one of the two columns, or make them agree")
     out["t_mt_s"] = t_mt
     out["rho_per_s"] = 1.0 / t_mt
-    units = {_one_unit(table, f"d{a}", source) for a in "xyz"}
+    units = {one_unit(table, f"d{a}", source) for a in "xyz"}
     if len(units) > 1:
         raise TableError(source, f"mixed units across dx, dy, dz: {sorted(str(v) for v in units)}")
     ue = units.pop()
     for a in "xyz":
-        out[f"d{a}_m"] = _numeric(table, f"d{a}_{ue}", source) * LENGTH_UNITS[str(ue)]
-    uw = _one_unit(table, "width", source, required=False)
+        out[f"d{a}_m"] = numeric_column(table, f"d{a}_{ue}", source) * LENGTH_UNITS[str(ue)]
+    uw = one_unit(table, "width", source, required=False)
     if uw is not None:
-        out["width_m"] = _numeric(table, f"width_{uw}", source) * LENGTH_UNITS[uw]
+        out["width_m"] = numeric_column(table, f"width_{uw}", source) * LENGTH_UNITS[uw]
     out["speed_m_per_s"] = out["distance_m"] / out["t_mt_s"]
     source_units = [f"{stem}_{u}" for stem in ("distance", "dx", "dy", "dz", "width") for u in ("mm", "in")]
     out = out.drop(columns=[c for c in (*source_units, "mt_ms") if c in out.columns])
@@ -125,14 +87,14 @@ def errors_from_joint_log(robot: Robot, log: pd.DataFrame, q_goal: ArrayLike, *,
         log = log.assign(trial=0)
     rows = []
     for trial, g in log.groupby("trial", sort=True):
-        t = _numeric(g, "t_s", source)
+        t = numeric_column(g, "t_s", source)
         if t.size < 2:
             raise TableError(source, f"trial {trial}: {t.size} sample; a joint log needs at least two rows per "
                                      "trial (the trajectory must pass G between two samples)")
         if np.any(t < 0) or np.any(np.diff(t) <= 0):
             raise TableError(source, f"trial {trial}: t_s must be >= 0 and strictly increasing")
-        qd = np.stack([_numeric(g, f"q_des_{i + 1}", source) for i in range(n)], axis=-1)
-        qm = np.stack([_numeric(g, f"q_meas_{i + 1}", source) for i in range(n)], axis=-1)
+        qd = np.stack([numeric_column(g, f"q_des_{i + 1}", source) for i in range(n)], axis=-1)
+        qm = np.stack([numeric_column(g, f"q_meas_{i + 1}", source) for i in range(n)], axis=-1)
         seg = np.diff(qd, axis=0)
         length2 = np.einsum("ij,ij->i", seg, seg)
         with np.errstate(invalid="ignore", divide="ignore"):

@@ -13,9 +13,10 @@ import numpy as np
 import pandas as pd
 from numpy.typing import ArrayLike
 
-from motorcap.capability.constraint import along, pseudo_index, quasi_static_error
-from motorcap.control import Controller, ControllerKind, default_controller
+from motorcap.constraint.error import pseudo_index, quasi_static_error
+from motorcap.control.controller import Controller, ControllerKind, default_controller
 from motorcap.exceptions import InvalidParameterError
+from motorcap.geometry import along
 from motorcap.robots.model import Robot
 from motorcap.task import ReachingTask
 from motorcap.trials.schema import CORE_COLUMNS, analytic_columns

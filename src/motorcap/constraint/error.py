@@ -17,15 +17,14 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from motorcap.control import Controller
+from motorcap.constraint.conditioning import position_jacobian, regular_condition
+from motorcap.control.controller import Controller
 from motorcap.dynamics.kinematics import same_kinematics
 from motorcap.dynamics.rigid_body import coulomb_torques, viscous_torques
-from motorcap.exceptions import InvalidParameterError, SingularConfigurationError
+from motorcap.exceptions import InvalidParameterError
 from motorcap.robots.model import Robot
 
 FloatArray = NDArray[np.float64]
-AXES = ("x", "y", "z")
-SINGULAR_CONDITION = 100.0  # position-Jacobian condition number beyond which a configuration is (near) singular
 
 
 class ErrorTerms(NamedTuple):
@@ -43,11 +42,6 @@ class ErrorTerms(NamedTuple):
 def _check_pair(model: Robot, actual: Robot) -> None:
     if model.dof != actual.dof:
         raise InvalidParameterError("actual robot", actual.dof, f"must have the model's {model.dof} joints")
-
-
-def position_jacobian(robot: Robot, q: ArrayLike) -> FloatArray:
-    """The position rows (..., 3, n) of the end-effector's world Jacobian at ``q`` (..., n)."""
-    return robot.jacobian(q)[..., :3, :]
 
 
 def kinematic_error(model: Robot, actual: Robot, q: FloatArray) -> FloatArray:
@@ -115,31 +109,6 @@ def inverse_abs(c: ArrayLike) -> FloatArray:
         return np.where(c > 0, 1.0 / np.where(c > 0, c, 1.0), np.inf)
 
 
-def position_condition_number(robot: Robot, q: ArrayLike, *, jacobian: FloatArray | None = None) -> FloatArray:
-    """Condition number (...) of the position Jacobian over its generic rank (``jacobian``: the
-    :func:`position_jacobian` at ``q`` when the caller has it already).
-
-    A planar arm's Jacobian never spans 3 directions; its generic rank (at random
-    configurations) is what a regular configuration reaches.
-    """
-    J = position_jacobian(robot, q) if jacobian is None else jacobian
-    s = np.linalg.svd(J, compute_uv=False)
-    rank = generic_position_rank(robot)
-    with np.errstate(divide="ignore", invalid="ignore"):  # a zero Jacobian is infinitely ill-conditioned
-        cond = s[..., 0] / s[..., rank - 1]
-    return np.asarray(np.where(np.isnan(cond), np.inf, cond), dtype=np.float64)
-
-
-def generic_position_rank(robot: Robot) -> int:
-    """Rank of the position Jacobian at generic configurations (1..3)."""
-    rng = np.random.default_rng(12345)
-    lo = np.where(np.isfinite(robot.lower_limits), robot.lower_limits, -np.pi)
-    hi = np.where(np.isfinite(robot.upper_limits), robot.upper_limits, np.pi)
-    J = robot.jacobian(rng.uniform(lo, hi, (8, robot.dof)))[..., :3, :]
-    s = np.linalg.svd(J, compute_uv=False)
-    return max(1, int(np.max(np.sum(s > 1e-9 * s[..., :1], axis=-1))))
-
-
 def pseudo_index(model: Robot, actual: Robot, controller: Controller, q: ArrayLike, qd0: ArrayLike, *,
                  allow_singular: bool = False, jacobian: FloatArray | None = None) -> PseudoIndex:
     """Intercept ``a'``, linear and quadratic coefficients and pI_p (Eqs. 8-9) at ``q`` for ``qd0``.
@@ -154,62 +123,3 @@ def pseudo_index(model: Robot, actual: Robot, controller: Controller, q: ArrayLi
     t = error_terms(model, actual, controller, q, qd0, jacobian=J)
     intercept = t.kinematic + t.gravity + t.coulomb
     return PseudoIndex(intercept, t.viscous, t.velocity_product, inverse_abs(t.velocity_product), t, cond)
-
-
-def regular_condition(robot: Robot, q: FloatArray, allow_singular: bool = False, *,
-                      jacobian: FloatArray | None = None) -> FloatArray:
-    """Position-Jacobian condition numbers (...) at ``q`` (..., n); raises
-    :class:`SingularConfigurationError` for the first above :data:`SINGULAR_CONDITION` unless
-    ``allow_singular``."""
-    cond = position_condition_number(robot, q, jacobian=jacobian)
-    if not allow_singular and np.any(~(cond <= SINGULAR_CONDITION)):
-        i = int(np.argmax(np.ravel(~(cond <= SINGULAR_CONDITION))))
-        raise SingularConfigurationError(np.reshape(q, (-1, q.shape[-1]))[i], float(np.ravel(cond)[i]),
-                                         SINGULAR_CONDITION)
-    return cond
-
-
-def along(vectors: FloatArray, direction: ArrayLike) -> FloatArray:
-    """Components ``u·v`` (...) of vectors (..., 3) along the unit ``direction`` (3,)."""
-    return np.asarray(np.einsum("...i,i->...", vectors, unit_direction(direction)), dtype=np.float64)
-
-
-def unit_direction(direction: ArrayLike | str) -> FloatArray:
-    """A unit 3-vector from ``'x'``, ``'-y'``... or three numbers; zero length is an error."""
-    if isinstance(direction, str):
-        text = direction.strip().lower()
-        sign = -1.0 if text.startswith("-") else 1.0
-        name = text.lstrip("+-")
-        if name in AXES:
-            u = np.zeros(3)
-            u[AXES.index(name)] = sign
-            return u
-        raise InvalidParameterError("direction", direction, "must be x, y, z (optionally signed) or ux,uy,uz")
-    u = np.asarray(direction, dtype=np.float64)
-    if u.shape != (3,) or not np.all(np.isfinite(u)):
-        raise InvalidParameterError("direction", direction, "must be 3 finite numbers")
-    if np.abs(u).max() > 0:
-        u = u / np.abs(u).max()  # no overflow in the norm of 1e308-sized components
-    norm = float(np.linalg.norm(u))
-    if norm < 1e-12:
-        raise InvalidParameterError("direction", direction, "must have non-zero length")
-    return np.asarray(u / norm, dtype=np.float64)
-
-
-def index_of_difficulty(distance: ArrayLike, tolerance: ArrayLike) -> FloatArray:
-    """Robot index of difficulty ``I_d^r = log2(2 D / ε)`` (bits), Eq. 4; D, ε > 0 in one unit."""
-    D = np.asarray(distance, dtype=np.float64)
-    eps = np.asarray(tolerance, dtype=np.float64)
-    if np.any(~(D > 0)) or np.any(~np.isfinite(D)):
-        raise InvalidParameterError("distance", distance, "must be finite and > 0")
-    if np.any(~(eps > 0)) or np.any(~np.isfinite(eps)):
-        raise InvalidParameterError("tolerance", tolerance, "must be finite and > 0")
-    return np.asarray(np.log2(2.0 * D / eps), dtype=np.float64)
-
-
-def index_of_performance(distance: ArrayLike, tolerance: ArrayLike, t_mt: ArrayLike) -> FloatArray:
-    """Robot index of performance ``I_p^r = I_d^r / T_mt`` (bits/s), Eq. 5; ``T_mt`` > 0 s."""
-    T = np.asarray(t_mt, dtype=np.float64)
-    if np.any(~(T > 0)) or np.any(~np.isfinite(T)):
-        raise InvalidParameterError("T_mt", t_mt, "movement time must be finite and > 0 s")
-    return index_of_difficulty(distance, tolerance) / T

@@ -13,18 +13,20 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from motorcap.capability.constraint import position_condition_number
 from motorcap.capability.fit import SpeedAccuracyFit, fit_speed_accuracy
-from motorcap.compare import RankEntry, feasibility, rank_robots, robot_fitts
-from motorcap.control import Controller, controller_with_gains, default_controller
-from motorcap.human.datasets import load_dataset
-from motorcap.human.fitts import FittsAnalysis, analyse_fitts, read_human
+from motorcap.compare.ranking import RankEntry, rank_robots
+from motorcap.compare.transfer import feasibility, robot_fitts
+from motorcap.constraint.conditioning import position_condition_number
+from motorcap.control.controller import Controller, controller_with_gains, default_controller
+from motorcap.human.datasets import human_conditions
+from motorcap.human.fitts import FittsAnalysis, analyse_fitts
 from motorcap.robots import load_robot
 from motorcap.robots.model import Robot
-from motorcap.study import Study
+from motorcap.study.spec import Study
 from motorcap.task import ReachingTask, choose_task, tmt_sweep
-from motorcap.trials.io import read_csv
+from motorcap.trials.closed_loop import run_closed_loop
 from motorcap.trials.quasi_static import fitts_grid, quasi_static_trials, speeds_grid
+from motorcap.trials.servo import ServoSettings
 
 STEPS = ("task", "quasi-static sweep", "fit", "human data", "Fitts speeds", "closed loop", "feasibility",
          "robot Fitts law", "ranking")
@@ -51,12 +53,10 @@ class StudyResult:
 
 
 def _human(study: Study) -> pd.DataFrame | None:
-    if study.human_csv:
-        return read_human(read_csv(study.human_csv), study.human_csv)
-    if study.human_dataset:
-        raw = load_dataset(study.human_dataset)
-        return read_human(raw[["width_in", "amplitude_in", "mt_ms", "error_pct"]], study.human_dataset)
-    return None
+    """The study's human conditions, or None when it has none."""
+    if not (study.human_csv or study.human_dataset):
+        return None
+    return human_conditions(study.human_csv, study.human_dataset)[0]
 
 
 def run_study(study: Study, progress: Callable[[str], Any] = lambda step: None) -> StudyResult:
@@ -94,16 +94,12 @@ def run_study(study: Study, progress: Callable[[str], Any] = lambda step: None) 
             parts.append(fitts_trials)
     progress("Fitts speeds")
     if study.closed_loop:
-        from motorcap.trials.closed_loop import ServoSettings, choose_servo, closed_loop_trials, with_comparison
-
         settings = ServoSettings(rate_hz=study.servo_rate_hz, substeps=study.substeps,
                                  quantization_rad=study.quantization_rad, noise_rad=study.noise_rad, seed=study.seed)
-        servo = choose_servo(robot, ctrl, task.q_goal, settings, [robot.with_mass_error(d) for d in study.mass_errors])
-        choices += servo.notes
-        settings = servo.settings
-        cl = closed_loop_trials(robot, task, study.mass_errors, speeds_grid(task, tmt_sweep(*study.tmt_s)),
-                                controller=ctrl, settings=settings)
-        parts.append(with_comparison(cl).assign(speeds="sweep"))
+        speeds = speeds_grid(task, tmt_sweep(*study.tmt_s))
+        run = run_closed_loop(robot, task, study.mass_errors, speeds, ctrl, settings)
+        choices += run.notes
+        parts.append(run.table.assign(speeds="sweep"))
     progress("closed loop")
     trials = pd.concat(parts, ignore_index=True)
     trials["trial"] = np.arange(len(trials))

@@ -37,7 +37,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from motorcap.exceptions import StudyFileError
+from motorcap.arrays import relative_errors
+from motorcap.exceptions import InvalidParameterError, StudyFileError
 from motorcap.robots._schema import Fields, read_toml
 from motorcap.units import INCH
 
@@ -117,8 +118,10 @@ def load_study(path: str | Path) -> Study:
         kw["distances_m"] = tuple(v * (INCH if which == "distances_in" else 1.0) for v in values)
     if st.has("mass_errors"):
         values = st.vector("mass_errors", -1)
-        if any(v <= -1 for v in values):
-            st.fail(st.key("mass_errors"), f"must be > -1 (-100 % would remove the mass), got {values}")
+        try:
+            relative_errors("mass_errors", values, len(values))
+        except InvalidParameterError as exc:
+            st.fail(st.key("mass_errors"), f"{exc.reason}, got {values}")
         kw["mass_errors"] = tuple(values)
     else:
         st.raw("mass_errors")

@@ -18,8 +18,9 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from motorcap.arrays import frozen_array
 from motorcap.exceptions import InvalidParameterError
-from motorcap.robots.model import Robot, frozen_array
+from motorcap.robots.model import Robot
 
 ControllerKind = Literal["pd-feedforward", "computed-torque"]
 CONTROLLERS: tuple[ControllerKind, ...] = ("pd-feedforward", "computed-torque")

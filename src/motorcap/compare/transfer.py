@@ -1,4 +1,5 @@
-"""Robot against human: feasibility of skill transfer, the robot's own Fitts' law, ranking robots.
+"""Robot against human: can the robot reproduce the human's movements at the human's speed and
+accuracy, and the robot's own Fitts' law.
 
 Tolerance conventions (docs/method.md §8): ``paper`` compares the robot's |d| with the target
 width W, as Lin and Lee do; ``strict`` compares 2|d| with W (the endpoint must land
@@ -8,64 +9,22 @@ inside a target of width W centred on the goal).  Every verdict names its conven
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
 from numpy.typing import ArrayLike
 
-from motorcap.capability.constraint import along, pseudo_index, unit_direction
-from motorcap.control import Controller, default_controller
+from motorcap.constraint.error import pseudo_index
+from motorcap.control.controller import Controller, default_controller
 from motorcap.exceptions import InvalidParameterError
+from motorcap.geometry import along
 from motorcap.robots.model import Robot
 from motorcap.task import ReachingTask, reaching_task
+from motorcap.trials.closed_loop import closed_loop_trials
+from motorcap.trials.limits import limit_check
 from motorcap.trials.quasi_static import fitts_grid, quasi_static_trials
 
 CONVENTIONS = {"paper": 1.0, "strict": 2.0}  # factor on |d| compared with W
-
-
-def trapezoid_states(task: ReachingTask, k: int, rho: np.ndarray, samples: int = 16) -> tuple[np.ndarray, ...]:
-    """Joint states (len(rho), 3 samples, n) along the default trapezoid of distance ``k``
-    at path speeds ``rho`` (1/s): acceleration, cruise (at G) and deceleration phases."""
-    m = task.margin
-    if m <= 0:
-        raise InvalidParameterError("margin", m, "the trapezoid needs a margin > 0 to accelerate in")
-    rho = np.atleast_1d(np.asarray(rho, dtype=np.float64))[:, None]
-    a = rho**2 / (2 * m)  # the gentlest acceleration reaching cruise at S (as the closed loop)
-    f = np.linspace(0.0, 1.0, samples)[None, :]  # fraction of the phase's duration
-    # written in f so that rest is exactly zero velocity (no Coulomb sign from round-off)
-    s_acc, sd_acc, sdd_acc = m * f**2, rho * f, np.broadcast_to(a, (rho.size, samples))
-    s_dec, sd_dec, sdd_dec = 1 + m + m * (2 * f - f**2), rho * (1 - f), -np.broadcast_to(a, (rho.size, samples))
-    rho = rho[:, 0]
-    s = np.concatenate([s_acc, np.full((rho.size, 1), 1 + m), s_dec], axis=1)
-    sd = np.concatenate([sd_acc, rho[:, None], sd_dec], axis=1)
-    sdd = np.concatenate([sdd_acc, np.zeros((rho.size, 1)), sdd_dec], axis=1)
-    th = task.theta_diff[k]
-    return (task.q_pre[k] + s[..., None] * th, sd[..., None] * th, sdd[..., None] * th)
-
-
-def limit_check(actual: Robot, task: ReachingTask, k: int, rho: np.ndarray) -> tuple[np.ndarray, list[str]]:
-    """Largest |τ|/τ_limit and |qd|/qd_limit over the motion of distance ``k`` at each ρ,
-    and the binding limit named ('' where within limits)."""
-    q, qd, qdd = trapezoid_states(task, k, rho)
-    tau = actual.inverse_dynamics(q, qd, qdd)
-    tr = np.abs(tau) / actual.torque_limits
-    vr = np.abs(qd) / actual.velocity_limits
-    worst_t, worst_v = tr.max(axis=1), vr.max(axis=1)  # (len(rho), n)
-    names = []
-    ratio = np.maximum(worst_t.max(axis=-1), worst_v.max(axis=-1))
-    for i in range(ratio.size):
-        if worst_v[i].max() > 1:
-            j = int(np.argmax(worst_v[i]))
-            names.append(f"velocity of {actual.joint_names[j]} ({worst_v[i, j] * actual.velocity_limits[j]:.3g} "
-                         f"> {actual.velocity_limits[j]:.3g} rad/s)")
-        elif worst_t[i].max() > 1:
-            j = int(np.argmax(worst_t[i]))
-            names.append(f"torque of {actual.joint_names[j]} ({worst_t[i, j] * actual.torque_limits[j]:.3g} "
-                         f"> {actual.torque_limits[j]:.3g} N·m)")
-        else:
-            names.append("")
-    return ratio, names
 
 
 def feasibility(model: Robot, conditions: pd.DataFrame, *, mass_error: float = -0.01, q_goal: np.ndarray | None = None,
@@ -84,8 +43,6 @@ def feasibility(model: Robot, conditions: pd.DataFrame, *, mass_error: float = -
     if trials is None:
         grid = fitts_grid(task, conditions)
         if mode == "closed-loop":
-            from motorcap.trials.closed_loop import closed_loop_trials
-
             trials = closed_loop_trials(model, task, [mass_error], grid, controller=ctrl)
         elif mode == "quasi-static":
             trials = quasi_static_trials(model, task, [mass_error], grid, controller=ctrl)
@@ -178,32 +135,3 @@ def _limit_speed(actual: Robot, task: ReachingTask, k: int) -> tuple[float, str]
         else:
             hi = mid
     return lo, limit_check(actual, task, k, np.array([hi]))[1][0].split(" (")[0] + " limit"
-
-
-@dataclass(frozen=True)
-class RankEntry:
-    """One robot (model + actual + controller) on the shared task."""
-
-    label: str
-    model: Robot
-    actual: Robot
-    controller: Controller
-    q: np.ndarray
-    qd0: np.ndarray
-    direction: ArrayLike | str | None = None  # this entry's task direction (default: rank_robots')
-
-
-def rank_robots(entries: Sequence[RankEntry], direction: ArrayLike | str = "x", rho: float = 1.0) -> pd.DataFrame:
-    """Paper Fig. 3: entries ranked by pI_p along ``direction`` (larger is better), and by
-    the whole error |a' + c ρ²| at the reference speed ``rho`` (intercepts included)."""
-    rows = []
-    for e in entries:
-        pi = pseudo_index(e.model, e.actual, e.controller, e.q, e.qd0)
-        u = unit_direction(direction if e.direction is None else e.direction)
-        a, c = float(along(pi.intercept, u)), float(along(pi.quadratic, u))
-        rows.append({"label": e.label, "pIp_per_m_s2": float(np.inf if c == 0 else 1 / abs(c)), "c_m_s2": c,
-                     "a_m": a, "error_at_rho_m": abs(a + c * rho**2)})
-    out = pd.DataFrame(rows)
-    out["rank_by_pIp"] = out["pIp_per_m_s2"].rank(ascending=False, method="min").astype(int)
-    out["rank_with_intercept"] = out["error_at_rho_m"].rank(ascending=True, method="min").astype(int)
-    return out.sort_values("rank_by_pIp", kind="stable").reset_index(drop=True)

@@ -1,17 +1,18 @@
 """Model errors: the *actual* robot as a changed copy of the *model* robot.
 
 A model error is physics (the robot differs from the controller's model), not a
-software exception.  Each function returns a new :class:`~motorcap.robots.Robot`.
+software exception.  Each function returns a new :class:`~motorcap.robots.model.Robot`; every
+relative error is checked by :func:`motorcap.arrays.relative_errors` (finite, > -1).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from motorcap.arrays import relative_errors
 from motorcap.exceptions import InvalidParameterError
 from motorcap.geometry import small_motion
 from motorcap.robots.dh import with_dh_error
@@ -21,40 +22,20 @@ __all__ = ["with_dh_error", "with_friction_error", "with_joint_placement_error",
            "with_mass_error"]
 
 
-def _check_delta(name: str, delta: ArrayLike, n: int) -> np.ndarray:
-    d = np.broadcast_to(np.asarray(delta, dtype=np.float64), (n,))
-    if not np.all(np.isfinite(d)):
-        raise InvalidParameterError(name, delta, "must be finite")
-    if np.any(d <= -1.0):
-        raise InvalidParameterError(name, delta, "must be > -1 (a -100 % error would remove the mass)")
-    return d
-
-
 def with_link_mass_scale(robot: Robot, delta: ArrayLike) -> Robot:
-    """Every link ``i``'s mass and inertia tensor times ``1 + delta[i]`` (COMs, drives unchanged).
-
-    ``delta`` is a scalar or one value per chain link (``len(robot.links)``; the DOF ``n`` unless
-    mimic joints follow their leaders), relative (``-0.01`` = -1 %), each > -1.
-    """
-    d = _check_delta("mass error", delta, len(robot.links))
-    return robot.replace(links=tuple(link.scaled(1.0 + di) for link, di in zip(robot.links, d, strict=True)))
+    """See :meth:`Robot.with_link_mass_scale`: link masses and inertias times ``1 + delta[i]``."""
+    return robot.with_link_mass_scale(delta)
 
 
 def with_mass_error(robot: Robot, delta: float) -> Robot:
-    """The actual robot of docs/method.md §10: all link masses and inertia tensors times ``1 + delta``.
-
-    Centres of mass, motor inertias and friction are unchanged, so
-    ``g_actual = (1 + delta) g_model`` and ``h_actual = (1 + delta) h_model`` exactly.
-    """
-    if not isinstance(delta, int | float) or not math.isfinite(delta):
-        raise InvalidParameterError("mass error", delta, "must be a finite number")
-    return with_link_mass_scale(robot, float(delta))
+    """See :meth:`Robot.with_mass_error`: all link masses and inertias times ``1 + delta``."""
+    return robot.with_mass_error(delta)
 
 
 def with_friction_error(robot: Robot, viscous: ArrayLike = 0.0, coulomb: ArrayLike = 0.0) -> Robot:
     """Joint viscous and Coulomb friction times ``1 + viscous`` and ``1 + coulomb`` (scalars or (n,))."""
-    v = _check_delta("viscous friction error", viscous, len(robot.joints))
-    c = _check_delta("Coulomb friction error", coulomb, len(robot.joints))
+    v = relative_errors("viscous friction error", viscous, len(robot.joints))
+    c = relative_errors("Coulomb friction error", coulomb, len(robot.joints))
     joints = tuple(
         dataclasses.replace(j, viscous=j.viscous * (1 + vi), coulomb_pos=j.coulomb_pos * (1 + ci),
                             coulomb_neg=j.coulomb_neg * (1 + ci))

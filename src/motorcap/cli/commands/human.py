@@ -1,0 +1,73 @@
+"""``motorcap fitts``, ``feasibility`` and ``compare``: the human's Fitts' law, whether the robot
+can reproduce the human's movements, and robots ranked by pI_p."""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from motorcap.cli.common import controller, gains, load, task_choice
+from motorcap.cli.output import print_json, say
+from motorcap.compare.ranking import RankEntry, rank_robots
+from motorcap.compare.transfer import feasibility
+from motorcap.control.controller import controller_with_gains
+from motorcap.exceptions import InvalidParameterError
+from motorcap.human.datasets import human_conditions
+from motorcap.human.fitts import analyse_fitts
+from motorcap.report.human import feasibility_summary, fitts_summary, format_feasibility, format_fitts, format_ranking
+from motorcap.units import INCH
+
+
+def cmd_fitts(args: argparse.Namespace) -> None:
+    conditions, source = human_conditions(args.csv, args.dataset)
+    analysis = analyse_fitts(conditions, source)
+    print_json(fitts_summary(analysis, source)) if args.json else print(format_fitts(analysis))
+
+
+def cmd_feasibility(args: argparse.Namespace) -> None:
+    robot = load(args)
+    conditions, _ = human_conditions(args.human, args.dataset)
+    if args.distances_in is None and not args.q and args.direction is None and "qg" in robot.configurations:
+        # the human's distances, in inches to 12 digits (as if given on the command line)
+        args.distances_in = np.array([float(f"{d / INCH:.12g}") for d in sorted(set(conditions["distance_m"]))])
+    task = task_choice(args, robot).task
+    kept = np.isin(np.round(conditions["distance_m"].to_numpy(), 9), np.round(task.distances_m, 9))
+    if not kept.all():
+        dropped = sorted({float(d) / INCH for d in conditions["distance_m"][~kept]})
+        say(f"{robot.name}: human conditions at {', '.join(f'{d:g}' for d in dropped)} in left out "
+            "(not distances of the task)")
+    if not kept.any():
+        raise InvalidParameterError("--distances-in", args.distances_in,
+                                    "no human condition is at one of the task's distances")
+    table = feasibility(robot, conditions[kept].reset_index(drop=True), mass_error=args.mass_error, task=task,
+                        controller=controller(args, robot, task.q_goal), mode=args.mode)
+    if args.json:
+        print_json(feasibility_summary(table, robot.name, args.mass_error, args.mode))
+    else:
+        print(format_feasibility(table))
+
+
+def cmd_compare(args: argparse.Namespace) -> None:
+    if args.distances_in is None:
+        args.distances_in = np.array([2.0])
+    entries = []
+    for name in args.robots:
+        robot = load(args, name)
+        task = task_choice(args, robot).task
+        kp, kv = gains(args, robot)
+        for kind in args.controllers:
+            ctrl = controller_with_gains(robot, task.q_goal, kind, kp, kv)
+            for k, D in enumerate(task.distances_m):
+                for delta in args.mass_errors:
+                    label = f"{robot.name} {kind} δ={delta:+.2%}"
+                    if task.distances_m.size > 1:
+                        label += f" D={D / INCH:g} in"
+                    entries.append(RankEntry(label, robot, robot.with_mass_error(delta), ctrl, task.q_goal,
+                                             task.theta_diff[k], task.direction))
+    table = rank_robots(entries)
+    if args.json:
+        print_json({"ranking": table.to_dict(orient="records"),
+                    "units": {"pIp_per_m_s2": "1/(m·s²) with rho = 1/T_mt", "c_m_s2": "m·s²", "a_m": "m"}})
+    else:
+        print(format_ranking(table))

@@ -1,0 +1,46 @@
+"""``motorcap reproduce`` and ``study``: run a whole study and write its report."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from tqdm import tqdm
+
+from motorcap._io import check_output_folder, claim
+from motorcap.cli.output import print_json, quiet, say
+from motorcap.report.figures import all_figures
+from motorcap.report.write import write_report
+from motorcap.study.pipeline import STEPS, run_study
+from motorcap.study.spec import Study, load_study, paper_study
+
+
+def run(study: Study, args: argparse.Namespace) -> None:
+    """Run ``study`` with a progress bar and write its report to ``--out``."""
+    out = args.out
+    check_output_folder(out, args.force)  # fail before the computation, not after it
+    with claim(out), tqdm(total=len(STEPS) + 10, desc=study.name, unit="step", disable=quiet(),
+                          file=sys.stderr) as bar:
+        def step(name: str) -> None:
+            bar.set_postfix_str(name)
+            bar.update(1)
+
+        result = run_study(study, progress=step)
+        for note in result.choices:
+            say(note if note.startswith(("warning:", "chose")) else f"chose {note}")
+        bar.total = len(STEPS) + len(all_figures(result)) + 1
+        s = write_report(result, out, force=args.force, progress=step)
+    if args.json:
+        print_json({"out": str(out), "verdicts": s["verdicts"], "figures": s["figures"]})
+    else:
+        print(f"report written to {out}/report.html ({len(s['figures']) // 2} figures, summary.json, trials.csv)")
+        print(s["verdicts"].get("text", ""))
+
+
+def cmd_reproduce(args: argparse.Namespace) -> None:
+    run(paper_study(quick=args.quick), args)
+
+
+def cmd_study(args: argparse.Namespace) -> None:
+    study = load_study(args.file)
+    run(study.quick() if args.quick else study, args)

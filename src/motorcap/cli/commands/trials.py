@@ -1,0 +1,93 @@
+"""``motorcap pip``, ``trials``, ``convert-log`` and ``fit``: the speed-accuracy constraint,
+the virtual experiment, measured data and the fit of ``d = a + c ρ²``."""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+import numpy as np
+
+from motorcap._io import atomic_write_text
+from motorcap.capability.fit import fit_speed_accuracy
+from motorcap.cli.common import configuration, controller, load, per_joint, task_choice
+from motorcap.cli.output import print_json, progress_bar, say
+from motorcap.constraint.error import pseudo_index
+from motorcap.geometry import unit_direction
+from motorcap.human.datasets import load_dataset
+from motorcap.report.fit import fit_summary, format_fit
+from motorcap.report.pip import format_pip, pip_summary
+from motorcap.tables import read_csv
+from motorcap.task import tmt_sweep
+from motorcap.trials.agreement import agreement_counts, agreement_sentence
+from motorcap.trials.closed_loop import run_closed_loop
+from motorcap.trials.io import read_trials
+from motorcap.trials.measured import errors_from_joint_log
+from motorcap.trials.quasi_static import fitts_grid, quasi_static_trials, speeds_grid
+from motorcap.trials.servo import ServoSettings
+
+
+def cmd_pip(args: argparse.Namespace) -> None:
+    robot = load(args)
+    q = configuration(robot, args.q)
+    qdot0 = np.asarray(per_joint("--qdot0", args.qdot0, robot))
+    actual = robot.with_mass_error(args.mass_error)
+    ctrl = controller(args, robot, q)
+    direction = unit_direction(args.direction) if args.direction is not None else None
+    result = pseudo_index(robot, actual, ctrl, q, qdot0, allow_singular=args.allow_singular)
+    summary = pip_summary(robot.name, q, qdot0, args.mass_error, ctrl, result, direction)
+    print_json(summary) if args.json else print(format_pip(summary))
+
+
+def cmd_trials(args: argparse.Namespace) -> None:
+    robot = load(args)
+    choice = task_choice(args, robot)
+    task = choice.task
+    if args.fitts_speeds:
+        speeds = fitts_grid(task, load_dataset(args.fitts_speeds))
+    else:
+        speeds = speeds_grid(task, tmt_sweep(*args.tmt))
+    ctrl = controller(args, robot, task.q_goal)
+    summary: dict[str, Any] = {"out": str(args.out), "mode": args.mode, "robot": robot.name,
+                               "mass_errors": args.mass_errors, "distances_m": task.distances_m.tolist(),
+                               "q_goal": task.q_goal.tolist(), "direction": task.direction.tolist(),
+                               "chosen": list(choice.chosen), "choice_notes": list(choice.notes)}
+    if args.mode == "quasi-static":
+        table = quasi_static_trials(robot, task, args.mass_errors, speeds, controller=ctrl)
+    else:
+        settings = ServoSettings(rate_hz=args.servo_rate, substeps=args.substeps, accel_per_s2=args.accel,
+                                 quantization_rad=args.quantization, noise_rad=args.noise, seed=args.seed)
+        with progress_bar("closed loop", "trial") as bar:
+            run = run_closed_loop(robot, task, args.mass_errors, speeds, ctrl, settings, progress=bar)
+        for note in run.notes:
+            say(f"{robot.name}: chose {note}")
+        table = run.table
+        counts = agreement_counts(table)
+        summary.update(servo_rate_hz=run.settings.rate_hz, substeps=run.settings.substeps,
+                       servo_notes=list(run.notes), closed_loop=counts, verdict=agreement_sentence(counts))
+    summary["trials"] = len(table)
+    atomic_write_text(args.out, table.to_csv(index=False, float_format="%.17g"))
+    if args.json:
+        print_json(summary)
+        return
+    print(f"wrote {len(table)} {args.mode} trials of {robot.name} to {args.out}")
+    if args.mode == "closed-loop":
+        print(summary["verdict"])
+        if summary["closed_loop"]["diverged_trials"]:
+            print(f"{summary['closed_loop']['diverged_trials']} trials diverged (flagged in column 'diverged', "
+                  "errors NaN): raise --substeps or --servo-rate, or lower --kp/--kv")
+
+
+def cmd_convert_log(args: argparse.Namespace) -> None:
+    robot = load(args)
+    q_goal = configuration(robot, args.q)
+    table = errors_from_joint_log(robot, read_csv(args.log), q_goal, source=str(args.log))
+    atomic_write_text(args.out, table.to_csv(index=False, float_format="%.17g"))
+    print_json({"out": str(args.out), "trials": len(table)}) if args.json else print(
+        f"wrote {len(table)} measured trials to {args.out}")
+
+
+def cmd_fit(args: argparse.Namespace) -> None:
+    table = read_trials(args.file)
+    fit = fit_speed_accuracy(table, linear_term=args.linear_term, source=str(args.file))
+    print_json(fit_summary(fit, str(args.file))) if args.json else print(format_fit(fit))

@@ -1,0 +1,314 @@
+"""The ``motorcap`` argument parser: shared option groups, and converters that parse every value.
+
+A converter turns option text into the value a handler uses (``--kp=1,2`` into an array,
+``--tmt=0.18:1:0.01`` into three floats, ``--direction=-y`` into a checked direction), so an
+impossible value fails while the command line is parsed, in one line, with exit status 2.
+What depends on the robot (the number of joints, a named configuration) is checked by the
+handler once the robot is loaded (:mod:`motorcap.cli.common`).
+
+Each command names its handler as ``module:function`` under :mod:`motorcap.cli.commands`;
+:mod:`motorcap.cli.run` imports that module only when the command runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any, NoReturn
+
+import numpy as np
+
+from motorcap import __version__
+from motorcap.arrays import relative_errors
+from motorcap.cli.output import EXIT_USAGE
+from motorcap.exceptions import InvalidParameterError
+from motorcap.geometry import unit_direction
+
+EE_HELP = ("end-effector link (default: the end of the arm: the deepest link before any gripper or hand joint, "
+           "preferring a tool frame or flange; `motorcap info ROBOT` lists the candidates)")
+CONTROLLERS = ("pd-feedforward", "computed-torque")
+
+
+class Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose errors are one line and exit status 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def parse_floats(text: str, name: str, count: int | None = None) -> np.ndarray:
+    """Comma-separated numbers (``-0.3,1.1``); finite only; optionally exactly ``count``."""
+    try:
+        values = np.array([float(x) for x in text.split(",")], dtype=np.float64)
+    except ValueError:
+        raise InvalidParameterError(name, text, "expected comma-separated numbers, e.g. --q=-0.3,1.1") from None
+    if not np.all(np.isfinite(values)):
+        raise InvalidParameterError(name, text, "values must be finite (no nan or inf)")
+    if count is not None and values.size != count:
+        raise InvalidParameterError(name, text, f"expected {count} comma-separated numbers, got {values.size}")
+    return values
+
+
+def _converter(name: str, parse: Any) -> Any:
+    """An argparse ``type`` from ``parse(text)``: its InvalidParameterError becomes argparse's
+    one-line error."""
+    def convert(text: str) -> Any:
+        try:
+            return parse(text)
+        except InvalidParameterError as exc:
+            raise argparse.ArgumentTypeError(f"{text!r}: {exc.reason}") from None
+
+    convert.__name__ = name.lstrip("-").replace("-", "_")
+    return convert
+
+
+def floats(name: str, count: int | None = None) -> Any:
+    return _converter(name, lambda text: parse_floats(text, name, count))
+
+
+def relative_error(name: str) -> Any:
+    """One relative mass error (> -1)."""
+    return _converter(name, lambda text: float(relative_errors(name, parse_floats(text, name, 1), 1)[0]))
+
+
+def relative_error_list(name: str) -> Any:
+    """Comma-separated relative mass errors, each > -1."""
+    def parse(text: str) -> list[float]:
+        values = [float(v) for v in parse_floats(text, name)]
+        relative_errors(name, values, len(values))
+        return values
+    return _converter(name, parse)
+
+
+def _direction(text: str) -> Any:
+    """``x``, ``-y``... (kept as text) or three numbers; checked to be a direction."""
+    value: Any = parse_floats(text, "--direction", 3) if "," in text else text
+    unit_direction(value)
+    return value
+
+
+def _tmt(text: str) -> tuple[float, float, float]:
+    parts = text.split(":")
+    try:
+        start, stop, step = (float(p) for p in parts)
+    except ValueError:
+        raise InvalidParameterError("--tmt", text, "expected START:STOP:STEP in seconds, e.g. 0.18:1.00:0.01") \
+            from None
+    return start, stop, step
+
+
+def _controllers(text: str) -> list[str]:
+    kinds = text.split(",")
+    for kind in kinds:
+        if kind not in CONTROLLERS:
+            raise InvalidParameterError("--controllers", kind, "must be pd-feedforward or computed-torque")
+    return kinds
+
+
+direction = _converter("--direction", _direction)
+tmt_range = _converter("--tmt", _tmt)
+controller_list = _converter("--controllers", _controllers)
+
+
+def report_args(s: argparse.ArgumentParser) -> None:
+    s.add_argument("--out", default="motorcap-report", metavar="DIR", help="report folder")
+    s.add_argument("--quick", action="store_true", help="reduced grid (T_mt every 0.1 s) for smoke tests")
+    s.add_argument("--force", action="store_true", help="replace an existing report folder")
+    s.add_argument("--json", action="store_true", help="machine-readable summary on stdout")
+
+
+def robot_args(s: argparse.ArgumentParser, q_help: str, task: bool, many: bool = False) -> None:
+    """The robot, its target, end-effector, controller, gains and direction (and distances for a task)."""
+    if many:
+        s.add_argument("robots", nargs="+", metavar="ROBOT", help="built-in names or robot files")
+    else:
+        s.add_argument("robot", help="built-in name or a .urdf / DH .toml path")
+    s.add_argument("--q", required=not task, default=None, metavar="Q",
+                   help=f"{q_help}: a named configuration (e.g. qn) or radians, --q=-0.3,1.1,..."
+                   + (" (default: the robot's qg, else a well-conditioned target chosen and named)" if task else ""))
+    s.add_argument("--ee", metavar="LINK", help=EE_HELP)
+    if not many:
+        s.add_argument("--controller", choices=CONTROLLERS, default="pd-feedforward",
+                       help="controller whose compliance K turns torque errors into joint errors")
+    s.add_argument("--kp", type=floats("--kp"), metavar="KP", help="per-joint Kp, --kp=k1,...,kn (default: ωn=30 "
+                   "rad/s rule)")
+    s.add_argument("--kv", type=floats("--kv"), metavar="KV", help="per-joint Kv, --kv=k1,...,kn")
+    s.add_argument("--direction", type=direction, default=None, metavar="U",
+                   help="x, y, z, -x... or --direction=ux,uy,uz" + (" (default: x at qg, else chosen)" if task else ""))
+    if task:
+        s.add_argument("--distances-in", type=floats("--distances-in"), default=None, metavar="D",
+                       help="distances S to G in inches, --distances-in=2,4,8,16 (default: those of 2, 4, 8, 16 "
+                            "that fit)")
+    s.add_argument("--json", action="store_true", help="machine-readable output (SI units in key names)")
+
+
+def human_args(s: argparse.ArgumentParser) -> None:
+    s.add_argument("--human", metavar="CSV", help="human data (default: the dataset)")
+    s.add_argument("--dataset", metavar="NAME", help="a built-in dataset (default fitts1954-1oz)")
+
+
+def chunk_args(s: argparse.ArgumentParser, size: int) -> None:
+    s.add_argument("--chunk-size", type=int, default=size, help=f"work unit (default {size})")
+    s.add_argument("--workers", type=int, default=None, metavar="N", help="run on a local Dask cluster of N workers")
+    s.add_argument("--scheduler", default=None, metavar="ADDRESS", help="run on an existing Dask cluster")
+    s.add_argument("--out", required=True, metavar="DIR", help="output folder; rerun to resume an interrupted run")
+    s.add_argument("--force", action="store_true", help="discard chunks of a different earlier run in DIR")
+
+
+def _mass_error(s: argparse.ArgumentParser, help_text: str = "relative mass error (default -0.01)") -> None:
+    s.add_argument("--mass-error", type=relative_error("--mass-error"), default=-0.01, metavar="DELTA", help=help_text)
+
+
+def _mass_errors(s: argparse.ArgumentParser, help_text: str) -> None:
+    s.add_argument("--mass-errors", type=relative_error_list("--mass-errors"), default=[-0.01, -0.006, -0.002],
+                   metavar="DELTAS", help=help_text)
+
+
+def _study_commands(sub: Any) -> None:
+    s = sub.add_parser("reproduce", help="reproduce the paper's study on the PUMA 560 and write the report")
+    report_args(s)
+    s.set_defaults(handler="study:cmd_reproduce")
+    s = sub.add_parser("study", help="run a study file (TOML) and write the same report")
+    s.add_argument("file", metavar="FILE.toml", help="the study (schema: motorcap.study)")
+    report_args(s)
+    s.set_defaults(handler="study:cmd_study")
+
+
+def _robot_commands(sub: Any) -> None:
+    s = sub.add_parser("robots", help="list the built-in robots and the published arms installed")
+    s.add_argument("--json", action="store_true", help="machine-readable output")
+    s.set_defaults(handler="robots:cmd_robots")
+    s = sub.add_parser("cache", help="show or clear the compiled-kernel cache")
+    s.add_argument("action", choices=["info", "clear"], help="info: where it is and what it holds; clear: remove it")
+    s.add_argument("--json", action="store_true", help="machine-readable output")
+    s.set_defaults(handler="robots:cmd_cache")
+    s = sub.add_parser("info", help="joints, limits, masses and end-effector positions of a robot")
+    s.add_argument("robot", help="built-in name (see `motorcap robots`) or a .urdf / DH .toml path")
+    s.add_argument("--ee", metavar="LINK", help=EE_HELP)
+    s.add_argument("--json", action="store_true", help="machine-readable output (SI units in key names)")
+    s.set_defaults(handler="robots:cmd_info")
+
+
+def _trial_commands(sub: Any) -> None:
+    s = sub.add_parser("pip", help="speed-accuracy constraint terms and pI_p at one configuration")
+    robot_args(s, "target configuration", task=False)
+    s.add_argument("--qdot0", type=floats("--qdot0"), required=True, metavar="V",
+                   help="reference joint velocity (rad/s), --qdot0=v1,...,vn")
+    _mass_error(s, "relative mass error of the actual robot (default -0.01 = -1 %%)")
+    s.add_argument("--allow-singular", action="store_true", help="compute even at a singular configuration")
+    s.set_defaults(handler="trials:cmd_pip")
+
+    s = sub.add_parser("trials", help="run the reaching-task trials and write the trials table (CSV)")
+    robot_args(s, "target configuration G", task=True)
+    s.add_argument("--mode", choices=["quasi-static", "closed-loop"], default="quasi-static",
+                   help="quasi-static (the paper's simulation) or closed-loop (time-domain servo simulation)")
+    s.add_argument("--servo-rate", type=float, default=None, metavar="HZ",
+                   help="closed-loop servo rate (Hz; default 1000, more when the gains need it, said when chosen)")
+    s.add_argument("--substeps", type=int, default=None,
+                   help="closed-loop RK4 steps per servo tick (default: what the joints' own damping needs)")
+    s.add_argument("--accel", type=float, default=None, metavar="A",
+                   help="closed-loop path acceleration (1/s²; default: reach cruise exactly at S)")
+    s.add_argument("--quantization", type=float, default=0.0, metavar="RAD", help="encoder resolution (rad)")
+    s.add_argument("--noise", type=float, default=0.0, metavar="RAD", help="position noise std (rad)")
+    s.add_argument("--seed", type=int, default=0, help="noise seed (same seed, same table)")
+    _mass_errors(s, "relative mass errors, --mass-errors=-0.01,-0.006")
+    speeds = s.add_mutually_exclusive_group()
+    speeds.add_argument("--tmt", type=tmt_range, default=(0.18, 1.00, 0.01), metavar="START:STOP:STEP",
+                        help="movement-time sweep in s (default 0.18:1.00:0.01)")
+    speeds.add_argument("--fitts-speeds", nargs="?", const="fitts1954-1oz", metavar="DATASET",
+                        help="the human speeds D/MT of a Fitts dataset (default fitts1954-1oz)")
+    s.add_argument("--out", required=True, metavar="FILE.csv", help="where to write the trials table")
+    s.set_defaults(handler="trials:cmd_trials")
+
+    s = sub.add_parser("convert-log", help="joint logs of a real robot to measured trials (errors at G)")
+    s.add_argument("log", metavar="LOG.csv", help="t_s, q_des_1..n, q_meas_1..n (rad), trial, distance_*, t_mt_s")
+    s.add_argument("robot", help="built-in name or a .urdf / DH .toml path")
+    s.add_argument("--q", required=True, metavar="Q", help="the target configuration G (name or radians)")
+    s.add_argument("--ee", metavar="FRAME", help="end-effector frame")
+    s.add_argument("--out", required=True, metavar="FILE.csv", help="where to write the measured trials table")
+    s.add_argument("--json", action="store_true", help="machine-readable output")
+    s.set_defaults(handler="trials:cmd_convert_log")
+
+    s = sub.add_parser("fit", help="fit d = a + c rho^2 per group and axis; pI_p next to the analytic one")
+    s.add_argument("file", metavar="FILE.csv", help="a trials table (motorcap trials, or measured)")
+    s.add_argument("--linear-term", action="store_true", help="fit d = a + b rho + c rho^2")
+    s.add_argument("--json", action="store_true", help="machine-readable output")
+    s.set_defaults(handler="trials:cmd_fit")
+
+
+def _human_commands(sub: Any) -> None:
+    s = sub.add_parser("fitts", help="Fitts' law analysis of human data (three ID forms, Eq. 7)")
+    s.add_argument("csv", nargs="?", metavar="CSV", help="per-condition or per-trial human data")
+    s.add_argument("--dataset", metavar="NAME", help="a built-in dataset (fitts1954-1oz)")
+    s.add_argument("--json", action="store_true", help="machine-readable output")
+    s.set_defaults(handler="human:cmd_fitts")
+
+    s = sub.add_parser("feasibility", help="can the robot reproduce the human's movements? (paper Fig. 9)")
+    robot_args(s, "target configuration G", task=True)
+    human_args(s)
+    _mass_error(s)
+    s.add_argument("--mode", choices=["quasi-static", "closed-loop"], default="quasi-static")
+    s.set_defaults(handler="human:cmd_feasibility")
+
+    s = sub.add_parser("compare", help="rank robots, controllers and mass errors by pI_p (paper Fig. 3)")
+    robot_args(s, "target configuration G, for every robot", task=True, many=True)
+    _mass_errors(s, "mass errors to compare")
+    s.add_argument("--controllers", type=controller_list, default=["pd-feedforward"], metavar="KINDS",
+                   help="comma-separated: pd-feedforward,computed-torque (each with --kp/--kv if given)")
+    s.set_defaults(handler="human:cmd_compare")
+
+
+def _chunked_commands(sub: Any) -> None:
+    s = sub.add_parser("map", help="pI_p, intercept and feasibility margin over a grid of configurations/targets")
+    robot_args(s, "base configuration (fixed joints, IK start, orientation, gains)", task=True)
+    s.add_argument("--joints", metavar="GRID", help="joint grid, --joints=j2=0.5:2.0:41,j3=-3:-1.5:41 (rad)")
+    s.add_argument("--cartesian", metavar="GRID", help="target grid, --cartesian=x=0.3:0.8:41,z=0.8:1.4:41 (m)")
+    _mass_error(s)
+    s.add_argument("--task", type=floats("--task", 3), metavar="D,W,MT",
+                   help="task for the feasibility margin: D in, W in, MT s")
+    s.add_argument("--csv", action="store_true", help="also write map.csv (one row per point; large)")
+    chunk_args(s, 10_000)
+    s.set_defaults(handler="chunked:cmd_map")
+
+    s = sub.add_parser("sweep", help="Monte-Carlo model errors: distribution of pI_p and feasibility probability")
+    robot_args(s, "target configuration G", task=True)
+    s.add_argument("--mass-sd", type=float, default=0.01, help="per-link relative mass/inertia error SD")
+    s.add_argument("--friction-sd", type=float, default=0.0, help="relative friction error SD")
+    s.add_argument("--dh-sd-m", type=float, default=0.0, help="DH length (d, a) error SD, m")
+    s.add_argument("--dh-sd-rad", type=float, default=0.0, help="DH angle (alpha, theta) error SD, rad")
+    s.add_argument("--samples", type=int, default=1000, help="Monte-Carlo samples")
+    s.add_argument("--seed", type=int, default=0, help="seed (same seed, same results however run)")
+    human_args(s)
+    chunk_args(s, 2000)
+    s.set_defaults(handler="chunked:cmd_sweep")
+
+
+def get_argument_parser() -> argparse.ArgumentParser:
+    """The full ``motorcap`` argument parser."""
+    p = Parser(prog="motorcap", description="Robot motor capability: Lin & Lee's pseudo index of performance.")
+    p.add_argument("--version", action="version", version=f"motorcap {__version__}")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=Parser)
+    _study_commands(sub)
+    _robot_commands(sub)
+    _trial_commands(sub)
+    _human_commands(sub)
+    _chunked_commands(sub)
+    return p
+
+
+def join_negative_values(argv: list[str]) -> list[str]:
+    """``--q -0.1,0.2`` as ``--q=-0.1,0.2``: argparse takes a value starting with ``-`` for an option."""
+    out: list[str] = []
+    it = iter(argv)
+    for tok in it:
+        if tok.startswith("--") and "=" not in tok and tok != "--":
+            out.append(tok)
+            nxt = next(it, None)
+            if nxt is None:
+                break
+            if len(nxt) > 1 and nxt[0] == "-" and (nxt[1].isdigit() or nxt[1] == "." or nxt[1:] in ("x", "y", "z")):
+                out[-1] = f"{tok}={nxt}"
+            else:
+                out.append(nxt)
+        else:
+            out.append(tok)
+    return out

@@ -1,0 +1,64 @@
+"""What the command line prints: JSON, what motorcap chose, progress bars."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import os
+import sys
+from collections.abc import Callable, Iterator
+from typing import Any
+
+import numpy as np
+
+EXIT_USAGE = 2
+SAID: list[str] = []  # lines for stderr once the command has succeeded
+
+
+def finite_json(obj: Any) -> Any:
+    """JSON-ready copy: numpy to lists, non-finite floats to None."""
+    if isinstance(obj, dict):
+        return {str(k): finite_json(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [finite_json(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return finite_json(obj.tolist())
+    if isinstance(obj, np.generic):
+        return finite_json(obj.item())
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+def json_text(obj: Any) -> str:
+    return json.dumps(finite_json(obj), indent=2, allow_nan=False)
+
+
+def print_json(obj: Any) -> None:
+    print(json_text(obj))
+
+
+def say(text: str) -> None:
+    """Tell the user what motorcap chose: a line on stderr once the command succeeds (stdout
+    stays results only; a failing command prints its one error line and nothing else)."""
+    SAID.append(f"motorcap: {text}")
+
+
+def quiet() -> bool:
+    """No progress bars: stderr is not a terminal, or this is CI."""
+    return not sys.stderr.isatty() or bool(os.environ.get("CI"))
+
+
+@contextlib.contextmanager
+def progress_bar(desc: str, unit: str) -> Iterator[Callable[[int, int], None]]:
+    """A ``progress(done, total)`` callback drawing a bar on a terminal (quiet in CI and pipes)."""
+    from tqdm import tqdm
+
+    with tqdm(desc=desc, unit=unit, disable=quiet(), file=sys.stderr) as bar:
+        def progress(done: int, total: int) -> None:
+            bar.total = total
+            bar.n = done
+            bar.refresh()
+
+        yield progress

@@ -1,0 +1,59 @@
+"""How close a configuration is to a singularity: the position Jacobian's condition number
+(docs/method.md §5), over the robot's generic rank.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from motorcap.exceptions import SingularConfigurationError
+from motorcap.robots.model import Robot
+
+FloatArray = NDArray[np.float64]
+
+
+SINGULAR_CONDITION = 100.0  # position-Jacobian condition number beyond which a configuration is (near) singular
+
+
+def position_jacobian(robot: Robot, q: ArrayLike) -> FloatArray:
+    """The position rows (..., 3, n) of the end-effector's world Jacobian at ``q`` (..., n)."""
+    return robot.jacobian(q)[..., :3, :]
+
+
+def position_condition_number(robot: Robot, q: ArrayLike, *, jacobian: FloatArray | None = None) -> FloatArray:
+    """Condition number (...) of the position Jacobian over its generic rank (``jacobian``: the
+    :func:`position_jacobian` at ``q`` when the caller has it already).
+
+    A planar arm's Jacobian never spans 3 directions; its generic rank (at random
+    configurations) is what a regular configuration reaches.
+    """
+    J = position_jacobian(robot, q) if jacobian is None else jacobian
+    s = np.linalg.svd(J, compute_uv=False)
+    rank = generic_position_rank(robot)
+    with np.errstate(divide="ignore", invalid="ignore"):  # a zero Jacobian is infinitely ill-conditioned
+        cond = s[..., 0] / s[..., rank - 1]
+    return np.asarray(np.where(np.isnan(cond), np.inf, cond), dtype=np.float64)
+
+
+def generic_position_rank(robot: Robot) -> int:
+    """Rank of the position Jacobian at generic configurations (1..3)."""
+    rng = np.random.default_rng(12345)
+    lo = np.where(np.isfinite(robot.lower_limits), robot.lower_limits, -np.pi)
+    hi = np.where(np.isfinite(robot.upper_limits), robot.upper_limits, np.pi)
+    J = robot.jacobian(rng.uniform(lo, hi, (8, robot.dof)))[..., :3, :]
+    s = np.linalg.svd(J, compute_uv=False)
+    return max(1, int(np.max(np.sum(s > 1e-9 * s[..., :1], axis=-1))))
+
+
+def regular_condition(robot: Robot, q: FloatArray, allow_singular: bool = False, *,
+                      jacobian: FloatArray | None = None) -> FloatArray:
+    """Position-Jacobian condition numbers (...) at ``q`` (..., n); raises
+    :class:`SingularConfigurationError` for the first above :data:`SINGULAR_CONDITION` unless
+    ``allow_singular``."""
+    cond = position_condition_number(robot, q, jacobian=jacobian)
+    if not allow_singular and np.any(~(cond <= SINGULAR_CONDITION)):
+        i = int(np.argmax(np.ravel(~(cond <= SINGULAR_CONDITION))))
+        raise SingularConfigurationError(np.reshape(q, (-1, q.shape[-1]))[i], float(np.ravel(cond)[i]),
+                                         SINGULAR_CONDITION)
+    return cond

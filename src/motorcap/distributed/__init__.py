@@ -1,0 +1,1 @@
+"""Chunked, resumable, optionally distributed execution (Dask)."""

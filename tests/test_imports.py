@@ -1,0 +1,147 @@
+"""The package's imports follow the data flow: no cycles, no arrow against the flow, and no
+function-level import of motorcap's own modules (heavy third-party libraries may be imported
+where they are used, so that ``import motorcap`` and ``motorcap --help`` stay fast).
+
+The flow, lowest first (a module may import from its own layer or the ones before it):
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+import motorcap
+
+ROOT = Path(motorcap.__file__).parent
+LAYERS = (
+    ("exceptions", "units"),
+    ("arrays", "geometry", "_io", "labelled", "tables", "distributed"),
+    ("dynamics",),
+    ("robots",),
+    ("control",),
+    ("constraint",),
+    ("task",),
+    ("trials",),
+    ("capability",),
+    ("montecarlo",),
+    ("human",),
+    ("compare",),
+    ("study",),
+    ("report",),
+    ("cli",),
+)
+LAYER = {name: i for i, names in enumerate(LAYERS) for name in names}
+# imported inside the functions that use them: optional extras, or heavy (>= 0.1 s) at import
+LAZY = {"matplotlib", "xarray", "distributed", "dask", "scipy", "pandas", "tqdm", "pinocchio", "tomllib",
+        "example_robot_data", "pybullet_data", "importlib", "signal", "resource"}
+
+
+def _modules() -> dict[str, Path]:
+    out = {}
+    for path in sorted(ROOT.rglob("*.py")):
+        rel = path.relative_to(ROOT).with_suffix("")
+        parts = ["motorcap", *rel.parts]
+        if parts[-1] == "__init__":
+            parts = parts[:-1]
+        out[".".join(parts)] = path
+    return out
+
+
+MODULES = _modules()
+
+
+def _resolve(node: ast.ImportFrom, module: str, is_package: bool) -> str:
+    if node.level == 0:
+        return node.module or ""
+    base = module.split(".")[: len(module.split(".")) - node.level + (1 if is_package else 0)]
+    return ".".join(base + ([node.module] if node.module else []))
+
+
+def _imports(module: str) -> list[tuple[str, int, bool, bool]]:
+    """(imported module, line, at module level, only for type checking) of ``module``."""
+    path = MODULES[module]
+    tree = ast.parse(path.read_text())
+    found = []
+
+    def visit(node: ast.AST, top: bool, typing_only: bool) -> None:
+        for child in ast.iter_child_nodes(node):
+            if isinstance(child, ast.If) and "TYPE_CHECKING" in ast.unparse(child.test):
+                visit(child, top, True)
+                continue
+            inner = top and not isinstance(child, ast.FunctionDef | ast.AsyncFunctionDef | ast.Lambda)
+            if isinstance(child, ast.Import):
+                found.extend((a.name, child.lineno, top, typing_only) for a in child.names)
+            elif isinstance(child, ast.ImportFrom):
+                target = _resolve(child, module, path.name == "__init__.py")
+                for a in child.names:  # `from motorcap.x import y` may import the module motorcap.x.y
+                    sub = f"{target}.{a.name}"
+                    found.append((sub if sub in MODULES else target, child.lineno, top, typing_only))
+            visit(child, inner, typing_only)
+
+    visit(tree, True, False)
+    return found
+
+
+def _layer(module: str) -> int | None:
+    parts = module.split(".")
+    if parts[0] != "motorcap" or len(parts) == 1:
+        return None
+    return LAYER.get(parts[1])
+
+
+def test_every_module_has_a_layer():
+    missing = [m for m in MODULES if m != "motorcap" and _layer(m) is None]
+    assert not missing, f"add these to LAYERS: {missing}"
+
+
+def test_no_import_against_the_flow():
+    bad = []
+    for module in MODULES:
+        if module == "motorcap":
+            continue
+        for target, line, _, _ in _imports(module):
+            if target.startswith("motorcap.") and _layer(target) is not None and _layer(target) > _layer(module):
+                bad.append(f"{module}:{line} imports {target}")
+    assert not bad, "\n".join(bad)
+
+
+def test_no_function_level_imports():
+    bad = []
+    for module in MODULES:
+        if module == "motorcap":  # the lazy facade (PEP 562) is the one place that imports on demand
+            continue
+        for target, line, top, _ in _imports(module):
+            if not top and (target.startswith("motorcap") or target.split(".")[0] not in LAZY):
+                bad.append(f"{module}:{line} imports {target} inside a function")
+    assert not bad, "\n".join(bad)
+
+
+def test_no_import_cycles():
+    graph = {m: {t for t, _, _, _ in _imports(m) if t in MODULES and t != m and t != "motorcap"}
+             for m in MODULES if m != "motorcap"}
+    for m in graph:  # a package's __init__ re-exports its modules: count edges to them, not from them
+        graph[m] = {t for t in graph[m] if not (m.startswith(t + ".") and MODULES[t].name == "__init__.py")}
+    state: dict[str, int] = {}
+    cycles: list[list[str]] = []
+
+    def walk(m: str, stack: list[str]) -> None:
+        state[m] = 1
+        for t in sorted(graph.get(m, ())):
+            if state.get(t) == 1:
+                cycles.append([*stack[stack.index(t):], t] if t in stack else [m, t])
+            elif t not in state:
+                walk(t, [*stack, t])
+        state[m] = 2
+
+    for m in sorted(graph):
+        if m not in state:
+            walk(m, [m])
+    assert not cycles, "\n".join(" -> ".join(c) for c in cycles)
+
+
+@pytest.mark.parametrize("name", ["motorcap.robots.model", "motorcap.dynamics.rigid_body"])
+def test_the_walker_sees_imports(name):
+    """The checks above would pass vacuously if the walker found nothing."""
+    assert any(t.startswith("motorcap.") for t, _, _, _ in _imports(name))
