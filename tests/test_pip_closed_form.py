@@ -81,3 +81,14 @@ def test_zero_mass_error_gives_infinite_pip(planar):
     ctrl = Controller("pd-feedforward", np.array([1000.0, 500.0]), np.array([60.0, 40.0]))
     res = pseudo_index(planar, planar.with_mass_error(0.0), ctrl, [0.3, 1.0], [1.0, -2.0])
     assert np.all(np.isinf(res.pIp)) and np.all(res.quadratic == 0)
+
+
+def test_pseudo_inverse_is_numpys_pinv_to_the_bit():
+    from motorcap.constraint.conditioning import pseudo_inverse
+
+    rng = np.random.default_rng(7)
+    J = rng.normal(size=(200, 3, 6))
+    J[:20, 2] = J[:20, 1] * 1e-17  # rank-deficient: the same singular values dropped
+    J_plus, s = pseudo_inverse(J)
+    np.testing.assert_array_equal(J_plus, np.linalg.pinv(J))
+    np.testing.assert_allclose(s, np.linalg.svd(J, compute_uv=False), rtol=1e-13, atol=1e-30)

@@ -5,33 +5,45 @@ from __future__ import annotations
 
 import os
 
-import numba
 import numpy as np
 
 from motorcap.dynamics import threads
 
 
-def test_small_batches_run_on_one_thread_and_the_count_is_restored():
-    before = numba.get_num_threads()
-    with threads.threads_for(10) as n:
-        assert n == 1 and numba.get_num_threads() == 1
-    assert numba.get_num_threads() == before
+def test_small_batches_run_on_one_thread():
+    assert threads.threads_deserved(10) == 1
+    assert threads.threads_deserved(threads.PARALLEL_MIN_STATES - 1) == 1
 
 
 def test_large_batches_use_at_most_the_affinity_and_the_idle_cpus(monkeypatch):
     assert threads.allowed_threads() <= len(os.sched_getaffinity(0))
     monkeypatch.setattr(threads, "idle_cpus", lambda: 1)  # another process holds the other core
-    with threads.threads_for(10**6) as n:
-        assert n == 1
+    assert threads.threads_deserved(10**6) == 1
     monkeypatch.setattr(threads, "idle_cpus", lambda: 64)
-    with threads.threads_for(10**6) as n:
-        assert n == threads.allowed_threads()
+    assert threads.threads_deserved(10**6) == threads.allowed_threads()
+    assert threads.threads_deserved(2, heavy=True) == min(2, threads.allowed_threads())
 
 
 def test_one_thread_inside_a_dask_worker(monkeypatch):
     monkeypatch.setattr(threads, "_in_dask_worker", lambda: True)
-    with threads.threads_for(10**6) as n:
-        assert n == 1
+    assert threads.threads_deserved(10**6) == 1 and threads.threads_deserved(100, heavy=True) == 1
+
+
+def test_work_on_threads_keeps_its_order_and_every_item():
+    out: list[int] = []
+    threads.each_on_threads(out.append, 50)
+    assert sorted(out) == list(range(50))
+    assert threads.on_threads(lambda x: x * x, [1, 2, 3]) == [1, 4, 9]
+
+
+def test_no_openmp_pool_is_started(puma):
+    """Parallel work runs on motorcap's own threads: numba's OpenMP/TBB pool, whose idle workers
+    spin, never starts."""
+    q = np.zeros((threads.PARALLEL_MIN_STATES * 2, 6))
+    puma.inverse_dynamics(q, q, q)
+    from numba.np.ufunc import parallel
+
+    assert not parallel._is_initialized  # numba launches its threading layer on the first prange
 
 
 def test_results_do_not_depend_on_the_thread_count(puma):

@@ -22,9 +22,8 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import pandas as pd
 
-from motorcap.constraint.conditioning import SINGULAR_CONDITION, position_jacobian
+from motorcap.constraint.conditioning import SINGULAR_CONDITION, position_jacobian, pseudo_inverse
 from motorcap.constraint.error import pseudo_index
 from motorcap.control.controller import controller_with_gains
 from motorcap.distributed.chunks import ChunkStore
@@ -140,8 +139,9 @@ def compute_map_chunk(spec: MapSpec, chunk: int) -> dict[str, np.ndarray]:
     u = unit_direction(np.asarray(spec.direction))
     J = position_jacobian(actual, q)  # the model's too: a mass error leaves the kinematics alone
     # joint velocity of a straight move of D along u in T_mt = 1/ρ: ρ D u, so ρ = 1/T_mt as in the trials
-    qd0 = map_distance(spec) * np.einsum("bji,i->bj", np.linalg.pinv(J), u)
-    pi = pseudo_index(model, actual, ctrl, q, qd0, allow_singular=True, jacobian=J)
+    J_plus, singular_values = pseudo_inverse(J)
+    qd0 = map_distance(spec) * np.einsum("bji,i->bj", J_plus, u)
+    pi = pseudo_index(model, actual, ctrl, q, qd0, allow_singular=True, jacobian=J, singular_values=singular_values)
     out = {"q": q, "reachable": reachable, "condition_number": pi.condition_number,
            "singular": ~(pi.condition_number <= SINGULAR_CONDITION)}
     for i, a in enumerate("xyz"):
@@ -201,8 +201,10 @@ def map_distance(spec: MapSpec) -> float:
     return float(spec.task[0]) if spec.task is not None else MAP_DISTANCE_M
 
 
-def map_table(grid: Labelled) -> pd.DataFrame:
-    """One row per grid point: coordinates and every map variable."""
+def map_table(grid: Labelled) -> Any:
+    """One row per grid point: coordinates and every map variable (a ``pandas.DataFrame``)."""
+    import pandas as pd  # 0.2 s to import: only when a table is asked for (``--csv``)
+
     axes = list(grid.coords)
     mesh = np.meshgrid(*(grid.coords[a] for a in axes), indexing="ij")
     columns = {a: m.ravel() for a, m in zip(axes, mesh, strict=True)}

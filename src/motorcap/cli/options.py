@@ -279,7 +279,7 @@ def _chunked_commands(sub: Any) -> None:
     s.add_argument("--seed", type=int, default=0, help="seed (same seed, same results however run)")
     human_args(s)
     chunk_args(s, 2000)
-    s.set_defaults(handler="chunked:cmd_sweep")
+    s.set_defaults(handler="sweep:cmd_sweep")
 
 
 def get_argument_parser() -> argparse.ArgumentParser:

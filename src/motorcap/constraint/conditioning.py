@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from motorcap.dynamics.threads import in_parts
 from motorcap.exceptions import SingularConfigurationError
 from motorcap.robots.model import Robot
 
@@ -21,15 +22,31 @@ def position_jacobian(robot: Robot, q: ArrayLike) -> FloatArray:
     return robot.jacobian(q)[..., :3, :]
 
 
-def position_condition_number(robot: Robot, q: ArrayLike, *, jacobian: FloatArray | None = None) -> FloatArray:
+def pseudo_inverse(J: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """``J⁺`` (..., n, 3) and the singular values (..., 3) of ``J`` (..., 3, n) from one SVD;
+    ``J⁺`` as :func:`numpy.linalg.pinv` computes it (singular values below 1e-15 of the largest
+    dropped), to the bit."""
+    parts = in_parts(lambda x: np.linalg.svd(x, full_matrices=False), J)  # the same bits, on idle cores
+    u, s, vt = (np.concatenate(p) for p in zip(*parts, strict=True))
+    large = s > 1e-15 * np.amax(s, axis=-1, keepdims=True)
+    inv = np.divide(1, s, where=large, out=np.zeros_like(s))
+    return np.matmul(np.swapaxes(vt, -1, -2), np.multiply(inv[..., None], np.swapaxes(u, -1, -2))), s
+
+
+def position_condition_number(robot: Robot, q: ArrayLike, *, jacobian: FloatArray | None = None,
+                              singular_values: FloatArray | None = None) -> FloatArray:
     """Condition number (...) of the position Jacobian over its generic rank (``jacobian``: the
-    :func:`position_jacobian` at ``q`` when the caller has it already).
+    :func:`position_jacobian` at ``q``, ``singular_values``: its singular values, when the caller
+    has them already).
 
     A planar arm's Jacobian never spans 3 directions; its generic rank (at random
     configurations) is what a regular configuration reaches.
     """
-    J = position_jacobian(robot, q) if jacobian is None else jacobian
-    s = np.linalg.svd(J, compute_uv=False)
+    if singular_values is None:
+        J = position_jacobian(robot, q) if jacobian is None else jacobian
+        s = np.concatenate(in_parts(lambda x: np.linalg.svd(x, compute_uv=False), J))
+    else:
+        s = singular_values
     rank = generic_position_rank(robot)
     with np.errstate(divide="ignore", invalid="ignore"):  # a zero Jacobian is infinitely ill-conditioned
         cond = s[..., 0] / s[..., rank - 1]
@@ -47,11 +64,11 @@ def generic_position_rank(robot: Robot) -> int:
 
 
 def regular_condition(robot: Robot, q: FloatArray, allow_singular: bool = False, *,
-                      jacobian: FloatArray | None = None) -> FloatArray:
+                      jacobian: FloatArray | None = None, singular_values: FloatArray | None = None) -> FloatArray:
     """Position-Jacobian condition numbers (...) at ``q`` (..., n); raises
     :class:`SingularConfigurationError` for the first above :data:`SINGULAR_CONDITION` unless
     ``allow_singular``."""
-    cond = position_condition_number(robot, q, jacobian=jacobian)
+    cond = position_condition_number(robot, q, jacobian=jacobian, singular_values=singular_values)
     if not allow_singular and np.any(~(cond <= SINGULAR_CONDITION)):
         i = int(np.argmax(np.ravel(~(cond <= SINGULAR_CONDITION))))
         raise SingularConfigurationError(np.reshape(q, (-1, q.shape[-1]))[i], float(np.ravel(cond)[i]),

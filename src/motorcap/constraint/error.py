@@ -110,7 +110,8 @@ def inverse_abs(c: ArrayLike) -> FloatArray:
 
 
 def pseudo_index(model: Robot, actual: Robot, controller: Controller, q: ArrayLike, qd0: ArrayLike, *,
-                 allow_singular: bool = False, jacobian: FloatArray | None = None) -> PseudoIndex:
+                 allow_singular: bool = False, jacobian: FloatArray | None = None,
+                 singular_values: FloatArray | None = None) -> PseudoIndex:
     """Intercept ``a'``, linear and quadratic coefficients and pI_p (Eqs. 8-9) at ``q`` for ``qd0``.
 
     Raises :class:`SingularConfigurationError` where the position Jacobian's condition
@@ -119,7 +120,7 @@ def pseudo_index(model: Robot, actual: Robot, controller: Controller, q: ArrayLi
     """
     q = np.asarray(q, dtype=np.float64)
     J = position_jacobian(actual, q) if jacobian is None else jacobian
-    cond = regular_condition(actual, q, allow_singular, jacobian=J)
+    cond = regular_condition(actual, q, allow_singular, jacobian=J, singular_values=singular_values)
     t = error_terms(model, actual, controller, q, qd0, jacobian=J)
     intercept = t.kinematic + t.gravity + t.coulomb
     return PseudoIndex(intercept, t.viscous, t.velocity_product, inverse_abs(t.velocity_product), t, cond)

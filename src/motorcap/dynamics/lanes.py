@@ -13,13 +13,14 @@ into straight-line numba ``cfunc`` s that evaluate ``LANES`` states in lock step
   kept in the on-disk cache (:mod:`motorcap.dynamics.kernel_cache`).
 
 :func:`evaluate` runs a kernel over ``(B, n)`` arrays through :func:`motorcap.dynamics._drive.run_lanes`,
-on the threads :func:`motorcap.dynamics.threads.threads_for` grants.
+on the threads :func:`motorcap.dynamics.threads.threads_deserved` grants (the GIL released).
 """
 
 from __future__ import annotations
 
 from collections import OrderedDict
 from dataclasses import dataclass
+from itertools import pairwise
 from pathlib import Path
 from typing import Any
 
@@ -30,7 +31,7 @@ from motorcap.dynamics.algorithms import TRACERS
 from motorcap.dynamics.chain import Chain
 from motorcap.dynamics.emit import HEADER, LANES, FloatArray, Slot, function, sources, structure, values
 from motorcap.dynamics.kernel_cache import load
-from motorcap.dynamics.threads import threads_for
+from motorcap.dynamics.threads import on_threads, threads_deserved
 
 __all__ = ["LANES", "Kernel", "evaluate", "forget_kernels", "lane_kernel"]
 
@@ -114,6 +115,9 @@ def evaluate(kernel: Kernel, inputs: list[FloatArray], params: FloatArray | None
     if B:
         xs = [_read_only(x) for x in inputs]  # one compiled specialisation: every input read-only
         padded = tuple(xs) + (xs[0],) * (4 - len(xs))
-        with threads_for(B):
-            run_lanes(kernel.fn, kernel.params if params is None else params, padded, len(inputs), out)
+        P = kernel.params if params is None else params
+        bounds = np.linspace(0, B, threads_deserved(B) + 1).astype(np.int64) // LANES * LANES
+        bounds[-1] = B  # parts of whole groups of lanes, the last one takes the rest
+        parts = [(int(a), int(b)) for a, b in pairwise(bounds) if b > a]
+        on_threads(lambda ab: run_lanes(kernel.fn, P, padded, len(inputs), out, ab[0], ab[1]), parts)
     return out

@@ -1,28 +1,33 @@
-"""How many threads a parallel kernel call may use, so that shared machines never thrash.
+"""How parallel work runs, so that shared machines never thrash.
 
-numba's thread pool (OpenMP here) wakes every worker for each parallel call and lets idle
-workers spin.  Beside other busy processes, many small calls then cost more on two threads
-than on one (a Monte-Carlo sweep took 3× longer).  So:
+numba's own thread pool (OpenMP here) wakes every worker for each parallel call and lets idle
+workers spin: beside other busy processes, many small calls cost more on two threads than on
+one (a Monte-Carlo sweep took 3× longer).  motorcap does not use it: its compiled loops release
+the GIL (numba ``nogil``) and run on one pool of ordinary Python threads (:func:`on_threads`),
+whose idle workers block.  How many threads a call gets:
 
 * a call on fewer than :data:`PARALLEL_MIN_STATES` states runs on one thread;
 * inside a Dask worker (which already runs one task per core) every call runs on one thread;
 * otherwise at most the CPUs this process may run on (its affinity), not the machine's count,
   and no more than other runnable processes leave idle at the moment of the call (a parallel
   loop statically split over a core that another process holds waits for its slowest share);
-* idle OpenMP workers sleep instead of spinning (``OMP_WAIT_POLICY=PASSIVE`` unless the user
-  set it), set before numba starts its pool.
+* should anything start an OpenMP pool, its idle workers sleep instead of spinning
+  (``OMP_WAIT_POLICY=PASSIVE`` unless the user set it).
 """
 
 from __future__ import annotations
 
-import contextlib
 import os
 import sys
-from collections.abc import Iterator
+import threading
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
+from typing import Any
 
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 import numba
+import numpy as np
 
 PARALLEL_MIN_STATES = 4096
 
@@ -48,6 +53,54 @@ def _in_dask_worker() -> bool:
     return True
 
 
+def each_on_threads(fn: Callable[[int], None], count: int) -> None:
+    """``fn(0) .. fn(count - 1)``, heavy items handed out one at a time to
+    :func:`threads_deserved` threads (``fn`` must release the GIL: numba ``nogil``)."""
+    workers = threads_deserved(count, heavy=True)
+    if workers == 1:
+        for i in range(count):
+            fn(i)
+        return
+    items = iter(range(count))  # next() on it is atomic under the GIL
+    lock = threading.Lock()
+
+    def work(_: int) -> None:
+        while True:
+            with lock:
+                i = next(items, None)
+            if i is None:
+                return
+            fn(i)
+
+    on_threads(work, list(range(workers)))
+
+
+_POOL: list[ThreadPoolExecutor] = []  # one pool for the process, started on first use
+
+
+def _pool() -> ThreadPoolExecutor:
+    if not _POOL:
+        _POOL.append(ThreadPoolExecutor(allowed_threads(), thread_name_prefix="motorcap"))
+    return _POOL[0]
+
+
+def on_threads(fn: Callable[[Any], Any], items: list[Any]) -> list[Any]:
+    """``[fn(x) for x in items]``: the first item on this thread, the others on the process's
+    pool of :func:`allowed_threads` threads (``fn`` must release the GIL: numba ``nogil``)."""
+    if len(items) <= 1:
+        return [fn(x) for x in items]
+    rest = [_pool().submit(fn, x) for x in items[1:]]
+    first = fn(items[0])
+    return [first, *(f.result() for f in rest)]
+
+
+def in_parts(fn: Callable[[Any], Any], x: Any) -> list[Any]:
+    """``fn`` over the parts of the batch ``x`` (split along its first axis) on
+    :func:`threads_deserved` threads; for numpy work that releases the GIL (an SVD per matrix)."""
+    n = threads_deserved(len(x))
+    return on_threads(fn, [x] if n == 1 else np.array_split(x, n))
+
+
 def idle_cpus() -> int:
     """CPUs not taken by other runnable processes right now (Linux ``/proc/loadavg``'s running
     count, this process excluded); the affinity count where that is unknown."""
@@ -60,16 +113,10 @@ def idle_cpus() -> int:
     return max(1, cpus - max(0, running))
 
 
-@contextlib.contextmanager
-def threads_for(states: int) -> Iterator[int]:
-    """Run the enclosed parallel kernel call on the threads a batch of ``states`` deserves: one
-    for a small batch or inside a Dask worker, else the CPUs that other processes leave idle."""
-    n = 1 if states < PARALLEL_MIN_STATES or _in_dask_worker() else min(allowed_threads(), idle_cpus())
-    before = numba.get_num_threads()  # per thread; restored, so callers' own settings are left alone
-    if n != before:
-        numba.set_num_threads(n)
-    try:
-        yield n
-    finally:
-        if n != before:
-            numba.set_num_threads(before)
+def threads_deserved(states: int, heavy: bool = False) -> int:
+    """The threads a batch of ``states`` deserves: one for a small batch (fewer than
+    :data:`PARALLEL_MIN_STATES`, unless each item is ``heavy`` work of its own) or inside a Dask
+    worker, else the CPUs that other processes leave idle (never more than the items)."""
+    if states < (2 if heavy else PARALLEL_MIN_STATES) or _in_dask_worker():
+        return 1
+    return max(1, min(allowed_threads(), idle_cpus(), states))

@@ -22,7 +22,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
-from scipy import stats
 
 from motorcap.exceptions import TableError
 from motorcap.tables import length_values as _length
@@ -80,6 +79,8 @@ def read_human(table: pd.DataFrame, source: str = "human data") -> pd.DataFrame:
     raw["de_m"] = raw["distance_m"]
     if err is not None:
         p = np.maximum(err, MIN_ERROR_RATE)
+        from scipy import stats  # 0.5 s to import: only where it is needed
+
         raw["we_m"] = raw["width_m"] * 2.066 / stats.norm.ppf(1 - p / 2)
     else:
         raw["we_m"] = np.nan
@@ -134,6 +135,8 @@ class FittsAnalysis:
 
 
 def _line(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
+    from scipy import stats
+
     res = stats.linregress(x, y)
     return float(res.intercept), float(res.slope), float(res.rvalue**2)
 

@@ -57,7 +57,8 @@ def map_figures(ds: Labelled, folder: Path) -> list[str]:
         ax.set_title(label, fontsize=9)
     extra = ", ".join(f"{k} = {v:.3g}" for k, v in sel.items())
     fig.suptitle("Capability map" + (f" (slice {extra})" if extra else "") + "; hatched: unreachable", fontsize=10)
-    fig.tight_layout()
+    # fixed margins: tight_layout measures every tick label, a third of the figure's time
+    fig.subplots_adjust(left=0.07, right=0.97, bottom=0.14, top=0.84, wspace=0.35)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", metadata={"Software": None})
     plt.close(fig)

@@ -22,8 +22,10 @@ state is stored joint-major, ``x[i, lane]``.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 _FAST = {"contract"}
 
@@ -85,247 +87,380 @@ def _friction(visc, cpos, cneg, v_eps, v, h):
     return visc * v + fc * sm, h * fc * (1.0 - sm * sm) / v_eps
 
 
-@njit(fastmath=_FAST, cache=True, parallel=True)
-def simulate_batch(aba, aba_P, a_arm, a_visc, a_cpos, a_cneg, tau_lim, vel_lim, group_robot, a_mdiag,
-                   rnea, rnea_P, m_visc, m_cpos, m_cneg,
-                   ctrl_kind, kp, kv, v_eps, quant, noise, seed, period, substeps, stiff_ratio, max_substeps,
-                   trial_id, q_pre, theta_diff, rho, accel, t_read, t_stop, q_start, qd_start,
-                   out_q, out_qd, out_qref, out_qdref, out_edot, out_sat, out_steps, out_vel, out_tau_ratio,
-                   out_fail, traj, traj_every, L):
-    """Run every trial until ``t_stop`` and read the state at ``t_read`` (interpolated).
+class Plant(NamedTuple):
+    """The actual robots (R of one structure): ``params`` (R, p) their ABA parameter vectors;
+    (R, n) armature, viscous and Coulomb friction, torque and velocity limits, and the mass
+    matrix diagonal (the substep rule's joint inertia); ``group_robot`` (G,) the robot each
+    group of lanes drives."""
 
-    ``aba, rnea`` are the lane kernels of the actual robots and of the model (C function
-    pointers, :class:`motorcap.dynamics.lanes.Kernel`).  There are R actual robots of
-    one structure: ``aba_P`` (R, p) their parameter vectors, ``a_*`` (R, n) their armature,
-    friction, torque and velocity limits; group ``g`` (trials ``g L .. g L + L - 1``, B a
-    multiple of ``L``, the kernels' lane count) drives robot ``group_robot[g]``.  ``rnea_P`` (p,) and ``m_*`` (n,)
-    are the model's parameters and friction.  Per trial ``b``:
-    ``trial_id`` (B,) the noise key; ``q_pre, theta_diff`` (B, n) define the reference;
-    ``q_start, qd_start`` (B, n) the actual robot's initial state; ``rho, accel, t_read,
-    t_stop`` (B,).  The reference's cruise starts at ``rho / accel`` and ends at ``t_read`` (G).
-    Outputs (B, n): actual ``q`` and ``qd`` and reference at ``t_read``, the joint error
-    rate; (B,): saturated ticks, ticks run, velocity-limit breach (0/1); (B, 2): peak
-    |τ|/limit commanded and applied (after clipping); (B,): failure (1 = non-positive
-    articulated inertia or non-finite state; the trial stops there).
-    ``traj`` (B, k, 2n) receives ``q, qd`` after every ``traj_every``-th tick if k > 0.
-    """
-    B, n = q_pre.shape
-    na = 4 * n  # rows of the ABA inputs: q, qd, τ_net, armature; then qdd, min D
-    nr = 3 * n  # rows of the RNEA inputs: q, qd, qdd; then τ
-    exact = True
+    params: np.ndarray
+    armature: np.ndarray
+    viscous: np.ndarray
+    coulomb_pos: np.ndarray
+    coulomb_neg: np.ndarray
+    torque_limit: np.ndarray
+    velocity_limit: np.ndarray
+    group_robot: np.ndarray
+    inertia_diag: np.ndarray
+
+
+class Model(NamedTuple):
+    """What the controller knows: the model's RNEA parameters (p,) and friction (n,)."""
+
+    params: np.ndarray
+    viscous: np.ndarray
+    coulomb_pos: np.ndarray
+    coulomb_neg: np.ndarray
+
+
+class Servo(NamedTuple):
+    """The digital servo: ``kind`` (0 PD + feedforward, 1 computed torque, 2 passive), gains
+    ``kp, kv`` (n,), friction smoothing ``v_eps``, quantisation and noise (n,, rad), the noise
+    ``seed``, the tick ``period`` (s), RK4 ``substeps`` per tick (at least), ``stiff_ratio`` and
+    ``max_substeps`` of the adaptive substep rule; ``exact`` when there is neither noise nor
+    quantisation (the controller reads the true velocity)."""
+
+    kind: int
+    kp: np.ndarray
+    kv: np.ndarray
+    v_eps: np.ndarray
+    quantization: np.ndarray
+    noise: np.ndarray
+    seed: int
+    period: float
+    substeps: int
+    stiff_ratio: float
+    max_substeps: int
+    exact: bool  # no noise, no quantisation: the controller reads the true state
+
+
+class Trials(NamedTuple):
+    """Per trial ``b``: ``trial_id`` (B,) the noise key; ``q_pre, theta_diff`` (B, n) the
+    reference ``q_pre + s(t) θ_diff``; ``rho, accel`` (B,) its path speed and acceleration;
+    ``t_read, t_stop`` (B,) when to read the state (G) and stop; ``q_start, qd_start`` (B, n)."""
+
+    trial_id: np.ndarray
+    q_pre: np.ndarray
+    theta_diff: np.ndarray
+    rho: np.ndarray
+    accel: np.ndarray
+    t_read: np.ndarray
+    t_stop: np.ndarray
+    q_start: np.ndarray
+    qd_start: np.ndarray
+
+
+class Results(NamedTuple):
+    """Outputs, per trial: (B, n) actual ``q, qd`` and reference ``qref, qdref`` at ``t_read``,
+    the joint error rate ``edot``; (B,) ``saturated`` ticks, ``ticks`` run, ``velocity`` limit
+    breach (0/1), ``failed`` (1: non-positive articulated inertia or non-finite state; the trial
+    stops there); ``tau_ratio`` (B, 2) peak |τ|/limit commanded and applied; ``traj`` (B, k, 2n)
+    ``q, qd`` after every ``traj_every``-th tick when k > 0."""
+
+    q: np.ndarray
+    qd: np.ndarray
+    qref: np.ndarray
+    qdref: np.ndarray
+    edot: np.ndarray
+    saturated: np.ndarray
+    ticks: np.ndarray
+    velocity: np.ndarray
+    tau_ratio: np.ndarray
+    failed: np.ndarray
+    traj: np.ndarray
+    traj_every: int
+
+
+class Lanes(NamedTuple):
+    """One group's state, joint-major ``x[i, lane]`` (the scratch of one call, never shared)."""
+
+    Wa: np.ndarray  # ABA buffer (5n + 1, L)
+    Wr: np.ndarray  # RNEA buffer (4n, L)
+    q: np.ndarray
+    qd: np.ndarray
+    q0: np.ndarray  # the state at the tick's start
+    v0: np.ndarray
+    qm: np.ndarray  # measured position and velocity
+    qm_prev: np.ndarray
+    qdm: np.ndarray
+    qr: np.ndarray  # reference position and velocity
+    qdr: np.ndarray
+    tau: np.ndarray
+    rk_q: np.ndarray  # (4, n, L) RK4 stage derivatives of q and qd
+    rk_v: np.ndarray
+    acc_last: np.ndarray  # each lane's last acceleration (rad/s²), for the substep rule
+    t_acc: np.ndarray  # (L,)
+    nsub: np.ndarray
+    hl: np.ndarray
+    ticks: np.ndarray
+    live: np.ndarray
+    read: np.ndarray
+    sat: np.ndarray
+    velx: np.ndarray
+    fail: np.ndarray
+    peak: np.ndarray
+    applied: np.ndarray
+
+
+@njit(fastmath=_FAST, cache=True, inline="always")
+def _lanes(n, L):
+    return Lanes(np.zeros((5 * n + 1, L)), np.zeros((4 * n, L)), np.empty((n, L)), np.empty((n, L)),
+                 np.empty((n, L)), np.empty((n, L)), np.empty((n, L)), np.empty((n, L)), np.empty((n, L)),
+                 np.empty((n, L)), np.empty((n, L)), np.empty((n, L)), np.empty((4, n, L)), np.empty((4, n, L)),
+                 np.zeros((n, L)), np.empty(L), np.empty(L, dtype=np.int64), np.empty(L),
+                 np.empty(L, dtype=np.int64), np.ones(L, dtype=np.bool_), np.zeros(L, dtype=np.bool_),
+                 np.zeros(L, dtype=np.int64), np.zeros(L, dtype=np.int64), np.zeros(L, dtype=np.int64),
+                 np.zeros(L), np.zeros(L))
+
+
+@njit(fastmath=_FAST, cache=True, inline="always")
+def _start(s, tr, servo, g0, L):
+    """Each lane's initial state and tick count; returns the group's largest tick count."""
+    n = s.q.shape[0]
+    most = 0
+    for l in range(L):
+        b = g0 + l
+        s.t_acc[l] = tr.rho[b] / tr.accel[b]
+        s.ticks[l] = int(np.ceil(tr.t_stop[b] / servo.period - 1e-9))
+        most = max(most, s.ticks[l])
+        for i in range(n):
+            s.q[i, l] = tr.q_start[b, i]
+            s.qd[i, l] = tr.qd_start[b, i]
+            s.qm_prev[i, l] = tr.q_start[b, i]
+    return most
+
+
+@njit(fastmath=_FAST, cache=True, inline="always")
+def _measure(s, tr, servo, g0, k, t, L):
+    """Measure (noise, quantisation; velocity by backward difference), evaluate the reference,
+    and fill the model's RNEA inputs with what the controller law feeds forward."""
+    n = s.q.shape[0]
+    for l in range(L):
+        b = g0 + l
+        for i in range(n):
+            x = s.q[i, l]
+            if servo.noise[i] > 0.0:
+                x += servo.noise[i] * _gauss(servo.seed, tr.trial_id[b], k, i)
+            if servo.quantization[i] > 0.0:
+                x = np.round(x / servo.quantization[i]) * servo.quantization[i]
+            s.qm[i, l] = x
+            if servo.exact:
+                s.qdm[i, l] = s.qd[i, l]
+            elif k == 0:
+                s.qdm[i, l] = 0.0
+            else:
+                s.qdm[i, l] = (x - s.qm_prev[i, l]) / servo.period
+            s.qm_prev[i, l] = x
+        sp, sv, sa = _reference(t, tr.accel[b], tr.rho[b], s.t_acc[l], tr.t_read[b])
+        for i in range(n):
+            s.qr[i, l] = tr.q_pre[b, i] + sp * tr.theta_diff[b, i]
+            s.qdr[i, l] = sv * tr.theta_diff[b, i]
+            if servo.kind == 0:  # PD + model feedforward at the reference
+                s.Wr[i, l] = s.qr[i, l]
+                s.Wr[n + i, l] = s.qdr[i, l]
+                s.Wr[2 * n + i, l] = sa * tr.theta_diff[b, i]
+            else:  # computed torque on the measured state
+                s.Wr[i, l] = s.qm[i, l]
+                s.Wr[n + i, l] = s.qdm[i, l]
+                s.Wr[2 * n + i, l] = (sa * tr.theta_diff[b, i] + servo.kv[i] * (s.qdr[i, l] - s.qdm[i, l])
+                                      + servo.kp[i] * (s.qr[i, l] - s.qm[i, l]))
+
+
+@njit(fastmath=_FAST, cache=True, inline="always")
+def _torques(s, plant, model, servo, rob, L):
+    """The commanded torque, clipped to the limits: the model's RNEA output, model friction at the
+    reference velocity (a measured velocity's sign near rest is noise: compensating it makes
+    stationary joints drift), and the PD terms."""
+    n = s.q.shape[0]
+    for l in range(L):
+        clipped = False
+        for i in range(n):
+            if servo.kind == 2:
+                x = 0.0
+            else:
+                v = s.qdr[i, l]
+                x = s.Wr[3 * n + i, l] + model.viscous[i] * v
+                if v > 0.0:
+                    x += model.coulomb_pos[i]
+                elif v < 0.0:
+                    x += model.coulomb_neg[i]
+                if servo.kind == 0:
+                    x += servo.kp[i] * (s.qr[i, l] - s.qm[i, l]) + servo.kv[i] * (v - s.qdm[i, l])
+            lim = plant.torque_limit[rob, i]
+            r = abs(x) / lim
+            if r > s.peak[l] and s.live[l]:
+                s.peak[l] = r
+            if x > lim:
+                x = lim
+                clipped = True
+            elif x < -lim:
+                x = -lim
+                clipped = True
+            r = abs(x) / lim
+            if r > s.applied[l] and s.live[l]:
+                s.applied[l] = r
+            s.tau[i, l] = x
+        if clipped and s.live[l]:
+            s.sat[l] += 1
+
+
+@njit(fastmath=_FAST, cache=True, inline="always")
+def _substeps(s, plant, tr, servo, rob, g0, L):
+    """Each lane's RK4 steps this tick (returns the most): at least ``substeps``; more while a
+    moving joint is in (or crosses, at its last acceleration) the stiff band of its Coulomb
+    friction, so that the implicit friction inertia h ∂F/∂v stays below ``stiff_ratio`` of the
+    joint's inertia."""
+    n = s.q.shape[0]
+    nmax = servo.substeps
+    for l in range(L):
+        s.nsub[l] = servo.substeps
+        if not s.live[l]:
+            continue
+        b = g0 + l
+        for i in range(n):
+            if tr.theta_diff[b, i] == 0.0:
+                continue  # a stationary joint rests in the band: its creep is quasi-static
+            fc = max(plant.coulomb_pos[rob, i], -plant.coulomb_neg[rob, i])
+            if fc == 0.0:
+                continue
+            slow = abs(s.qd[i, l]) - abs(s.acc_last[i, l]) * servo.period
+            if slow < 20.0 * servo.v_eps[i]:
+                need = int(np.ceil(servo.period * fc / (servo.v_eps[i] * plant.inertia_diag[rob, i]
+                                                       * servo.stiff_ratio)))
+                s.nsub[l] = max(s.nsub[l], min(need, servo.max_substeps))
+        s.hl[l] = servo.period / s.nsub[l]
+        nmax = max(nmax, s.nsub[l])
+    return nmax
+
+
+@njit(fastmath=_FAST, cache=True, inline="always")
+def _integrate(aba, s, plant, servo, rob, nmax, L):
+    """The actual robot over one tick, torque held: each lane takes its own ``nsub[l]`` RK4 steps
+    (so a trial never depends on its lane neighbours); a lane done early is held meanwhile."""
+    n = s.q.shape[0]
+    Pa = plant.params[rob]
     for i in range(n):
-        if noise[i] > 0.0 or quant[i] > 0.0:
-            exact = False
-    for grp in prange(B // L):
-        g0 = grp * L
-        rob = group_robot[grp]
-        Pa = aba_P[rob]
-        Wa = np.zeros((5 * n + 1, L))
-        Wr = np.zeros((4 * n, L))
-        q = np.empty((n, L))
-        qd = np.empty((n, L))
-        q0 = np.empty((n, L))
-        v0 = np.empty((n, L))
-        qm = np.empty((n, L))
-        qm_prev = np.empty((n, L))
-        qdm = np.empty((n, L))
-        qr = np.empty((n, L))
-        qdr = np.empty((n, L))
-        tau = np.empty((n, L))
-        rk_q = np.empty((4, n, L))  # RK4 stage derivatives of q and qd
-        rk_v = np.empty((4, n, L))
-        t_acc = np.empty(L)
-        nsub = np.empty(L, dtype=np.int64)
-        hl = np.empty(L)
-        acc_last = np.zeros((n, L))  # each lane's last acceleration (rad/s²), for the substep rule
-        ticks = np.empty(L, dtype=np.int64)
-        live = np.ones(L, dtype=np.bool_)
-        read = np.zeros(L, dtype=np.bool_)
-        sat = np.zeros(L, dtype=np.int64)
-        velx = np.zeros(L, dtype=np.int64)
-        fail = np.zeros(L, dtype=np.int64)
-        peak = np.zeros(L)
-        applied = np.zeros(L)
-        most = 0
         for l in range(L):
-            b = g0 + l
-            t_acc[l] = rho[b] / accel[b]
-            ticks[l] = int(np.ceil(t_stop[b] / period - 1e-9))
-            most = max(most, ticks[l])
-            for i in range(n):
-                q[i, l] = q_start[b, i]
-                qd[i, l] = qd_start[b, i]
-                qm_prev[i, l] = q_start[b, i]
-        for k in range(most):
-            t = k * period
-            for l in range(L):
-                live[l] = live[l] and k < ticks[l]
-            # --- measure, reference and the controller's inputs
-            for l in range(L):
-                b = g0 + l
-                for i in range(n):
-                    x = q[i, l]
-                    if noise[i] > 0.0:
-                        x += noise[i] * _gauss(seed, trial_id[b], k, i)
-                    if quant[i] > 0.0:
-                        x = np.round(x / quant[i]) * quant[i]
-                    qm[i, l] = x
-                    if exact:
-                        qdm[i, l] = qd[i, l]
-                    elif k == 0:
-                        qdm[i, l] = 0.0
-                    else:
-                        qdm[i, l] = (x - qm_prev[i, l]) / period
-                    qm_prev[i, l] = x
-                sp, sv, sa = _reference(t, accel[b], rho[b], t_acc[l], t_read[b])
-                for i in range(n):
-                    qr[i, l] = q_pre[b, i] + sp * theta_diff[b, i]
-                    qdr[i, l] = sv * theta_diff[b, i]
-                    if ctrl_kind == 0:  # PD + model feedforward at the reference
-                        Wr[i, l] = qr[i, l]
-                        Wr[n + i, l] = qdr[i, l]
-                        Wr[2 * n + i, l] = sa * theta_diff[b, i]
-                    else:  # computed torque on the measured state
-                        Wr[i, l] = qm[i, l]
-                        Wr[n + i, l] = qdm[i, l]
-                        Wr[2 * n + i, l] = (sa * theta_diff[b, i] + kv[i] * (qdr[i, l] - qdm[i, l])
-                                            + kp[i] * (qr[i, l] - qm[i, l]))
-            if ctrl_kind != 2:
-                rnea(rnea_P.ctypes, Wr.ctypes)
-            # --- torque: model friction at the reference velocity (the sign of a measured
-            # velocity near rest is noise: compensating it makes stationary joints drift)
-            for l in range(L):
-                clipped = False
-                for i in range(n):
-                    if ctrl_kind == 2:
-                        x = 0.0
-                    else:
-                        v = qdr[i, l]
-                        x = Wr[nr + i, l] + m_visc[i] * v
-                        if v > 0.0:
-                            x += m_cpos[i]
-                        elif v < 0.0:
-                            x += m_cneg[i]
-                        if ctrl_kind == 0:
-                            x += kp[i] * (qr[i, l] - qm[i, l]) + kv[i] * (v - qdm[i, l])
-                    r = abs(x) / tau_lim[rob, i]
-                    if r > peak[l] and live[l]:
-                        peak[l] = r
-                    if x > tau_lim[rob, i]:
-                        x = tau_lim[rob, i]
-                        clipped = True
-                    elif x < -tau_lim[rob, i]:
-                        x = -tau_lim[rob, i]
-                        clipped = True
-                    r = abs(x) / tau_lim[rob, i]
-                    if r > applied[l] and live[l]:
-                        applied[l] = r
-                    tau[i, l] = x
-                if clipped and live[l]:
-                    sat[l] += 1
-            # --- integrate the actual robot over the tick (RK4, torque held)
+            s.q0[i, l] = s.q[i, l]
+            s.v0[i, l] = s.qd[i, l]
+    for sstep in range(nmax):
+        for st in range(4):
             for i in range(n):
                 for l in range(L):
-                    q0[i, l] = q[i, l]
-                    v0[i, l] = qd[i, l]
-            # substeps: at least ``substeps``; more while a moving joint is in (or crosses, at its
-            # last acceleration) the stiff band of its Coulomb friction, so that the implicit
-            # friction inertia h ∂F/∂v stays below ``stiff_ratio`` of the joint's inertia
-            nmax = substeps
+                    active = sstep < s.nsub[l]
+                    cst = 0.0 if (st == 0 or not active) else (0.5 * s.hl[l] if st < 3 else s.hl[l])
+                    if cst == 0.0:
+                        qt = s.q[i, l]
+                        vt = s.qd[i, l]
+                    else:
+                        qt = s.q[i, l] + cst * s.rk_q[st - 1, i, l]
+                        vt = s.qd[i, l] + cst * s.rk_v[st - 1, i, l]
+                    s.rk_q[st, i, l] = vt
+                    f, stiff = _friction(plant.viscous[rob, i], plant.coulomb_pos[rob, i], plant.coulomb_neg[rob, i],
+                                         servo.v_eps[i], vt, s.hl[l])
+                    s.Wa[i, l] = qt
+                    s.Wa[n + i, l] = vt
+                    s.Wa[2 * n + i, l] = s.tau[i, l] - f
+                    s.Wa[3 * n + i, l] = plant.armature[rob, i] + stiff
+            aba(Pa.ctypes, s.Wa.ctypes)
             for l in range(L):
-                nsub[l] = substeps
-                if not live[l]:
-                    continue
-                b = g0 + l
-                for i in range(n):
-                    if theta_diff[b, i] == 0.0:
-                        continue  # a stationary joint rests in the band: its creep is quasi-static
-                    fc = max(a_cpos[rob, i], -a_cneg[rob, i])
-                    if fc == 0.0:
-                        continue
-                    slow = abs(qd[i, l]) - abs(acc_last[i, l]) * period
-                    if slow < 20.0 * v_eps[i]:
-                        need = int(np.ceil(period * fc / (v_eps[i] * a_mdiag[rob, i] * stiff_ratio)))
-                        nsub[l] = max(nsub[l], min(need, max_substeps))
-                hl[l] = period / nsub[l]
-                nmax = max(nmax, nsub[l])
-            # each lane takes its own nsub[l] steps (so a trial never depends on its lane
-            # neighbours); a lane done early is held while the others finish
-            for sstep in range(nmax):
-                for st in range(4):
-                    for i in range(n):
-                        for l in range(L):
-                            active = sstep < nsub[l]
-                            cst = 0.0 if (st == 0 or not active) else (0.5 * hl[l] if st < 3 else hl[l])
-                            if cst == 0.0:
-                                qt = q[i, l]
-                                vt = qd[i, l]
-                            else:
-                                qt = q[i, l] + cst * rk_q[st - 1, i, l]
-                                vt = qd[i, l] + cst * rk_v[st - 1, i, l]
-                            rk_q[st, i, l] = vt
-                            f, stiff = _friction(a_visc[rob, i], a_cpos[rob, i], a_cneg[rob, i], v_eps[i], vt,
-                                                 hl[l])
-                            Wa[i, l] = qt
-                            Wa[n + i, l] = vt
-                            Wa[2 * n + i, l] = tau[i, l] - f
-                            Wa[3 * n + i, l] = a_arm[rob, i] + stiff
-                    aba(Pa.ctypes, Wa.ctypes)
-                    for l in range(L):
-                        if not Wa[5 * n, l] > 0.0 and live[l]:
-                            fail[l] = 1
-                    for i in range(n):
-                        for l in range(L):
-                            rk_v[st, i, l] = Wa[na + i, l]
-                for i in range(n):
-                    for l in range(L):
-                        if sstep < nsub[l]:
-                            acc_last[i, l] = rk_v[0, i, l]
-                            q[i, l] += hl[l] / 6.0 * (rk_q[0, i, l] + 2.0 * rk_q[1, i, l] + 2.0 * rk_q[2, i, l]
-                                                      + rk_q[3, i, l])
-                            qd[i, l] += hl[l] / 6.0 * (rk_v[0, i, l] + 2.0 * rk_v[1, i, l] + 2.0 * rk_v[2, i, l]
-                                                       + rk_v[3, i, l])
-            # --- checks, recording, and the reading at t_read (cubic Hermite over the tick)
-            t1 = t + period
+                if not s.Wa[5 * n, l] > 0.0 and s.live[l]:
+                    s.fail[l] = 1
+            for i in range(n):
+                for l in range(L):
+                    s.rk_v[st, i, l] = s.Wa[4 * n + i, l]
+        for i in range(n):
             for l in range(L):
-                if not live[l]:
-                    continue
-                b = g0 + l
-                for i in range(n):
-                    if not np.isfinite(q[i, l]) or not np.isfinite(qd[i, l]):
-                        fail[l] = 1
-                    if abs(qd[i, l]) > vel_lim[rob, i]:
-                        velx[l] = 1
-                if fail[l]:
-                    live[l] = False
-                    continue
-                if traj.shape[1] > 0 and k % traj_every == 0 and k // traj_every < traj.shape[1]:
-                    for i in range(n):
-                        traj[b, k // traj_every, i] = q[i, l]
-                        traj[b, k // traj_every, n + i] = qd[i, l]
-                if not read[l] and t1 >= t_read[b]:
-                    th = (t_read[b] - t) / period
-                    h00 = 2 * th**3 - 3 * th**2 + 1
-                    h10 = th**3 - 2 * th**2 + th
-                    h01 = -2 * th**3 + 3 * th**2
-                    h11 = th**3 - th**2
-                    d00 = (6 * th**2 - 6 * th) / period
-                    d10 = 3 * th**2 - 4 * th + 1
-                    d01 = (-6 * th**2 + 6 * th) / period
-                    d11 = 3 * th**2 - 2 * th
-                    spr, svr, _ = _reference(t_read[b], accel[b], rho[b], t_acc[l], t_read[b])
-                    for i in range(n):
-                        out_q[b, i] = h00 * q0[i, l] + h10 * period * v0[i, l] + h01 * q[i, l] + h11 * period * qd[i, l]
-                        out_qd[b, i] = d00 * q0[i, l] + d10 * v0[i, l] + d01 * q[i, l] + d11 * qd[i, l]
-                        out_qref[b, i] = q_pre[b, i] + spr * theta_diff[b, i]
-                        out_qdref[b, i] = svr * theta_diff[b, i]
-                        out_edot[b, i] = out_qdref[b, i] - out_qd[b, i]
-                    read[l] = True
+                if sstep < s.nsub[l]:
+                    hl = s.hl[l]
+                    s.acc_last[i, l] = s.rk_v[0, i, l]
+                    s.q[i, l] += hl / 6.0 * (s.rk_q[0, i, l] + 2.0 * s.rk_q[1, i, l] + 2.0 * s.rk_q[2, i, l]
+                                             + s.rk_q[3, i, l])
+                    s.qd[i, l] += hl / 6.0 * (s.rk_v[0, i, l] + 2.0 * s.rk_v[1, i, l] + 2.0 * s.rk_v[2, i, l]
+                                              + s.rk_v[3, i, l])
+
+
+@njit(fastmath=_FAST, cache=True, inline="always")
+def _read(s, tr, out, servo, b, l, t):
+    """The state at ``t_read`` (inside the tick that starts at ``t``) by cubic Hermite
+    interpolation between the tick's ends, and the reference there."""
+    n = s.q.shape[0]
+    period = servo.period
+    th = (tr.t_read[b] - t) / period
+    h00 = 2 * th**3 - 3 * th**2 + 1
+    h10 = th**3 - 2 * th**2 + th
+    h01 = -2 * th**3 + 3 * th**2
+    h11 = th**3 - th**2
+    d00 = (6 * th**2 - 6 * th) / period
+    d10 = 3 * th**2 - 4 * th + 1
+    d01 = (-6 * th**2 + 6 * th) / period
+    d11 = 3 * th**2 - 2 * th
+    spr, svr, _ = _reference(tr.t_read[b], tr.accel[b], tr.rho[b], s.t_acc[l], tr.t_read[b])
+    for i in range(n):
+        out.q[b, i] = h00 * s.q0[i, l] + h10 * period * s.v0[i, l] + h01 * s.q[i, l] + h11 * period * s.qd[i, l]
+        out.qd[b, i] = d00 * s.q0[i, l] + d10 * s.v0[i, l] + d01 * s.q[i, l] + d11 * s.qd[i, l]
+        out.qref[b, i] = tr.q_pre[b, i] + spr * tr.theta_diff[b, i]
+        out.qdref[b, i] = svr * tr.theta_diff[b, i]
+        out.edot[b, i] = out.qdref[b, i] - out.qd[b, i]
+    s.read[l] = True
+
+
+@njit(fastmath=_FAST, cache=True, inline="always")
+def _after_tick(s, plant, tr, out, servo, rob, g0, k, t, L):
+    """Checks (finite state, velocity limit), the recorded trajectory, and the reading at t_read."""
+    n = s.q.shape[0]
+    t1 = t + servo.period
+    for l in range(L):
+        if not s.live[l]:
+            continue
+        b = g0 + l
+        for i in range(n):
+            if not np.isfinite(s.q[i, l]) or not np.isfinite(s.qd[i, l]):
+                s.fail[l] = 1
+            if abs(s.qd[i, l]) > plant.velocity_limit[rob, i]:
+                s.velx[l] = 1
+        if s.fail[l]:
+            s.live[l] = False
+            continue
+        every = out.traj_every
+        if out.traj.shape[1] > 0 and k % every == 0 and k // every < out.traj.shape[1]:
+            for i in range(n):
+                out.traj[b, k // every, i] = s.q[i, l]
+                out.traj[b, k // every, n + i] = s.qd[i, l]
+        if not s.read[l] and t1 >= tr.t_read[b]:
+            _read(s, tr, out, servo, b, l, t)
+
+
+@njit(fastmath=_FAST, cache=True, nogil=True)
+def run_group(aba, rnea, plant, model, servo, tr, out, grp, L):
+    """Every trial of group ``grp`` (lanes ``grp L .. grp L + L - 1``) until its ``t_stop``.
+
+    ``aba, rnea`` are the lane kernels of the actual robots and of the model (C function
+    pointers, :class:`motorcap.dynamics.lanes.Kernel`); ``plant`` (:class:`Plant`), ``model``
+    (:class:`Model`), ``servo`` (:class:`Servo`) and ``trials`` (:class:`Trials`, B a multiple
+    of the lane count ``L``) describe the experiment, ``out`` (:class:`Results`) receives it.
+    Groups are independent: callers run them on threads (the GIL is released).
+    """
+    g0 = grp * L
+    rob = plant.group_robot[grp]
+    s = _lanes(tr.q_pre.shape[1], L)
+    most = _start(s, tr, servo, g0, L)
+    for k in range(most):
+        t = k * servo.period
         for l in range(L):
-            b = g0 + l
-            out_sat[b] = sat[l]
-            out_steps[b] = ticks[l]
-            out_vel[b] = velx[l]
-            out_tau_ratio[b, 0] = peak[l]
-            out_tau_ratio[b, 1] = applied[l]
-            out_fail[b] = fail[l]
+            s.live[l] = s.live[l] and k < s.ticks[l]
+        _measure(s, tr, servo, g0, k, t, L)
+        if servo.kind != 2:
+            rnea(model.params.ctypes, s.Wr.ctypes)
+        _torques(s, plant, model, servo, rob, L)
+        nmax = _substeps(s, plant, tr, servo, rob, g0, L)
+        _integrate(aba, s, plant, servo, rob, nmax, L)
+        _after_tick(s, plant, tr, out, servo, rob, g0, k, t, L)
+    for l in range(L):
+        b = g0 + l
+        out.saturated[b] = s.sat[l]
+        out.ticks[b] = s.ticks[l]
+        out.velocity[b] = s.velx[l]
+        out.tau_ratio[b, 0] = s.peak[l]
+        out.tau_ratio[b, 1] = s.applied[l]
+        out.failed[b] = s.fail[l]

@@ -13,7 +13,6 @@ import dataclasses
 from collections.abc import Callable, Sequence
 from typing import NamedTuple
 
-import numba
 import numpy as np
 import pandas as pd
 from numpy.typing import ArrayLike
@@ -22,6 +21,7 @@ from motorcap.constraint.error import quasi_static_error
 from motorcap.control.controller import Controller, ControllerKind, default_controller
 from motorcap.dynamics.lanes import LANES, Kernel, lane_kernel
 from motorcap.dynamics.states import ro
+from motorcap.dynamics.threads import each_on_threads
 from motorcap.exceptions import InvalidParameterError, ResourceLimitError
 from motorcap.geometry import along
 from motorcap.robots.model import Robot
@@ -172,19 +172,19 @@ def _simulate_structure(model: Robot, robots: list[Robot], kernels: list[Kernel]
     km = lane_kernel(m, "rnea")
     mdiag = np.array([np.diagonal(r.mass_matrix(np.mean(trials[0][which == j], axis=0) if np.any(which == j)
                                                 else np.zeros(n))) for j, r in enumerate(robots)])
-    actual_in = ro(np.array([kn.params for kn in kernels]), np.array([c.armature for c in chains]), *fr,
-                   np.array([r.torque_limits for r in robots]), np.array([r.velocity_limits for r in robots]),
-                   which[order[::LANES]], mdiag)
-    settings_in = ro(kp, kv, np.full(n, settings.friction_smoothing_rad_s), np.full(n, settings.quantization_rad),
-                     np.full(n, settings.noise_rad))
-    with numba.parallel_chunksize(1):  # groups differ in length: hand them out one by one
-        K.simulate_batch(
-            kernels[0].fn, *actual_in, km.fn, km.params, *ro(*frm),
-            CONTROLLER_CODE[kind], *settings_in, int(settings.seed), 1.0 / rate, substeps,
-            float(settings.stiff_ratio), MAX_SUBSTEPS,
-            ro(ids[order].astype(np.int64))[0], *ro(*(np.ascontiguousarray(x[order]) for x in trials)),
-            out["q"], out["qd"], out["qref"], out["qdref"], out["edot"], ints["saturated_ticks"], ints["ticks"],
-            ints["velocity_exceeded"], peak, ints["failed"], traj, record_every, LANES)
+    plant = K.Plant(*ro(np.array([kn.params for kn in kernels]), np.array([c.armature for c in chains]), *fr,
+                        np.array([r.torque_limits for r in robots]), np.array([r.velocity_limits for r in robots]),
+                        which[order[::LANES]], mdiag))
+    servo = K.Servo(CONTROLLER_CODE[kind], *ro(kp, kv, np.full(n, settings.friction_smoothing_rad_s),
+                                                np.full(n, settings.quantization_rad), np.full(n, settings.noise_rad)),
+                    int(settings.seed), 1.0 / rate, substeps, float(settings.stiff_ratio), MAX_SUBSTEPS,
+                    not (settings.noise_rad > 0 or settings.quantization_rad > 0))
+    ordered = K.Trials(ro(ids[order].astype(np.int64))[0], *ro(*(np.ascontiguousarray(x[order]) for x in trials)))
+    results = K.Results(out["q"], out["qd"], out["qref"], out["qdref"], out["edot"], ints["saturated_ticks"],
+                        ints["ticks"], ints["velocity_exceeded"], peak, ints["failed"], traj, record_every)
+    model_in = K.Model(*ro(km.params, *frm))
+    each_on_threads(lambda g: K.run_group(kernels[0].fn, km.fn, plant, model_in, servo, ordered, results, g, LANES),
+                    Bp // LANES)  # groups differ in length: handed out one by one
     return {**{name: v[back] for name, v in (out | ints).items()}, "peak_torque_ratio": peak[back, 0],
             "peak_applied_torque_ratio": peak[back, 1], "trajectory": traj[back]}
 
