@@ -24,6 +24,7 @@ from motorcap.robots import load_robot
 from motorcap.robots.model import Robot
 from motorcap.study.spec import Study
 from motorcap.task import ReachingTask, choose_task, tmt_sweep
+from motorcap.trials import warmup
 from motorcap.trials.closed_loop import run_closed_loop
 from motorcap.trials.quasi_static import fitts_grid, quasi_static_trials, speeds_grid
 from motorcap.trials.servo import ServoSettings
@@ -61,6 +62,15 @@ def _human(study: Study) -> pd.DataFrame | None:
 
 def run_study(study: Study, progress: Callable[[str], Any] = lambda step: None) -> StudyResult:
     """Run every step of the study (see :data:`STEPS`), calling ``progress`` after each."""
+    compiling = warmup.start() if study.closed_loop else None
+    try:
+        return _run(study, progress, compiling)
+    finally:
+        if compiling is not None and compiling.poll() is None:
+            compiling.kill()  # the study failed or was interrupted: the cache can wait
+
+
+def _run(study: Study, progress: Callable[[str], Any], compiling: Any) -> StudyResult:
     robot = load_robot(study.robot, end_effector=study.end_effector)
     q_goal = (None if study.target is None else np.asarray(robot.configuration(study.target))
               if isinstance(study.target, str) else np.asarray(study.target, dtype=np.float64))
@@ -94,6 +104,7 @@ def run_study(study: Study, progress: Callable[[str], Any] = lambda step: None) 
             parts.append(fitts_trials)
     progress("Fitts speeds")
     if study.closed_loop:
+        warmup.finish(compiling, robot)
         settings = ServoSettings(rate_hz=study.servo_rate_hz, substeps=study.substeps,
                                  quantization_rad=study.quantization_rad, noise_rad=study.noise_rad, seed=study.seed)
         speeds = speeds_grid(task, tmt_sweep(*study.tmt_s))

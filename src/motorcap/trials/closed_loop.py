@@ -87,7 +87,7 @@ def simulate(model: Robot, actual: Robot | Sequence[Robot], controller: Controll
              settings: ServoSettings, *, actual_index: ArrayLike | None = None, record_every: int = 0,
              start: FloatArray | None = None, start_velocity: FloatArray | None = None,
              friction: bool = True, trial_ids: ArrayLike | None = None) -> dict[str, np.ndarray]:
-    """Low-level batched run (B trials); see :func:`motorcap.trials._servo_kernel.simulate_batch`.
+    """Low-level batched run (B trials); see :func:`motorcap.trials._servo_kernel.run_group`.
 
     ``actual`` is the actual robot, or several, trial ``b`` driving ``actual[actual_index[b]]``
     (``actual_index`` (B,) ints, default 0).  ``controller=None`` runs the robot passively
@@ -175,9 +175,10 @@ def _simulate_structure(model: Robot, robots: list[Robot], kernels: list[Kernel]
     plant = K.Plant(*ro(np.array([kn.params for kn in kernels]), np.array([c.armature for c in chains]), *fr,
                         np.array([r.torque_limits for r in robots]), np.array([r.velocity_limits for r in robots]),
                         which[order[::LANES]], mdiag))
-    servo = K.Servo(CONTROLLER_CODE[kind], *ro(kp, kv, np.full(n, settings.friction_smoothing_rad_s),
-                                                np.full(n, settings.quantization_rad), np.full(n, settings.noise_rad)),
-                    int(settings.seed), 1.0 / rate, substeps, float(settings.stiff_ratio), MAX_SUBSTEPS,
+    gains_and_sensing = ro(kp, kv, np.full(n, settings.friction_smoothing_rad_s),
+                           np.full(n, settings.quantization_rad), np.full(n, settings.noise_rad))
+    servo = K.Servo(CONTROLLER_CODE[kind], *gains_and_sensing, int(settings.seed),  # type: ignore[call-arg,arg-type]
+                    1.0 / rate, substeps, float(settings.stiff_ratio), MAX_SUBSTEPS,
                     not (settings.noise_rad > 0 or settings.quantization_rad > 0))
     ordered = K.Trials(ro(ids[order].astype(np.int64))[0], *ro(*(np.ascontiguousarray(x[order]) for x in trials)))
     results = K.Results(out["q"], out["qd"], out["qref"], out["qdref"], out["edot"], ints["saturated_ticks"],
