@@ -27,7 +27,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import motorcap
-from motorcap.control import default_controller
+from motorcap.control.controller import default_controller
 from motorcap.task import reaching_task, tmt_sweep
 from motorcap.trials.closed_loop import closed_loop_trials
 from motorcap.trials.quasi_static import speeds_grid

@@ -99,23 +99,27 @@ def main() -> None:
 
 
 def lanes_report(robot: motorcap.Robot, pin_rnea: float) -> None:
-    import numba
+    """The generated kernels alone, one thread, through the driver every public call uses."""
+    import numpy as np
 
-    from motorcap.dynamics.lanes import lane_forward_dynamics, lane_inverse_dynamics
+    from motorcap.dynamics._drive import run_lanes
+    from motorcap.dynamics.lanes import lane_kernel
 
     pin_aba = pinocchio_rate(algorithm="aba")
     q, qd, qdd = states(robot, 10_000)
-    threads = numba.get_num_threads()
-    numba.set_num_threads(1)  # the driver is serial anyway; say so
-    try:
-        for name, fn, peer in (("inverse (RNEA)", lane_inverse_dynamics, pin_rnea),
-                               ("forward (ABA)", lane_forward_dynamics, pin_aba)):
-            fn(robot.chain, q[:8], qd[:8], qdd[:8])
-            rate = 10_000 / best_time(lambda fn=fn: fn(robot.chain, q, qd, qdd), 20)
-            print(f"lane kernels, {name}, 1 thread, batch 10000: {rate:,.0f} states/s = "
-                  f"{rate / peer:.1f}x pinocchio per state ({peer:,.0f}/s)")
-    finally:
-        numba.set_num_threads(threads)
+    arm = np.broadcast_to(robot.chain.armature, q.shape).copy()
+    for name, algorithm, inputs, peer in (("inverse (RNEA)", "rnea", (q, qd, qdd, q), pin_rnea),
+                                          ("forward (ABA)", "aba", (q, qd, qdd, arm), pin_aba)):
+        k = lane_kernel(robot.chain, algorithm)
+        xs = tuple(np.ascontiguousarray(x) for x in inputs)
+        for x in xs:
+            x.flags.writeable = False
+        out = np.empty((len(q), k.outputs))
+        run_lanes(k.fn, k.params, xs, k.inputs, out, 0, len(q))
+        rate = len(q) / best_time(lambda k=k, xs=xs, out=out: run_lanes(k.fn, k.params, xs, k.inputs, out, 0, len(q)),
+                                  20)
+        print(f"lane kernels, {name}, 1 thread, batch 10000: {rate:,.0f} states/s = "
+              f"{rate / peer:.1f}x pinocchio per state ({peer:,.0f}/s)")
 
 
 if __name__ == "__main__":

@@ -17,7 +17,8 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import motorcap
-from motorcap.sweep import ChunkStore, GridAxis, MapSpec, compute_map_chunk, run_chunks
+from motorcap.capability.maps import GridAxis, MapSpec, compute_map_chunk
+from motorcap.distributed.chunks import ChunkStore, run_chunks
 
 
 def spec(points: int, chunk: int) -> MapSpec:

@@ -1,12 +1,15 @@
 """Parallel kernels on a shared machine: idle, and beside a CPU-bound competitor.
 
 Run:  python benchmarks/bench_threads.py
-Each figure is measured in a fresh process, on numba's default thread count and on one
-thread (``NUMBA_NUM_THREADS=1``), idle and while another process spins on one core:
+Each figure is measured in a fresh process, on the default thread count and on one thread
+(``NUMBA_NUM_THREADS=1``, which motorcap's thread pool honours), idle and while another process
+spins on one core:
 * inverse dynamics of 10^4 PUMA states in one call (ns per state);
-* 20,000 small calls of 4 states (the shape of a Monte-Carlo sweep's work; µs per call).
-motorcap runs small batches on one thread and lets idle OpenMP workers sleep
-(motorcap.dynamics.threads), so the default should never be slower than one thread.
+* 20,000 small calls of 4 states (the shape of a Monte-Carlo sweep's work; µs per call);
+* the closed-loop paper grid (996 trials with their twins; s).
+motorcap runs small batches on one thread, gives a call no more threads than other processes
+leave idle, and never starts numba's spinning OpenMP pool (motorcap.dynamics.threads), so the
+default should never be slower than one thread.
 """
 
 from __future__ import annotations
@@ -27,17 +30,26 @@ big = (time.perf_counter() - t) / 20 / 1e4 * 1e9
 t = time.perf_counter()
 for _ in range(20000): p.inverse_dynamics(s, s, s)
 small = (time.perf_counter() - t) / 20000 * 1e6
-print(big, small)
+from motorcap.task import choose_task
+from motorcap.trials.closed_loop import closed_loop_trials
+from motorcap.trials.quasi_static import speeds_grid
+from motorcap.task import tmt_sweep
+task = choose_task(p, p.configuration("qg")).task
+closed_loop_trials(p, task, [-0.01], speeds_grid(task, [1.0]))
+t = time.perf_counter()
+closed_loop_trials(p, task, [-0.01, -0.006, -0.002], speeds_grid(task, tmt_sweep(0.18, 1.0, 0.01)))
+loop = time.perf_counter() - t
+print(big, small, loop)
 """
 
 
-def run(threads: str | None) -> tuple[float, float]:
+def run(threads: str | None) -> tuple[float, float, float]:
     env = dict(os.environ)
     if threads:
         env["NUMBA_NUM_THREADS"] = threads
     out = subprocess.run([sys.executable, "-c", WORK], capture_output=True, text=True, env=env, check=True)
-    big, small = map(float, out.stdout.split())
-    return big, small
+    big, small, loop = map(float, out.stdout.split())
+    return big, small, loop
 
 
 def main() -> None:
@@ -47,9 +59,9 @@ def main() -> None:
         time.sleep(0.3)
         try:
             for name, threads in (("default threads", None), ("1 thread", "1")):
-                big, small = run(threads)
+                big, small, loop = run(threads)
                 print(f"{'beside a busy process' if load else 'idle':22s} {name:16s} inverse dynamics 10^4 states: "
-                      f"{big:6.0f} ns/state; 4-state calls: {small:6.1f} µs/call")
+                      f"{big:6.0f} ns/state; 4-state calls: {small:6.1f} µs/call; closed-loop grid {loop:5.2f} s")
         finally:
             if hog is not None:
                 hog.kill()

@@ -23,7 +23,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from tests.reference_servo import run_trial
 
 import motorcap
-from motorcap.control import default_controller
+from motorcap.control.controller import default_controller
 from motorcap.task import reaching_task, tmt_sweep
 from motorcap.trials.closed_loop import closed_loop_trials
 from motorcap.trials.quasi_static import speeds_grid

@@ -136,20 +136,33 @@ def test_quick_study_values_match_api():
 
 
 def test_interrupted_report_leaves_nothing(tmp_path, monkeypatch):
-    import motorcap.report.figures as F
-    from motorcap.report.write import write_report
+    import motorcap.report.write as W
 
     result = run_study(paper_study(quick=True))
-    real = F.save_figure
+    real = W.atomic_write_bytes
     calls = {"n": 0}
 
-    def dying(fig, folder, stem):
+    def dying(path, data):
         calls["n"] += 1
-        if calls["n"] == 3:
+        if calls["n"] == 3:  # Ctrl-C while the second figure is written
             raise KeyboardInterrupt
-        return real(fig, folder, stem)
+        return real(path, data)
 
-    monkeypatch.setattr(F, "save_figure", dying)
+    monkeypatch.setattr(W, "atomic_write_bytes", dying)
+    write_report = W.write_report
     with pytest.raises(KeyboardInterrupt):
         write_report(result, tmp_path / "r")
     assert list(tmp_path.iterdir()) == []  # no report, no staging folder
+
+
+def test_figures_drawn_in_other_processes_are_the_same_bytes(monkeypatch):
+    """The forked renderers draw exactly what this process would."""
+    import motorcap.report.figures as F
+
+    result = run_study(paper_study(quick=True))
+    figures = dict(list(F.all_figures(result).items())[:3])
+    monkeypatch.setattr(F, "threads_deserved", lambda count, heavy=False: 2)
+    forked = dict(F.render_figures(figures))
+    monkeypatch.setattr(F, "threads_deserved", lambda count, heavy=False: 1)
+    here = dict(F.render_figures(figures))
+    assert list(forked) == list(figures) and forked == here

@@ -6,6 +6,6 @@ command's handler lives in :mod:`.commands`, imported only when that command run
 ``motorcap --help`` never loads the numerical code.
 """
 
-from motorcap.cli.run import main
+from motorcap.cli.run import console_main, main
 
-__all__ = ["main"]
+__all__ = ["console_main", "main"]

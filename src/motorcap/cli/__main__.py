@@ -1,7 +1,5 @@
 """``python -m motorcap.cli``: the same as the ``motorcap`` command."""
 
-import sys
+from motorcap.cli.run import console_main
 
-from motorcap.cli.run import main
-
-sys.exit(main())
+console_main()

@@ -4,6 +4,8 @@ one line on stderr with exit status 2 (never a traceback; ``MOTORCAP_DEBUG=1`` s
 from __future__ import annotations
 
 import argparse
+import atexit
+import contextlib
 import importlib
 import os
 import signal
@@ -125,5 +127,17 @@ def main(argv: Sequence[str] | None = None) -> int:
             signal.signal(signal.SIGTERM, previous)
 
 
+def console_main() -> None:
+    """The ``motorcap`` command: :func:`main`, then the process ends at once, its output flushed
+    and its exit handlers run but its modules not torn down one by one (a quarter of a second
+    after a computation; every file was already written whole and closed)."""
+    code = main()
+    with contextlib.suppress(OSError, ValueError):  # a closed pipe: nothing left to flush
+        sys.stdout.flush()
+        sys.stderr.flush()
+    atexit._run_exitfuncs()
+    os._exit(code)
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    console_main()

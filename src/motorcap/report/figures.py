@@ -7,21 +7,21 @@ hash salt, no dates in metadata).
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from pathlib import Path
+import io
+import multiprocessing as mp
+from collections.abc import Callable, Iterator
+from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
 import matplotlib
 
 matplotlib.use("Agg")
-import io
-
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from motorcap._io import atomic_write_bytes
+from motorcap.dynamics.threads import threads_deserved
 from motorcap.study.pipeline import StudyResult
 from motorcap.units import INCH
 
@@ -234,13 +234,37 @@ def all_figures(r: StudyResult) -> dict[str, Callable[[], Figure]]:
     return figs
 
 
-def save_figure(fig: Figure, folder: Path, stem: str) -> dict[str, Any]:
-    """Write ``stem.png`` and ``stem.svg`` (atomically); returns their names and the PNG bytes."""
-    out: dict[str, Any] = {}
+def figure_bytes(fig: Figure) -> dict[str, bytes]:
+    """The figure as PNG and SVG files (their bytes; no date or software stamp), then closed."""
+    out: dict[str, bytes] = {}
     for ext, meta in (("png", {"Software": None}), ("svg", {"Date": None, "Creator": None})):
         buf = io.BytesIO()
         fig.savefig(buf, format=ext, metadata=meta, bbox_inches="tight")
-        atomic_write_bytes(folder / f"{stem}.{ext}", buf.getvalue())
         out[ext] = buf.getvalue()
     plt.close(fig)
     return out
+
+
+_PENDING: dict[str, Callable[[], Figure]] = {}  # the figures a forked renderer draws
+
+
+def _render(stem: str) -> tuple[str, dict[str, bytes]]:
+    return stem, figure_bytes(_PENDING[stem]())
+
+
+def render_figures(figures: dict[str, Callable[[], Figure]]) -> Iterator[tuple[str, dict[str, bytes]]]:
+    """``(stem, {"png": ..., "svg": ...})`` of every figure, in order.  Beside idle cores the
+    figures are drawn in forked processes (matplotlib holds the GIL: threads would not help);
+    each is drawn exactly as it would be here, so the files are the same bytes."""
+    workers = threads_deserved(len(figures), heavy=True) if "fork" in mp.get_all_start_methods() else 1
+    if workers == 1:
+        for stem, build in figures.items():
+            yield stem, figure_bytes(build())
+        return
+    _PENDING.clear()
+    _PENDING.update(figures)
+    try:
+        with ProcessPoolExecutor(workers, mp_context=mp.get_context("fork")) as pool:
+            yield from pool.map(_render, list(figures))
+    finally:
+        _PENDING.clear()

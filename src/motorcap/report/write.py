@@ -19,6 +19,7 @@ import numpy as np
 import pandas as pd
 
 from motorcap._io import (
+    atomic_write_bytes,
     atomic_write_text,
     check_output_folder,
     claim,
@@ -77,8 +78,10 @@ def _write_claimed(result: StudyResult, out: Path, force: bool, progress: Callab
     try:
         pngs: dict[str, bytes] = {}
         names = []
-        for stem, build in F.all_figures(result).items():
-            pngs[stem] = F.save_figure(build(), tmp, stem)["png"]
+        for stem, files in F.render_figures(F.all_figures(result)):
+            for ext, data in files.items():
+                atomic_write_bytes(tmp / f"{stem}.{ext}", data)
+            pngs[stem] = files["png"]
             names += [f"{stem}.png", f"{stem}.svg"]
             progress(f"figure {stem}")
         atomic_write_text(tmp / "trials.csv", result.trials.to_csv(index=False, float_format="%.17g"))
