@@ -18,6 +18,7 @@ import pytest
 import motorcap
 
 DATA = Path(__file__).parent / "data"
+ARM6 = Path(__file__).parents[1] / "examples" / "robots" / "arm6.urdf"  # the example users run, tested
 
 
 @pytest.fixture(scope="session")
@@ -37,7 +38,7 @@ def quick_report(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="session")
 def arm6() -> motorcap.Robot:
-    return motorcap.load_robot(DATA / "arm6.urdf")
+    return motorcap.load_robot(ARM6)
 
 
 def puma_table() -> dict:

@@ -93,9 +93,9 @@ def test_bad_dh_toml(tmp_path, case, capsys):
 
 
 def test_bad_sidecar_names_the_key(tmp_path):
-    from tests.conftest import DATA
+    from tests.conftest import ARM6
 
-    (tmp_path / "arm6.urdf").write_text((DATA / "arm6.urdf").read_text())
+    (tmp_path / "arm6.urdf").write_text(ARM6.read_text())
     (tmp_path / "arm6.motorcap.toml").write_text("[joints.j9]\ngear_ratio = 2\n")
     with pytest.raises(motorcap.RobotFileError, match=r"joints\.j9: no moving joint"):
         motorcap.load_robot(tmp_path / "arm6.urdf")

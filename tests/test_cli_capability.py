@@ -72,7 +72,7 @@ BAD = {
     "mass_errors": (["trials", "puma560", "--mass-errors=-0.01,-1.5", "--out", "{out}"], "-1"),
     "unreachable": (["trials", "puma560", "--distances-in", "2,100", "--out", "{out}"], "D = 2.54 m"),
     "dataset": (["trials", "puma560", "--fitts-speeds", "fitts2000", "--out", "{out}"], "valid: fitts1954-1oz"),
-    "no_qg": (["trials", "tests/data/arm6.urdf", "--q", "qg", "--out", "{out}"], "unknown configuration 'qg'"),
+    "no_qg": (["trials", "examples/robots/arm6.urdf", "--q", "qg", "--out", "{out}"], "unknown configuration 'qg'"),
 }
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tests.conftest import DATA, pin_puma, pin_urdf, random_states
+from tests.conftest import ARM6, DATA, pin_puma, pin_urdf, random_states
 
 pin = pytest.importorskip("pinocchio")
 N_STATES = 1000
@@ -43,7 +43,7 @@ def case(request, puma, arm6):
     if request.param == "puma560":
         robot, (model, fid) = puma, pin_puma()
     else:
-        robot, (model, fid) = arm6, pin_urdf(DATA / "arm6.urdf", arm6)
+        robot, (model, fid) = arm6, pin_urdf(ARM6, arm6)
     q, qd, qdd = random_states(robot, N_STATES, seed=1)
     return robot, q, qd, qdd, pin_reference(model, fid, q, qd, qdd)
 
@@ -85,7 +85,7 @@ def test_side_branch_is_locked_like_pinocchio_reduced_model(tmp_path):
     the dynamics equal Pinocchio's reduced model with that joint locked."""
     import motorcap
 
-    text = (DATA / "arm6.urdf").read_text().replace("</robot>", """
+    text = ARM6.read_text().replace("</robot>", """
   <link name="finger"><inertial><origin xyz="0.01 0.02 0.01"/><mass value="0.3"/>
     <inertia ixx="0.0002" iyy="0.0003" izz="0.0001" ixy="0" ixz="0" iyz="0"/></inertial></link>
   <joint name="finger_joint" type="prismatic"><parent link="l6"/><child link="finger"/>

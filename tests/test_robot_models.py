@@ -9,7 +9,7 @@ import pytest
 
 import motorcap
 from motorcap.dynamics.kinematics import joint_frames
-from tests.conftest import DATA, pin_puma, puma_table, random_states
+from tests.conftest import ARM6, pin_puma, puma_table, random_states
 
 RAD = np.pi / 180
 
@@ -312,7 +312,7 @@ def test_urdf_fixed_joints_are_merged(arm6):
 
 
 def test_urdf_without_sidecar_uses_urdf_dynamics(tmp_path):
-    src = (DATA / "arm6.urdf").read_text()
+    src = ARM6.read_text()
     path = tmp_path / "arm6.urdf"
     path.write_text(src)
     robot = motorcap.load_robot(path)

@@ -15,6 +15,7 @@ import pandas as pd
 from numpy.typing import ArrayLike
 
 from motorcap.constraint.error import pseudo_index
+from motorcap.constraint.indices import index_of_difficulty, index_of_performance
 from motorcap.control.controller import Controller, default_controller
 from motorcap.exceptions import InvalidParameterError
 from motorcap.geometry import along
@@ -54,9 +55,8 @@ def feasibility(model: Robot, conditions: pd.DataFrame, *, mass_error: float = -
     D, W, MT = out["distance_m"].to_numpy(), out["width_m"].to_numpy(), out["mt_s"].to_numpy()
     out["speed_m_per_s"] = D / MT
     out["robot_error_m"] = err
-    out["human_ip_bits_per_s"] = np.log2(2 * D / W) / MT
-    with np.errstate(divide="ignore"):
-        out["robot_ip_bits_per_s"] = np.log2(2 * D / err) / MT
+    out["human_ip_bits_per_s"] = index_of_performance(D, W, MT)
+    out["robot_ip_bits_per_s"] = index_of_performance(D, err, MT)
     binding = []
     for i, d in enumerate(D):
         k = int(np.flatnonzero(np.isclose(task.distances_m, d))[0])
@@ -110,7 +110,7 @@ def robot_fitts(model: Robot, task: ReachingTask, widths_m: Sequence[float], *, 
         for W in widths_m:
             eps = W / CONVENTIONS[convention]
             lo, hi = (float(x) for x in speed_band_for_tolerance(a[k], c[k], eps))
-            row = {"distance_m": D, "width_m": W, "id_bits": np.log2(2 * D / W), "t_min_s": np.inf}
+            row = {"distance_m": D, "width_m": W, "id_bits": float(index_of_difficulty(D, W)), "t_min_s": np.inf}
             if np.isnan(hi):
                 rows.append({**row, "binding": "error exceeds tolerance at every speed"})
                 continue

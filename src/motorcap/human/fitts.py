@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from motorcap.constraint.indices import index_of_difficulty as fitts_index
 from motorcap.exceptions import TableError
 from motorcap.tables import length_values as _length
 
@@ -91,7 +92,7 @@ def index_of_difficulty(conditions: pd.DataFrame, form: str) -> np.ndarray:
     """ID (bits) of each condition in the given form (see the module docstring)."""
     D, W = conditions["distance_m"].to_numpy(), conditions["width_m"].to_numpy()
     if form == "fitts":
-        return np.asarray(np.log2(2 * D / W))
+        return fitts_index(D, W)
     if form == "shannon":
         return np.asarray(np.log2(D / W + 1))
     if form == "effective":

@@ -11,8 +11,13 @@ from motorcap.task import ReachingTask
 
 
 def trapezoid_states(task: ReachingTask, k: int, rho: np.ndarray, samples: int = 16) -> tuple[np.ndarray, ...]:
-    """Joint states (len(rho), 3 samples, n) along the default trapezoid of distance ``k``
-    at path speeds ``rho`` (1/s): acceleration, cruise (at G) and deceleration phases."""
+    """Joint states (len(rho), 2 samples + 1, n) along the default trapezoid of distance ``k``
+    at path speeds ``rho`` (1/s): ``samples`` through the acceleration (its end with the full
+    acceleration), the cruise at G, ``samples`` through the deceleration (ending at rest).
+
+    Sampled by phase fraction, not by time (unlike the servo's reference, where a time on a
+    boundary belongs to the phase that starts there): the worst torque at a boundary is on its
+    accelerating side, and rest must be exactly zero speed (no Coulomb sign from round-off)."""
     m = task.margin
     if m <= 0:
         raise InvalidParameterError("margin", m, "the trapezoid needs a margin > 0 to accelerate in")
@@ -20,8 +25,10 @@ def trapezoid_states(task: ReachingTask, k: int, rho: np.ndarray, samples: int =
     a = rho**2 / (2 * m)  # the gentlest acceleration reaching cruise at S (as the closed loop)
     f = np.linspace(0.0, 1.0, samples)[None, :]  # fraction of the phase's duration
     # written in f so that rest is exactly zero velocity (no Coulomb sign from round-off)
-    s_acc, sd_acc, sdd_acc = m * f**2, rho * f, np.broadcast_to(a, (rho.size, samples))
-    s_dec, sd_dec, sdd_dec = 1 + m + m * (2 * f - f**2), rho * (1 - f), -np.broadcast_to(a, (rho.size, samples))
+    shape = (rho.size, samples)
+    s_acc, sd_acc, sdd_acc = np.broadcast_to(m * f**2, shape), rho * f, np.broadcast_to(a, shape)
+    s_dec = np.broadcast_to(1 + m + m * (2 * f - f**2), shape)
+    sd_dec, sdd_dec = rho * (1 - f), -np.broadcast_to(a, shape)
     rho = rho[:, 0]
     s = np.concatenate([s_acc, np.full((rho.size, 1), 1 + m), s_dec], axis=1)
     sd = np.concatenate([sd_acc, rho[:, None], sd_dec], axis=1)
