@@ -57,6 +57,6 @@ def test_limit_samples_are_the_closed_form_on_both_sides_of_each_boundary(puma):
         t1 = row / a
         acc = [closed_form(x * t1, a, row, m) for x in f[:-1]] + [(m, row, a)]  # the left side of S
         dec = [closed_form(t1 + 1 / row + x * t1, a, row, m) for x in f[:-1]] + [(1 + 2 * m, 0.0, -a)]
-        want = np.array(acc + [(1 + m, row, 0.0)] + dec)
+        want = np.array([*acc, (1 + m, row, 0.0), *dec])
         np.testing.assert_allclose(np.c_[s[r], sd[r], sdd[r]], want, rtol=1e-12, atol=1e-12)
         assert sd[r, -1] == 0.0 and sd[r, 0] == 0.0  # rest is exactly zero speed
