@@ -215,85 +215,128 @@ def closed_loop_trials(model: Robot, task: ReachingTask, mass_errors: Sequence[f
     ctrl = controller or default_controller(model, task.q_goal, controller_kind)
     actuals = [model.with_mass_error(float(delta)) for delta in mass_errors]
     settings = choose_servo(model, ctrl, task.q_goal, settings, actuals).settings
-    assert settings.rate_hz is not None
     qs = quasi_static_trials(model, task, mass_errors, speeds, controller=ctrl)
+    paths = _paths(task, speeds, settings)
+    _check_size(paths, len(actuals), settings)
+    res_all = _run_with_twins(model, actuals, ctrl, paths, settings, progress)
+    N = len(speeds)
+    per_trial = settings.noise_rad > 0  # then each trial has its own twin (its own noise)
+    frames = []
+    for j, actual in enumerate(actuals):
+        res = {name: v[j * N:(j + 1) * N] for name, v in res_all.items()}
+        tw = (len(actuals) + (j if per_trial else 0)) * N
+        twin = {name: v[tw:tw + N] for name, v in res_all.items()}
+        block = qs.iloc[j * N:(j + 1) * N].reset_index(drop=True).copy()
+        frames.append(_table_block(model, actual, ctrl, task, paths, settings, block, res, twin,
+                                   model.forward_kinematics(res_all["qref"][:N]).position))
+    out = pd.concat(frames, ignore_index=True)
+    out["trial"] = np.arange(len(out))
+    return out
+
+
+class _Paths(NamedTuple):
+    """The reference of each speed's trial: (N,) distance index, T_mt, ρ, path acceleration,
+    the read time at G and the stop time; (N, n) the path's start and joint displacement."""
+
+    idx: np.ndarray
+    T: FloatArray
+    rho: FloatArray
+    accel: FloatArray
+    t_read: FloatArray
+    t_stop: FloatArray
+    q_pre: FloatArray
+    theta: FloatArray
+
+
+def _paths(task: ReachingTask, speeds: pd.DataFrame, settings: ServoSettings) -> _Paths:
+    """The reference path runs s = 0 at q_pre, margin at S (cruise reached), 1 + margin at G."""
+    assert settings.rate_hz is not None
     idx = speeds["distance_index"].to_numpy(dtype=int)
     T = speeds["t_mt_s"].to_numpy(dtype=float)
     rho = 1.0 / T
     accel = _path_accel(task, idx, rho, settings)
     s_pre = task.margin  # path from q_pre to S
-    # the reference path runs s = 0 at q_pre, margin at S, 1 + margin at G
-    theta = task.theta_diff[idx]
-    q_pre = task.q_pre[idx]
     t_acc = rho / accel
     t_read = t_acc + (1.0 + s_pre - 0.5 * accel * t_acc**2) / rho
     t_stop = t_read + 1.0 / settings.rate_hz
-    steps = float(np.sum(np.ceil(t_stop * settings.rate_hz))) * (len(actuals) + 1) * float(settings.substeps or 1)
+    return _Paths(idx, T, rho, accel, t_read, t_stop, task.q_pre[idx], task.theta_diff[idx])
+
+
+def _check_size(paths: _Paths, actuals: int, settings: ServoSettings) -> None:
+    assert settings.rate_hz is not None
+    steps = float(np.sum(np.ceil(paths.t_stop * settings.rate_hz))) * (actuals + 1) * float(settings.substeps or 1)
     if steps > MAX_TRIAL_STEPS:
         raise ResourceLimitError("the closed-loop run", f"{steps:.3g} integration steps (hours of work)",
                                  f"{MAX_TRIAL_STEPS:.0e}", "use fewer movement times, mass errors or distances, a "
                                  "lower --servo-rate or fewer --substeps")
-    tau_servo = servo_time_constant(model, ctrl, task.q_goal)
-    J, N = len(actuals), len(speeds)
-    # the δ = 0 twins: one per speed, or one per trial when measurement noise makes each trial's own
+
+
+def _run_with_twins(model: Robot, actuals: list[Robot], ctrl: Controller, paths: _Paths, settings: ServoSettings,
+                    progress: Callable[[int, int], object] | None) -> dict[str, np.ndarray]:
+    """Every trial, then its δ = 0 twins (the actual robot equal to the model) in the same batched
+    call: one per speed, or one per trial when measurement noise makes each trial's own."""
+    J, N = len(actuals), len(paths.T)
     twin = model.with_mass_error(0.0)
-    per_trial = settings.noise_rad > 0
-    T_twins = J if per_trial else 1
+    T_twins = J if settings.noise_rad > 0 else 1
     which = np.r_[np.repeat(np.arange(J), N), np.full(T_twins * N, J)]
     ids = np.r_[np.arange(J * N), np.arange(T_twins * N)]
-    start = np.concatenate([_static_start(model, actual, ctrl, q_pre) for actual in actuals]
-                           + [_static_start(model, twin, ctrl, q_pre)] * T_twins)
-    tiled = [np.tile(x, (J + T_twins,) + (1,) * (x.ndim - 1)) for x in (q_pre, theta, rho, accel, t_read, t_stop)]
-    res_all = _simulate_in_parts(model, [*actuals, twin], ctrl, tiled, settings, which, start, progress, ids)
-    q_ref_pos = model.forward_kinematics(res_all["qref"][:N]).position
-    frames = []
-    for j, actual in enumerate(actuals):
-        res = {name: v[j * N:(j + 1) * N] for name, v in res_all.items()}
-        tw = (J + (j if per_trial else 0)) * N
-        q_act, q_ref = res["q"], res["qref"]
-        d = actual.forward_kinematics(q_act).position - q_ref_pos
-        d0 = twin.forward_kinematics(res_all["q"][tw:tw + N]).position - q_ref_pos
-        e = q_ref - q_act
-        e0 = q_ref - res_all["q"][tw:tw + N]
-        block = qs.iloc[j * len(speeds):(j + 1) * len(speeds)].reset_index(drop=True).copy()
-        _, e_qs = quasi_static_error(model, actual, ctrl, task.q_goal, theta * rho[:, None])
-        for axis, col in zip("xyz", ("dx_m", "dy_m", "dz_m"), strict=True):
-            block[f"qs_d{axis}_m"] = block[col]
-        block["qs_d_along_m"] = block["d_along_m"]
-        block["mode"] = "closed-loop"
-        block["dx_m"], block["dy_m"], block["dz_m"] = d[:, 0], d[:, 1], d[:, 2]
-        block["d_along_m"] = along(d, task.direction)
-        for name, v in (("servo_own", d0), ("model_part", d - d0)):
-            for k, axis in enumerate("xyz"):
-                block[f"{name}_d{axis}_m"] = v[:, k]
-            block[f"{name}_d_along_m"] = along(v, task.direction)
-        for i in range(model.dof):
-            block[f"e{i + 1}_rad"] = e[:, i]
-            block[f"qs_e{i + 1}_rad"] = e_qs[:, i]
-            block[f"model_part_e{i + 1}_rad"] = e[:, i] - e0[:, i]
-        edot = np.linalg.norm(res["edot"], axis=-1)
-        block["edot_norm_rad_s"] = edot
-        with np.errstate(divide="ignore", invalid="ignore"):
-            block["settle_ratio"] = edot * tau_servo / np.linalg.norm(e, axis=-1)
-        block["cruise_time_constants"] = T / tau_servo
-        block["saturated_ticks"] = res["saturated_ticks"]
-        block["saturated"] = res["saturated_ticks"] > 0
-        block["peak_torque_ratio"] = res["peak_torque_ratio"]
-        block["peak_applied_torque_ratio"] = res["peak_applied_torque_ratio"]
-        block["velocity_limit_exceeded"] = res["velocity_exceeded"] > 0
-        block["servo_rate_hz"] = settings.rate_hz
-        block["substeps"] = settings.substeps
-        bad = (res["failed"] > 0) | (res_all["failed"][tw:tw + N] > 0)
-        block["diverged"] = bad
-        if bad.any():
-            cols = ["dx_m", "dy_m", "dz_m", "d_along_m", *(f"e{i + 1}_rad" for i in range(model.dof)),
-                    *(f"model_part_e{i + 1}_rad" for i in range(model.dof)), "edot_norm_rad_s", "settle_ratio",
-                    *(f"{p}_d{a}_m" for p in ("servo_own", "model_part") for a in ("x", "y", "z", "_along"))]
-            block.loc[bad, cols] = np.nan
-        frames.append(block)
-    out = pd.concat(frames, ignore_index=True)
-    out["trial"] = np.arange(len(out))
-    return out
+    start = np.concatenate([_static_start(model, actual, ctrl, paths.q_pre) for actual in actuals]
+                           + [_static_start(model, twin, ctrl, paths.q_pre)] * T_twins)
+    tiled = [np.tile(x, (J + T_twins,) + (1,) * (x.ndim - 1))
+             for x in (paths.q_pre, paths.theta, paths.rho, paths.accel, paths.t_read, paths.t_stop)]
+    return _simulate_in_parts(model, [*actuals, twin], ctrl, tiled, settings, which, start, progress, ids)
+
+
+def _table_block(model: Robot, actual: Robot, ctrl: Controller, task: ReachingTask, paths: _Paths,
+                 settings: ServoSettings, block: pd.DataFrame, res: dict[str, np.ndarray],
+                 twin: dict[str, np.ndarray], q_ref_pos: FloatArray) -> pd.DataFrame:
+    """The trials of one mass error: its quasi-static ``block`` with the closed-loop columns."""
+    q_act, q_ref = res["q"], res["qref"]
+    d = actual.forward_kinematics(q_act).position - q_ref_pos
+    d0 = model.with_mass_error(0.0).forward_kinematics(twin["q"]).position - q_ref_pos
+    e = q_ref - q_act
+    e0 = q_ref - twin["q"]
+    _, e_qs = quasi_static_error(model, actual, ctrl, task.q_goal, paths.theta * paths.rho[:, None])
+    for axis, col in zip("xyz", ("dx_m", "dy_m", "dz_m"), strict=True):
+        block[f"qs_d{axis}_m"] = block[col]
+    block["qs_d_along_m"] = block["d_along_m"]
+    block["mode"] = "closed-loop"
+    block["dx_m"], block["dy_m"], block["dz_m"] = d[:, 0], d[:, 1], d[:, 2]
+    block["d_along_m"] = along(d, task.direction)
+    for name, v in (("servo_own", d0), ("model_part", d - d0)):
+        for k, axis in enumerate("xyz"):
+            block[f"{name}_d{axis}_m"] = v[:, k]
+        block[f"{name}_d_along_m"] = along(v, task.direction)
+    for i in range(model.dof):
+        block[f"e{i + 1}_rad"] = e[:, i]
+        block[f"qs_e{i + 1}_rad"] = e_qs[:, i]
+        block[f"model_part_e{i + 1}_rad"] = e[:, i] - e0[:, i]
+    _diagnostics(block, res, e, servo_time_constant(model, ctrl, task.q_goal), paths.T, settings)
+    bad = (res["failed"] > 0) | (twin["failed"] > 0)
+    block["diverged"] = bad
+    if bad.any():
+        cols = ["dx_m", "dy_m", "dz_m", "d_along_m", *(f"e{i + 1}_rad" for i in range(model.dof)),
+                *(f"model_part_e{i + 1}_rad" for i in range(model.dof)), "edot_norm_rad_s", "settle_ratio",
+                *(f"{p}_d{a}_m" for p in ("servo_own", "model_part") for a in ("x", "y", "z", "_along"))]
+        block.loc[bad, cols] = np.nan
+    return block
+
+
+def _diagnostics(block: pd.DataFrame, res: dict[str, np.ndarray], e: FloatArray, tau_servo: float, T: FloatArray,
+                 settings: ServoSettings) -> None:
+    """The servo's state at G (settling, saturation, limits) and its settings, as columns."""
+    edot = np.linalg.norm(res["edot"], axis=-1)
+    block["edot_norm_rad_s"] = edot
+    with np.errstate(divide="ignore", invalid="ignore"):
+        block["settle_ratio"] = edot * tau_servo / np.linalg.norm(e, axis=-1)
+    block["cruise_time_constants"] = T / tau_servo
+    block["saturated_ticks"] = res["saturated_ticks"]
+    block["saturated"] = res["saturated_ticks"] > 0
+    block["peak_torque_ratio"] = res["peak_torque_ratio"]
+    block["peak_applied_torque_ratio"] = res["peak_applied_torque_ratio"]
+    block["velocity_limit_exceeded"] = res["velocity_exceeded"] > 0
+    block["servo_rate_hz"] = settings.rate_hz
+    block["substeps"] = settings.substeps
 
 
 def _simulate_in_parts(model: Robot, actuals: list[Robot], ctrl: Controller, tiled: list[FloatArray],
