@@ -359,7 +359,6 @@ def load_urdf(path: str | Path, *, end_effector: str | None = None, sidecar: str
     links, invalid = _links(path, root_el)
     joints = _joints(path, root_el, links, warnings)
     root, parent_of = _tree(path, links, joints)
-
     side_path = Path(sidecar) if sidecar is not None else _sidecar(path)
     side: dict[str, Any] = read_toml(side_path) if side_path is not None else {}
     sp = side_path or path
@@ -374,24 +373,62 @@ def load_urdf(path: str | Path, *, end_effector: str | None = None, sidecar: str
     tool = xyz_rpy(ef.vector("tool_xyz_m", 3, [0, 0, 0]), ef.vector("tool_rpy_rad", 3, [0, 0, 0]))
     ef.raw("link")
     ef.done()
-
     chose_ee = ee_link is None
     if ee_link is None:
         ee_link = _default_end_effector(links, joints, parent_of)
     elif ee_link not in links:
         raise RobotFileError(path, f"end-effector link {ee_link!r} does not exist; links: {', '.join(links)}")
+    chain = _chain(path, root, ee_link, parent_of)
+    owner, locked, follows_chain = _owners(links, chain, parent_of)
+    for lk, why in invalid.items():
+        if owner[lk][0] >= 0:
+            raise RobotFileError(path, f"{why}; the link moves with joint {chain[owner[lk][0]].name!r}, so its "
+                                       "inertia matters: fix its <inertial>")
+        warnings.append(f"link {lk!r} rides the fixed base and is ignored: {why}")
+    out_joints, out_links = _bodies(path, sp, top, links, joints, chain, owner)
+    for key in ("configurations_rad", "configurations_deg"):
+        top.raw(key)
+    top.done()
+    frames = {lk: Frame(lk, k, T) for lk, (k, T) in owner.items()}
+    k, T = owner[ee_link]
+    index = {j.name for j in chain}
+    rigid = [lk for lk in links if owner[lk][0] == k and all(
+        j.type == "fixed" or j.name in index for j in _path(lk, parent_of))]
+    has_child = {j.parent for j in joints.values()}
+    ends = [lk for lk in links if lk not in has_child and lk not in rigid
+            and any(j.type in _MOVING for j in _path(lk, parent_of))]
+    ee = Frame(ee_link if np.allclose(tool, np.eye(4)) else f"{ee_link}+tool", k, T @ tool)
+    notes = _notes(ee_link, chose_ee, locked, follows_chain, chain, side_path is None, warnings)
+    try:
+        return Robot(name=name, joints=tuple(out_joints), links=tuple(out_links), gravity=np.array(gravity),
+                     end_effector=ee, frames=frames, source=source, notes=tuple(notes),
+                     ee_candidates=(*rigid, *ends),
+                     configurations=_configurations(sp, side, sum(1 for j in chain if "mimic" not in j.attrs)))
+    except MotorcapError as exc:
+        raise RobotFileError(path, str(exc)) from None
+
+
+def _chain(path: Path, root: str, ee_link: str, parent_of: dict[str, _UJoint]) -> list[_UJoint]:
+    """The moving joints from the root to ``ee_link``; a mimic joint whose leader is off the chain
+    is locked with its leader (left out)."""
     on_path = [j for j in _path(ee_link, parent_of) if j.type in _MOVING]
     path_names = {j.name for j in on_path}
-    # a mimic joint whose leader is off the chain is locked with its leader
     chain = [j for j in on_path if "mimic" not in j.attrs or j.attrs["mimic"][0] in path_names]
     if not any("mimic" not in j.attrs for j in chain):
         raise RobotFileError(path, f"no moving joint between root {root!r} and end-effector {ee_link!r}")
+    return chain
+
+
+def _locked_value(j: _UJoint) -> float:
+    """Where a joint off the chain is held: 0, so its mimics at their offset."""
+    return float(j.attrs["mimic"][2]) if "mimic" in j.attrs else 0.0
+
+
+def _owners(links: dict[str, Any], chain: list[_UJoint], parent_of: dict[str, _UJoint]
+            ) -> tuple[dict[str, tuple[int, FloatArray]], list[str], list[str]]:
+    """Each link rides on the last chain joint above it (index, -1 for the base) at a fixed offset,
+    every other joint locked; also the locked joints, and the side-branch mimics of chain joints."""
     index = {j.name: i for i, j in enumerate(chain)}
-
-    def locked_value(j: _UJoint) -> float:  # a locked leader sits at 0, so its mimics at their offset
-        return float(j.attrs["mimic"][2]) if "mimic" in j.attrs else 0.0
-
-    # each link rides on the last chain joint above it, at a fixed offset (other joints locked)
     owner: dict[str, tuple[int, FloatArray]] = {}
     locked: list[str] = []
     follows_chain: list[str] = []
@@ -403,18 +440,19 @@ def load_urdf(path: str | Path, *, end_effector: str | None = None, sidecar: str
                 continue
             T = T @ j.origin
             if j.type in _MOVING:
-                T = T @ _motion(j, locked_value(j))
+                T = T @ _motion(j, _locked_value(j))
                 if j.name not in locked:
                     locked.append(j.name)
                     if "mimic" in j.attrs and j.attrs["mimic"][0] in index:
                         follows_chain.append(f"{j.name} (mimics {j.attrs['mimic'][0]})")
         owner[lk] = (k, T)
-    for lk, why in invalid.items():
-        if owner[lk][0] >= 0:
-            raise RobotFileError(path, f"{why}; the link moves with joint {chain[owner[lk][0]].name!r}, so its "
-                                       "inertia matters: fix its <inertial>")
-        warnings.append(f"link {lk!r} rides the fixed base and is ignored: {why}")
+    return owner, locked, follows_chain
 
+
+def _bodies(path: Path, sp: Path, top: Fields, links: dict[str, Any], joints: dict[str, _UJoint],
+            chain: list[_UJoint], owner: dict[str, tuple[int, FloatArray]]) -> tuple[list[Joint], list[Link]]:
+    """The chain's joints (with the sidecar's drive data) and the bodies they carry (the links
+    riding on each, merged)."""
     jt = Fields(sp, "joints", top.raw("joints", {}))
     moving_names = {j.name for j in joints.values() if j.type in _MOVING}
     for key in jt.table:
@@ -441,17 +479,12 @@ def load_urdf(path: str | Path, *, end_effector: str | None = None, sidecar: str
             out_links.append(_merge(parts, j.child))
     except InvalidParameterError as exc:
         raise RobotFileError(path, str(exc)) from None
-    for key in ("configurations_rad", "configurations_deg"):
-        top.raw(key)
-    top.done()
-    frames = {lk: Frame(lk, k, T) for lk, (k, T) in owner.items()}
-    k, T = owner[ee_link]
-    rigid = [lk for lk in links if owner[lk][0] == k and all(
-        j.type == "fixed" or j.name in index for j in _path(lk, parent_of))]
-    has_child = {j.parent for j in joints.values()}
-    ends = [lk for lk in links if lk not in has_child and lk not in rigid
-            and any(j.type in _MOVING for j in _path(lk, parent_of))]
-    ee = Frame(ee_link if np.allclose(tool, np.eye(4)) else f"{ee_link}+tool", k, T @ tool)
+    return out_joints, out_links
+
+
+def _notes(ee_link: str, chose_ee: bool, locked: list[str], follows_chain: list[str], chain: list[_UJoint],
+           no_sidecar: bool, warnings: list[str]) -> list[str]:
+    """What a user should know about how the file was read."""
     notes = []
     if chose_ee:
         notes.append(f"end-effector {ee_link!r}: the end of the arm, before any gripper joint "
@@ -465,13 +498,6 @@ def load_urdf(path: str | Path, *, end_effector: str | None = None, sidecar: str
                for j in chain if "mimic" in j.attrs]
     if coupled:
         notes.append("mimic joints follow their leaders: " + "; ".join(coupled))
-    if side_path is None:
+    if no_sidecar:
         notes.append("no sidecar: no motor inertia, gear ratio or friction beyond URDF <dynamics>")
-    notes += [f"warning: {w}" for w in warnings]
-    try:
-        return Robot(name=name, joints=tuple(out_joints), links=tuple(out_links), gravity=np.array(gravity),
-                     end_effector=ee, frames=frames, source=source, notes=tuple(notes),
-                     ee_candidates=(*rigid, *ends),
-                     configurations=_configurations(sp, side, sum(1 for j in chain if "mimic" not in j.attrs)))
-    except MotorcapError as exc:
-        raise RobotFileError(path, str(exc)) from None
+    return notes + [f"warning: {w}" for w in warnings]
