@@ -203,7 +203,8 @@ def _fitting_prefix(robot: Robot, q: FloatArray, u: FloatArray, D: FloatArray, k
 
 def choose_task(robot: Robot, q_goal: ArrayLike | None = None, direction: ArrayLike | str | None = None,
                 distances_m: ArrayLike | None = None, *, margin: float = 0.3) -> TaskChoice:
-    """The reaching task, choosing whatever is not given.
+    """The reaching task, choosing whatever is not given (the target, then the direction, then the
+    distances: one decision after the other, each with the words that say what was chosen).
 
     * target: the robot's named ``qg`` if it has one, else the best-conditioned of
       :func:`candidate_targets` at which the task fits;

@@ -24,8 +24,13 @@ from motorcap.dynamics.emit import FloatArray, Params, body_inertia, joint_pose,
 from motorcap.dynamics.symbolic import Graph, Mat, Sym, Vec
 
 
-def aba(ch: Chain, src: dict[str, FloatArray]) -> tuple[Graph, Params, int, list[Sym]]:
-    """Articulated-body algorithm; inputs ``X`` rows q, qd, τ (net of friction), armature."""
+def aba(ch: Chain, src: dict[str, FloatArray]) -> tuple[Graph, Params, int, list[Sym]]:  # noqa: C901
+    """Articulated-body algorithm; inputs ``X`` rows q, qd, τ (net of friction), armature.
+
+    Longer than the rest of the code on purpose: the three passes (velocities, articulated
+    inertias inward, accelerations outward) share their per-joint state, and reading them as
+    one page is how this tracer is checked against Featherstone's algorithm (RBDA, Table 7.1).
+    """
     n = ch.n
     g, P, (q, qd, tau, arm) = start(ch, src, 4)
     zero = [g.const(0.0)] * 3

@@ -71,6 +71,8 @@ def run_study(study: Study, progress: Callable[[str], Any] = lambda step: None) 
 
 
 def _run(study: Study, progress: Callable[[str], Any], compiling: Any) -> StudyResult:
+    """The steps of :data:`STEPS` in order, each a few calls into the library (one page: the
+    study's recipe, read top to bottom)."""
     robot = load_robot(study.robot, end_effector=study.end_effector)
     q_goal = (None if study.target is None else np.asarray(robot.configuration(study.target))
               if isinstance(study.target, str) else np.asarray(study.target, dtype=np.float64))

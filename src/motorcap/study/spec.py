@@ -85,7 +85,11 @@ def paper_study(quick: bool = False) -> Study:
 
 
 def load_study(path: str | Path) -> Study:
-    """A :class:`Study` from a TOML file; errors name the offending key."""
+    """A :class:`Study` from a TOML file; errors name the offending key.
+
+    One key after the other, in the order of the schema in the module docstring (a long list,
+    read as one: each key's rule sits beside its name).
+    """
     path = Path(path)
     data = read_toml(path, StudyFileError)
     top = Fields(path, "", data, StudyFileError)
