@@ -24,7 +24,7 @@ from motorcap.dynamics.emit import FloatArray, Params, body_inertia, joint_pose,
 from motorcap.dynamics.symbolic import Graph, Mat, Sym, Vec
 
 
-def aba(ch: Chain, src: dict[str, FloatArray]) -> tuple[Graph, Params, int, list[Sym]]:  # noqa: C901
+def aba(ch: Chain, src: dict[str, FloatArray]) -> tuple[Graph, Params, int, list[Sym]]:
     """Articulated-body algorithm; inputs ``X`` rows q, qd, τ (net of friction), armature.
 
     Longer than the rest of the code on purpose: the three passes (velocities, articulated
