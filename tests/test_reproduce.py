@@ -161,8 +161,8 @@ def test_figures_drawn_in_other_processes_are_the_same_bytes(monkeypatch):
 
     result = run_study(paper_study(quick=True))
     figures = dict(list(F.all_figures(result).items())[:3])
-    monkeypatch.setattr(F, "threads_deserved", lambda count, heavy=False: 2)
+    monkeypatch.setattr(F, "threads_deserved", lambda count, seconds_each=0.0: 2)
     forked = dict(F.render_figures(figures))
-    monkeypatch.setattr(F, "threads_deserved", lambda count, heavy=False: 1)
+    monkeypatch.setattr(F, "threads_deserved", lambda count, seconds_each=0.0: 1)
     here = dict(F.render_figures(figures))
     assert list(forked) == list(figures) and forked == here

@@ -21,12 +21,13 @@ def test_large_batches_use_at_most_the_affinity_and_the_idle_cpus(monkeypatch):
     assert threads.threads_deserved(10**6) == 1
     monkeypatch.setattr(threads, "idle_cpus", lambda: 64)
     assert threads.threads_deserved(10**6) == threads.allowed_threads()
-    assert threads.threads_deserved(2, heavy=True) == min(2, threads.allowed_threads())
+    assert threads.threads_deserved(2, seconds_each=1.0) == min(2, threads.allowed_threads())
+    assert threads.threads_deserved(1000, seconds_each=1e-9) == 1  # too little work to share
 
 
 def test_one_thread_inside_a_dask_worker(monkeypatch):
     monkeypatch.setattr(threads, "_in_dask_worker", lambda: True)
-    assert threads.threads_deserved(10**6) == 1 and threads.threads_deserved(100, heavy=True) == 1
+    assert threads.threads_deserved(10**6) == 1 and threads.threads_deserved(100, seconds_each=1.0) == 1
 
 
 def test_work_on_threads_keeps_its_order_and_every_item():

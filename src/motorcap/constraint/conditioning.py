@@ -14,6 +14,7 @@ from motorcap.robots.model import Robot
 FloatArray = NDArray[np.float64]
 
 
+SVD_S_EACH = 2e-6  # numpy's SVD of one 3 × n Jacobian
 SINGULAR_CONDITION = 100.0  # position-Jacobian condition number beyond which a configuration is (near) singular
 
 
@@ -26,7 +27,7 @@ def pseudo_inverse(J: FloatArray) -> tuple[FloatArray, FloatArray]:
     """``J⁺`` (..., n, 3) and the singular values (..., 3) of ``J`` (..., 3, n) from one SVD;
     ``J⁺`` as :func:`numpy.linalg.pinv` computes it (singular values below 1e-15 of the largest
     dropped), to the bit."""
-    parts = in_parts(lambda x: np.linalg.svd(x, full_matrices=False), J)  # the same bits, on idle cores
+    parts = in_parts(lambda x: np.linalg.svd(x, full_matrices=False), J, SVD_S_EACH)  # the same bits, on idle cores
     u, s, vt = (np.concatenate(p) for p in zip(*parts, strict=True))
     large = s > 1e-15 * np.amax(s, axis=-1, keepdims=True)
     inv = np.divide(1, s, where=large, out=np.zeros_like(s))
@@ -44,7 +45,7 @@ def position_condition_number(robot: Robot, q: ArrayLike, *, jacobian: FloatArra
     """
     if singular_values is None:
         J = position_jacobian(robot, q) if jacobian is None else jacobian
-        s = np.concatenate(in_parts(lambda x: np.linalg.svd(x, compute_uv=False), J))
+        s = np.concatenate(in_parts(lambda x: np.linalg.svd(x, compute_uv=False), J, SVD_S_EACH))
     else:
         s = singular_values
     rank = generic_position_rank(robot)

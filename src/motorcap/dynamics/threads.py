@@ -6,7 +6,9 @@ one (a Monte-Carlo sweep took 3× longer).  motorcap does not use it: its compil
 the GIL (numba ``nogil``) and run on one pool of ordinary Python threads (:func:`on_threads`),
 whose idle workers block.  How many threads a call gets:
 
-* a call on fewer than :data:`PARALLEL_MIN_STATES` states runs on one thread;
+* a call with less than :data:`PARALLEL_MIN_WORK_S` of work runs on one thread (handing
+  work to another thread costs about 0.1 ms: a kernel call on fewer than
+  :data:`PARALLEL_MIN_STATES` states is done sooner alone);
 * inside a Dask worker (which already runs one task per core) every call runs on one thread;
 * otherwise at most the CPUs this process may run on (its affinity), not the machine's count,
   and no more than other runnable processes leave idle at the moment of the call (a parallel
@@ -29,7 +31,9 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 import numba
 import numpy as np
 
-PARALLEL_MIN_STATES = 4096
+PARALLEL_MIN_WORK_S = 2e-3  # measured: below it, two threads are slower than one
+KERNEL_S_PER_STATE = 40e-9  # a generated kernel's cost per state (RNEA 20 ns, ABA 47 ns)
+PARALLEL_MIN_STATES = int(PARALLEL_MIN_WORK_S / KERNEL_S_PER_STATE)  # 50,000 states
 
 
 def allowed_threads() -> int:
@@ -56,7 +60,7 @@ def _in_dask_worker() -> bool:
 def each_on_threads(fn: Callable[[int], None], count: int) -> None:
     """``fn(0) .. fn(count - 1)``, heavy items handed out one at a time to
     :func:`threads_deserved` threads (``fn`` must release the GIL: numba ``nogil``)."""
-    workers = threads_deserved(count, heavy=True)
+    workers = threads_deserved(count, seconds_each=1.0)
     if workers == 1:
         for i in range(count):
             fn(i)
@@ -94,10 +98,10 @@ def on_threads(fn: Callable[[Any], Any], items: list[Any]) -> list[Any]:
     return [first, *(f.result() for f in rest)]
 
 
-def in_parts(fn: Callable[[Any], Any], x: Any) -> list[Any]:
+def in_parts(fn: Callable[[Any], Any], x: Any, seconds_each: float) -> list[Any]:
     """``fn`` over the parts of the batch ``x`` (split along its first axis) on
     :func:`threads_deserved` threads; for numpy work that releases the GIL (an SVD per matrix)."""
-    n = threads_deserved(len(x))
+    n = threads_deserved(len(x), seconds_each)
     return on_threads(fn, [x] if n == 1 else np.array_split(x, n))
 
 
@@ -113,10 +117,10 @@ def idle_cpus() -> int:
     return max(1, cpus - max(0, running))
 
 
-def threads_deserved(states: int, heavy: bool = False) -> int:
-    """The threads a batch of ``states`` deserves: one for a small batch (fewer than
-    :data:`PARALLEL_MIN_STATES`, unless each item is ``heavy`` work of its own) or inside a Dask
-    worker, else the CPUs that other processes leave idle (never more than the items)."""
-    if states < (2 if heavy else PARALLEL_MIN_STATES) or _in_dask_worker():
+def threads_deserved(items: int, seconds_each: float = KERNEL_S_PER_STATE) -> int:
+    """The threads ``items`` of work deserve at ``seconds_each``: one for less than
+    :data:`PARALLEL_MIN_WORK_S` of work or inside a Dask worker, else the CPUs that other
+    processes leave idle (never more than the items)."""
+    if items < 2 or items * seconds_each < PARALLEL_MIN_WORK_S or _in_dask_worker():
         return 1
-    return max(1, min(allowed_threads(), idle_cpus(), states))
+    return max(1, min(allowed_threads(), idle_cpus(), items))

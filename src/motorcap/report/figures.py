@@ -256,7 +256,7 @@ def render_figures(figures: dict[str, Callable[[], Figure]]) -> Iterator[tuple[s
     """``(stem, {"png": ..., "svg": ...})`` of every figure, in order.  Beside idle cores the
     figures are drawn in forked processes (matplotlib holds the GIL: threads would not help);
     each is drawn exactly as it would be here, so the files are the same bytes."""
-    workers = threads_deserved(len(figures), heavy=True) if "fork" in mp.get_all_start_methods() else 1
+    workers = threads_deserved(len(figures), seconds_each=0.3) if "fork" in mp.get_all_start_methods() else 1
     if workers == 1:
         for stem, build in figures.items():
             yield stem, figure_bytes(build())

@@ -22,7 +22,7 @@ column                     meaning
 =========================  ===========================================================
 
 Model-based modes add the analytic coefficients of ``d = a + b ρ + c ρ²`` of their
-group (:mod:`motorcap.capability.constraint`), per axis ``x, y, z, along``:
+group (:mod:`motorcap.constraint`), per axis ``x, y, z, along``:
 ``analytic_a_{axis}_m``, ``analytic_b_{axis}_m_s``, ``analytic_c_{axis}_m_s2``.
 """
 

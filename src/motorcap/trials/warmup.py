@@ -39,7 +39,7 @@ def servo_loop_cached() -> bool:
 def start() -> subprocess.Popen[bytes] | None:
     """Compile the servo loop in a child process, unless it is cached or no second CPU is free;
     returns the process (or None)."""
-    if servo_loop_cached() or threads_deserved(2, heavy=True) < 2:
+    if servo_loop_cached() or threads_deserved(2, seconds_each=5.0) < 2:
         return None
     argv = [sys.executable, "-m", "motorcap.trials.warmup"]
     try:
