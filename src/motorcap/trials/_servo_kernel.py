@@ -234,36 +234,38 @@ def _start(s, tr, servo, g0, L):
 def _measure(s, tr, servo, g0, k, t, L):
     """Measure (noise, quantisation; velocity by backward difference), evaluate the reference,
     and fill the model's RNEA inputs with what the controller law feeds forward."""
-    n = s.q.shape[0]
+    # locals: no reference counting in the loops
+    q, qd, qm, qm_prev, qdm, qr, qdr, Wr, t_acc = s.q, s.qd, s.qm, s.qm_prev, s.qdm, s.qr, s.qdr, s.Wr, s.t_acc
+    n = q.shape[0]
     for l in range(L):
         b = g0 + l
         for i in range(n):
-            x = s.q[i, l]
+            x = q[i, l]
             if servo.noise[i] > 0.0:
                 x += servo.noise[i] * _gauss(servo.seed, tr.trial_id[b], k, i)
             if servo.quantization[i] > 0.0:
                 x = np.round(x / servo.quantization[i]) * servo.quantization[i]
-            s.qm[i, l] = x
+            qm[i, l] = x
             if servo.exact:
-                s.qdm[i, l] = s.qd[i, l]
+                qdm[i, l] = qd[i, l]
             elif k == 0:
-                s.qdm[i, l] = 0.0
+                qdm[i, l] = 0.0
             else:
-                s.qdm[i, l] = (x - s.qm_prev[i, l]) / servo.period
-            s.qm_prev[i, l] = x
-        sp, sv, sa = _reference(t, tr.accel[b], tr.rho[b], s.t_acc[l], tr.t_read[b])
+                qdm[i, l] = (x - qm_prev[i, l]) / servo.period
+            qm_prev[i, l] = x
+        sp, sv, sa = _reference(t, tr.accel[b], tr.rho[b], t_acc[l], tr.t_read[b])
         for i in range(n):
-            s.qr[i, l] = tr.q_pre[b, i] + sp * tr.theta_diff[b, i]
-            s.qdr[i, l] = sv * tr.theta_diff[b, i]
+            qr[i, l] = tr.q_pre[b, i] + sp * tr.theta_diff[b, i]
+            qdr[i, l] = sv * tr.theta_diff[b, i]
             if servo.kind == 0:  # PD + model feedforward at the reference
-                s.Wr[i, l] = s.qr[i, l]
-                s.Wr[n + i, l] = s.qdr[i, l]
-                s.Wr[2 * n + i, l] = sa * tr.theta_diff[b, i]
+                Wr[i, l] = qr[i, l]
+                Wr[n + i, l] = qdr[i, l]
+                Wr[2 * n + i, l] = sa * tr.theta_diff[b, i]
             else:  # computed torque on the measured state
-                s.Wr[i, l] = s.qm[i, l]
-                s.Wr[n + i, l] = s.qdm[i, l]
-                s.Wr[2 * n + i, l] = (sa * tr.theta_diff[b, i] + servo.kv[i] * (s.qdr[i, l] - s.qdm[i, l])
-                                      + servo.kp[i] * (s.qr[i, l] - s.qm[i, l]))
+                Wr[i, l] = qm[i, l]
+                Wr[n + i, l] = qdm[i, l]
+                Wr[2 * n + i, l] = (sa * tr.theta_diff[b, i] + servo.kv[i] * (qdr[i, l] - qdm[i, l])
+                                      + servo.kp[i] * (qr[i, l] - qm[i, l]))
 
 
 @njit(fastmath=_FAST, cache=True, inline="always")
@@ -271,25 +273,28 @@ def _torques(s, plant, model, servo, rob, L):
     """The commanded torque, clipped to the limits: the model's RNEA output, model friction at the
     reference velocity (a measured velocity's sign near rest is noise: compensating it makes
     stationary joints drift), and the PD terms."""
-    n = s.q.shape[0]
+    # locals: no reference counting in the loops
+    q, qdr, Wr, qr, qm, qdm, peak, applied = s.q, s.qdr, s.Wr, s.qr, s.qm, s.qdm, s.peak, s.applied
+    live, tau, sat = s.live, s.tau, s.sat
+    n = q.shape[0]
     for l in range(L):
         clipped = False
         for i in range(n):
             if servo.kind == 2:
                 x = 0.0
             else:
-                v = s.qdr[i, l]
-                x = s.Wr[3 * n + i, l] + model.viscous[i] * v
+                v = qdr[i, l]
+                x = Wr[3 * n + i, l] + model.viscous[i] * v
                 if v > 0.0:
                     x += model.coulomb_pos[i]
                 elif v < 0.0:
                     x += model.coulomb_neg[i]
                 if servo.kind == 0:
-                    x += servo.kp[i] * (s.qr[i, l] - s.qm[i, l]) + servo.kv[i] * (v - s.qdm[i, l])
+                    x += servo.kp[i] * (qr[i, l] - qm[i, l]) + servo.kv[i] * (v - qdm[i, l])
             lim = plant.torque_limit[rob, i]
             r = abs(x) / lim
-            if r > s.peak[l] and s.live[l]:
-                s.peak[l] = r
+            if r > peak[l] and live[l]:
+                peak[l] = r
             if x > lim:
                 x = lim
                 clipped = True
@@ -297,11 +302,11 @@ def _torques(s, plant, model, servo, rob, L):
                 x = -lim
                 clipped = True
             r = abs(x) / lim
-            if r > s.applied[l] and s.live[l]:
-                s.applied[l] = r
-            s.tau[i, l] = x
-        if clipped and s.live[l]:
-            s.sat[l] += 1
+            if r > applied[l] and live[l]:
+                applied[l] = r
+            tau[i, l] = x
+        if clipped and live[l]:
+            sat[l] += 1
 
 
 @njit(fastmath=_FAST, cache=True, inline="always")
@@ -337,47 +342,48 @@ def _substeps(s, plant, tr, servo, rob, g0, L):
 def _integrate(aba, s, plant, servo, rob, nmax, L):
     """The actual robot over one tick, torque held: each lane takes its own ``nsub[l]`` RK4 steps
     (so a trial never depends on its lane neighbours); a lane done early is held meanwhile."""
-    n = s.q.shape[0]
     Pa = plant.params[rob]
+    q, qd, q0, v0, rk_q, rk_v, Wa, tau = s.q, s.qd, s.q0, s.v0, s.rk_q, s.rk_v, s.Wa, s.tau  # locals: no
+    nsub, hl, live, fail, acc_last = s.nsub, s.hl, s.live, s.fail, s.acc_last  # reference counting in loops
+    n = q.shape[0]
+    visc, cpos, cneg, arm = plant.viscous, plant.coulomb_pos, plant.coulomb_neg, plant.armature
+    v_eps = servo.v_eps
     for i in range(n):
         for l in range(L):
-            s.q0[i, l] = s.q[i, l]
-            s.v0[i, l] = s.qd[i, l]
+            q0[i, l] = q[i, l]
+            v0[i, l] = qd[i, l]
     for sstep in range(nmax):
         for st in range(4):
             for i in range(n):
                 for l in range(L):
-                    active = sstep < s.nsub[l]
-                    cst = 0.0 if (st == 0 or not active) else (0.5 * s.hl[l] if st < 3 else s.hl[l])
+                    active = sstep < nsub[l]
+                    cst = 0.0 if (st == 0 or not active) else (0.5 * hl[l] if st < 3 else hl[l])
                     if cst == 0.0:
-                        qt = s.q[i, l]
-                        vt = s.qd[i, l]
+                        qt = q[i, l]
+                        vt = qd[i, l]
                     else:
-                        qt = s.q[i, l] + cst * s.rk_q[st - 1, i, l]
-                        vt = s.qd[i, l] + cst * s.rk_v[st - 1, i, l]
-                    s.rk_q[st, i, l] = vt
-                    f, stiff = _friction(plant.viscous[rob, i], plant.coulomb_pos[rob, i], plant.coulomb_neg[rob, i],
-                                         servo.v_eps[i], vt, s.hl[l])
-                    s.Wa[i, l] = qt
-                    s.Wa[n + i, l] = vt
-                    s.Wa[2 * n + i, l] = s.tau[i, l] - f
-                    s.Wa[3 * n + i, l] = plant.armature[rob, i] + stiff
-            aba(Pa.ctypes, s.Wa.ctypes)
+                        qt = q[i, l] + cst * rk_q[st - 1, i, l]
+                        vt = qd[i, l] + cst * rk_v[st - 1, i, l]
+                    rk_q[st, i, l] = vt
+                    f, stiff = _friction(visc[rob, i], cpos[rob, i], cneg[rob, i], v_eps[i], vt, hl[l])
+                    Wa[i, l] = qt
+                    Wa[n + i, l] = vt
+                    Wa[2 * n + i, l] = tau[i, l] - f
+                    Wa[3 * n + i, l] = arm[rob, i] + stiff
+            aba(Pa.ctypes, Wa.ctypes)
             for l in range(L):
-                if not s.Wa[5 * n, l] > 0.0 and s.live[l]:
-                    s.fail[l] = 1
+                if not Wa[5 * n, l] > 0.0 and live[l]:
+                    fail[l] = 1
             for i in range(n):
                 for l in range(L):
-                    s.rk_v[st, i, l] = s.Wa[4 * n + i, l]
+                    rk_v[st, i, l] = Wa[4 * n + i, l]
         for i in range(n):
             for l in range(L):
-                if sstep < s.nsub[l]:
-                    hl = s.hl[l]
-                    s.acc_last[i, l] = s.rk_v[0, i, l]
-                    s.q[i, l] += hl / 6.0 * (s.rk_q[0, i, l] + 2.0 * s.rk_q[1, i, l] + 2.0 * s.rk_q[2, i, l]
-                                             + s.rk_q[3, i, l])
-                    s.qd[i, l] += hl / 6.0 * (s.rk_v[0, i, l] + 2.0 * s.rk_v[1, i, l] + 2.0 * s.rk_v[2, i, l]
-                                              + s.rk_v[3, i, l])
+                if sstep < nsub[l]:
+                    h = hl[l]
+                    acc_last[i, l] = rk_v[0, i, l]
+                    q[i, l] += h / 6.0 * (rk_q[0, i, l] + 2.0 * rk_q[1, i, l] + 2.0 * rk_q[2, i, l] + rk_q[3, i, l])
+                    qd[i, l] += h / 6.0 * (rk_v[0, i, l] + 2.0 * rk_v[1, i, l] + 2.0 * rk_v[2, i, l] + rk_v[3, i, l])
 
 
 @njit(fastmath=_FAST, cache=True, inline="always")
@@ -429,6 +435,14 @@ def _after_tick(s, plant, tr, out, servo, rob, g0, k, t, L):
                 out.traj[b, k // every, n + i] = s.qd[i, l]
         if not s.read[l] and t1 >= tr.t_read[b]:
             _read(s, tr, out, servo, b, l, t)
+
+
+@njit(fastmath=_FAST, cache=True, nogil=True)
+def run_groups(aba, rnea, plant, model, servo, tr, out, first, step, L):
+    """Groups ``first, first + step, ...`` (one call per thread: groups sorted by length are
+    shared evenly, and each call is typed once, not once per group)."""
+    for grp in range(first, tr.q_pre.shape[0] // L, step):
+        run_group(aba, rnea, plant, model, servo, tr, out, grp, L)
 
 
 @njit(fastmath=_FAST, cache=True, nogil=True)

@@ -21,7 +21,7 @@ from motorcap.constraint.error import quasi_static_error
 from motorcap.control.controller import Controller, ControllerKind, default_controller
 from motorcap.dynamics.lanes import LANES, Kernel, lane_kernel
 from motorcap.dynamics.states import ro
-from motorcap.dynamics.threads import each_on_threads
+from motorcap.dynamics.threads import on_threads, threads_deserved
 from motorcap.exceptions import InvalidParameterError, ResourceLimitError
 from motorcap.geometry import along
 from motorcap.robots.model import Robot
@@ -184,8 +184,10 @@ def _simulate_structure(model: Robot, robots: list[Robot], kernels: list[Kernel]
     results = K.Results(out["q"], out["qd"], out["qref"], out["qdref"], out["edot"], ints["saturated_ticks"],
                         ints["ticks"], ints["velocity_exceeded"], peak, ints["failed"], traj, record_every)
     model_in = K.Model(*ro(km.params, *frm))
-    each_on_threads(lambda g: K.run_group(kernels[0].fn, km.fn, plant, model_in, servo, ordered, results, g, LANES),
-                    Bp // LANES)  # groups differ in length: handed out one by one
+    groups = Bp // LANES
+    workers = threads_deserved(groups, seconds_each=1e-3)  # a group: a millisecond or more
+    on_threads(lambda t: K.run_groups(kernels[0].fn, km.fn, plant, model_in, servo, ordered, results, t, workers,
+                                      LANES), list(range(workers)))
     return {**{name: v[back] for name, v in (out | ints).items()}, "peak_torque_ratio": peak[back, 0],
             "peak_applied_torque_ratio": peak[back, 1], "trajectory": traj[back]}
 

@@ -33,7 +33,7 @@ KERNEL_CACHE = Path(_servo_kernel.__file__).parent / "__pycache__"
 
 def servo_loop_cached() -> bool:
     """Whether numba's cache holds a compiled servo loop (of this Python)."""
-    return any(KERNEL_CACHE.glob("_servo_kernel.run_group-*.nbi"))
+    return any(KERNEL_CACHE.glob("_servo_kernel.run_groups-*.nbi"))
 
 
 def start() -> subprocess.Popen[bytes] | None:
