@@ -31,9 +31,6 @@ def test_one_thread_inside_a_dask_worker(monkeypatch):
 
 
 def test_work_on_threads_keeps_its_order_and_every_item():
-    out: list[int] = []
-    threads.each_on_threads(out.append, 50)
-    assert sorted(out) == list(range(50))
     assert threads.on_threads(lambda x: x * x, [1, 2, 3]) == [1, 4, 9]
 
 

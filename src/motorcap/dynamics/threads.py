@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import os
 import sys
-import threading
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
@@ -37,7 +36,8 @@ PARALLEL_MIN_STATES = int(PARALLEL_MIN_WORK_S / KERNEL_S_PER_STATE)  # 50,000 st
 
 
 def allowed_threads() -> int:
-    """Threads a parallel call may use: numba's pool size, capped by this process's CPU affinity."""
+    """Threads a parallel call may use: ``NUMBA_NUM_THREADS`` (numba's default, the CPU count), capped
+    by this process's CPU affinity."""
     try:
         cpus = len(os.sched_getaffinity(0))
     except (AttributeError, OSError):  # pragma: no cover - not Linux
@@ -55,28 +55,6 @@ def _in_dask_worker() -> bool:
     except (ImportError, ValueError):
         return False
     return True
-
-
-def each_on_threads(fn: Callable[[int], None], count: int) -> None:
-    """``fn(0) .. fn(count - 1)``, heavy items handed out one at a time to
-    :func:`threads_deserved` threads (``fn`` must release the GIL: numba ``nogil``)."""
-    workers = threads_deserved(count, seconds_each=1.0)
-    if workers == 1:
-        for i in range(count):
-            fn(i)
-        return
-    items = iter(range(count))  # next() on it is atomic under the GIL
-    lock = threading.Lock()
-
-    def work(_: int) -> None:
-        while True:
-            with lock:
-                i = next(items, None)
-            if i is None:
-                return
-            fn(i)
-
-    on_threads(work, list(range(workers)))
 
 
 _POOL: list[ThreadPoolExecutor] = []  # one pool for the process, started on first use
