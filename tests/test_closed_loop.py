@@ -278,3 +278,18 @@ def test_computed_torque_long_cruise_matches_quasi_static(puma):
                                controller_kind="computed-torque")
     e, e_qs = joint_errors(table), joint_errors(table, "qs_")
     assert np.linalg.norm(e - e_qs) / np.linalg.norm(e_qs) < 0.01
+
+
+def test_the_servo_loop_warmup_compiles_a_pendulum_trial(tmp_path, monkeypatch):
+    """The child that compiles the servo loop on an empty cache runs a real (one-joint) trial,
+    and is not started once the loop is cached."""
+    from motorcap.trials import warmup
+
+    pendulum = warmup.pendulum()
+    assert pendulum.dof == 1 and pendulum.mass_matrix([0.3])[0, 0] == pytest.approx(0.01 + 0.09)  # I + m r²
+    warmup.compile_closed_loop()  # compiles (or loads) the loop, without error
+    assert warmup.servo_loop_cached()
+    assert warmup.start() is None  # cached: no child
+    monkeypatch.setattr(warmup, "servo_loop_cached", lambda: False)
+    monkeypatch.setattr(warmup, "threads_deserved", lambda items, seconds_each=0.0: 1)
+    assert warmup.start() is None  # no second CPU free: no child

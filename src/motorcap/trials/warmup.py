@@ -28,12 +28,15 @@ from motorcap.trials import _servo_kernel
 from motorcap.trials.closed_loop import simulate
 from motorcap.trials.servo import ServoSettings
 
-KERNEL_CACHE = Path(_servo_kernel.__file__).parent / "__pycache__"
-
 
 def servo_loop_cached() -> bool:
-    """Whether numba's cache holds a compiled servo loop (of this Python)."""
-    return any(KERNEL_CACHE.glob("_servo_kernel.run_groups-*.nbi"))
+    """Whether numba's cache (where ``NUMBA_CACHE_DIR`` or the install puts it) holds a compiled
+    servo loop."""
+    try:
+        folder = Path(_servo_kernel.run_groups._cache._cache_path)
+    except AttributeError:  # another numba: assume nothing is cached (the child then finds it fast)
+        return False
+    return any(folder.glob("_servo_kernel.run_groups-*.nbi"))
 
 
 def start() -> subprocess.Popen[bytes] | None:
