@@ -116,8 +116,11 @@ def evaluate(kernel: Kernel, inputs: list[FloatArray], params: FloatArray | None
         xs = [_read_only(x) for x in inputs]  # one compiled specialisation: every input read-only
         padded = tuple(xs) + (xs[0],) * (4 - len(xs))
         P = kernel.params if params is None else params
-        bounds = np.linspace(0, B, threads_deserved(B) + 1).astype(np.int64) // LANES * LANES
-        bounds[-1] = B  # parts of whole groups of lanes, the last one takes the rest
-        parts = [(int(a), int(b)) for a, b in pairwise(bounds) if b > a]
+        threads = threads_deserved(B)
+        parts = [(0, B)]
+        if threads > 1:  # parts of whole groups of lanes, the last one takes the rest
+            bounds = np.linspace(0, B, threads + 1).astype(np.int64) // LANES * LANES
+            bounds[-1] = B
+            parts = [(int(a), int(b)) for a, b in pairwise(bounds) if b > a]
         on_threads(lambda ab: run_lanes(kernel.fn, P, padded, len(inputs), out, ab[0], ab[1]), parts)
     return out
