@@ -27,6 +27,15 @@ def puma() -> motorcap.Robot:
 
 
 @pytest.fixture(scope="session")
+def quick_result():
+    """The paper's quick study, run once per test session (a ``StudyResult``; read it, never change it)."""
+    from motorcap.study.pipeline import run_study
+    from motorcap.study.spec import paper_study
+
+    return run_study(paper_study(quick=True))
+
+
+@pytest.fixture(scope="session")
 def quick_report(tmp_path_factory) -> Path:
     """`motorcap reproduce --quick`, run once per test session: its report folder."""
     from motorcap.cli import main

@@ -20,6 +20,8 @@ from motorcap.trials.servo import ServoChoice, ServoSettings, choose_servo, plan
 from motorcap.units import INCH
 from tests.conftest import DATA, cli_error
 
+pytestmark = [pytest.mark.e2e]
+
 GRIPPER = DATA / "gripper_arm.urdf"
 TORSO = DATA / "torso_arms.urdf"
 STIFF = DATA / "stiff_arm.urdf"

@@ -13,6 +13,8 @@ from motorcap.constraint.error import pseudo_index
 from motorcap.control.controller import default_controller
 from tests.conftest import cli_error, file_error
 
+pytestmark = [pytest.mark.e2e]
+
 QD0 = "--qdot0=0,-0.3,0.5,0,-0.2,0"
 
 

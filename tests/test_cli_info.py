@@ -7,8 +7,11 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 from motorcap.cli import main
+
+pytestmark = [pytest.mark.e2e]
 
 
 def test_robots_lists_puma(capsys):

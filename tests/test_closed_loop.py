@@ -22,6 +22,8 @@ from motorcap.trials.servo import ServoSettings
 from motorcap.units import INCH
 from tests.conftest import file_error
 
+pytestmark = [pytest.mark.slow]
+
 
 @pytest.fixture(scope="module")
 def task(puma):

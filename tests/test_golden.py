@@ -18,6 +18,8 @@ import pytest
 
 from tests.make_golden import compute
 
+pytestmark = [pytest.mark.slow]
+
 GOLDEN = Path(__file__).parent / "data" / "golden_capability.npz"
 
 

@@ -10,9 +10,10 @@ import pytest
 
 from motorcap.cli import main
 from motorcap.report.figures import all_figures
-from motorcap.study.pipeline import run_study
-from motorcap.study.spec import load_study, paper_study
+from motorcap.study.spec import load_study
 from tests.conftest import file_error
+
+pytestmark = [pytest.mark.e2e, pytest.mark.slow]
 
 EXAMPLES = Path(__file__).parents[1] / "examples"
 FIGURES = ["fig2_quadratic", "fig3_ranking", "fig5_dx_vs_speed_1pct", "fig6_dx_vs_speed_0.6pct",
@@ -37,8 +38,8 @@ def test_report_files(report):
     assert not list(report.parent.glob(".*part"))  # no temporary folders left
 
 
-def test_figures_show_data():
-    result = run_study(paper_study(quick=True))
+def test_figures_show_data(quick_result):
+    result = quick_result
     for stem, build in all_figures(result).items():
         fig = build()
         axes = [ax for ax in fig.axes if ax.get_visible()]
@@ -124,10 +125,10 @@ def test_bad_study_files(case, tmp_path, capsys):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["s.toml"]
 
 
-def test_quick_study_values_match_api():
+def test_quick_study_values_match_api(quick_result):
     from motorcap.constraint.error import pseudo_index
 
-    r = run_study(paper_study(quick=True))
+    r = quick_result
     p = r.fit.params
     row = p[(p["axis"] == "x") & (p["mass_error"] == -0.01) & (p["mode"] == "quasi-static")].iloc[0]
     pi = pseudo_index(r.robot, r.robot.with_mass_error(-0.01), r.controller, r.task.q_goal, r.task.theta_diff[0])
@@ -135,10 +136,10 @@ def test_quick_study_values_match_api():
     assert np.isfinite(r.condition_number) and r.condition_number < 5
 
 
-def test_interrupted_report_leaves_nothing(tmp_path, monkeypatch):
+def test_interrupted_report_leaves_nothing(quick_result, tmp_path, monkeypatch):
     import motorcap.report.write as W
 
-    result = run_study(paper_study(quick=True))
+    result = quick_result
     real = W.atomic_write_bytes
     calls = {"n": 0}
 
@@ -155,11 +156,11 @@ def test_interrupted_report_leaves_nothing(tmp_path, monkeypatch):
     assert list(tmp_path.iterdir()) == []  # no report, no staging folder
 
 
-def test_figures_drawn_in_other_processes_are_the_same_bytes(monkeypatch):
+def test_figures_drawn_in_other_processes_are_the_same_bytes(quick_result, monkeypatch):
     """The forked renderers draw exactly what this process would."""
     import motorcap.report.figures as F
 
-    result = run_study(paper_study(quick=True))
+    result = quick_result
     figures = dict(list(F.all_figures(result).items())[:3])
     monkeypatch.setattr(F, "threads_deserved", lambda count, seconds_each=0.0: 2)
     forked = dict(F.render_figures(figures))

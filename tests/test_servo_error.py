@@ -13,6 +13,8 @@ from motorcap.trials.quasi_static import speeds_grid
 from motorcap.trials.servo import ServoSettings
 from motorcap.units import INCH
 
+pytestmark = [pytest.mark.slow]
+
 
 @pytest.fixture(scope="module")
 def table(puma):

@@ -19,6 +19,8 @@ from motorcap.distributed.chunks import ChunkStore, ChunkStoreError, run_chunks
 from motorcap.montecarlo.sweep import SweepSpec, compute_sweep_chunk, summarize_sweep
 from motorcap.units import INCH
 
+pytestmark = [pytest.mark.slow]
+
 
 def small_map(puma, **kw) -> MapSpec:
     return MapSpec("puma560", (GridAxis("j2", 0.8, 1.6, 7), GridAxis("j3", -2.8, -2.0, 6)),
