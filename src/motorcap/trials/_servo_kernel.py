@@ -30,7 +30,7 @@ from numba import njit
 _FAST = {"contract"}
 
 
-@njit(fastmath=_FAST, cache=True, inline="always")
+@njit(fastmath=_FAST, error_model="numpy", cache=True, inline="always")
 def _splitmix(x):
     x = (x + np.uint64(0x9E3779B97F4A7C15)) & np.uint64(0xFFFFFFFFFFFFFFFF)
     z = x
@@ -39,7 +39,7 @@ def _splitmix(x):
     return z ^ (z >> np.uint64(31))
 
 
-@njit(fastmath=_FAST, cache=True)
+@njit(fastmath=_FAST, error_model="numpy", cache=True)
 def _gauss(seed, trial, tick, joint):
     """A standard normal number fixed by its four integer coordinates (Box-Muller)."""
     key = _splitmix(np.uint64(seed) * np.uint64(1000003) + np.uint64(trial))
@@ -51,7 +51,7 @@ def _gauss(seed, trial, tick, joint):
     return np.sqrt(-2.0 * np.log(u1)) * np.cos(2.0 * np.pi * u2)
 
 
-@njit(fastmath=_FAST, cache=True, inline="always")
+@njit(fastmath=_FAST, error_model="numpy", cache=True, inline="always")
 def _reference(t, accel, rho, t_acc, t_dec):
     """Path position, speed and acceleration of the trapezoid at time t.
 
@@ -71,7 +71,7 @@ def _reference(t, accel, rho, t_acc, t_dec):
     return s_dec + 0.5 * rho * rho / accel, 0.0, 0.0
 
 
-@njit(fastmath=_FAST, cache=True, inline="always")
+@njit(fastmath=_FAST, error_model="numpy", cache=True, inline="always")
 def _friction(visc, cpos, cneg, v_eps, v, h):
     """Smoothed friction force at velocity ``v`` and its implicit inertia ``h ∂F/∂v``.
 
@@ -202,7 +202,7 @@ class Lanes(NamedTuple):
     applied: np.ndarray
 
 
-@njit(fastmath=_FAST, cache=True, inline="always")
+@njit(fastmath=_FAST, error_model="numpy", cache=True, inline="always")
 def _lanes(n, L):
     return Lanes(np.zeros((5 * n + 1, L)), np.zeros((4 * n, L)), np.empty((n, L)), np.empty((n, L)),
                  np.empty((n, L)), np.empty((n, L)), np.empty((n, L)), np.empty((n, L)), np.empty((n, L)),
@@ -213,7 +213,7 @@ def _lanes(n, L):
                  np.zeros(L), np.zeros(L))
 
 
-@njit(fastmath=_FAST, cache=True, inline="always")
+@njit(fastmath=_FAST, error_model="numpy", cache=True, inline="always")
 def _start(s, tr, servo, g0, L):
     """Each lane's initial state and tick count; returns the group's largest tick count."""
     n = s.q.shape[0]
@@ -230,7 +230,7 @@ def _start(s, tr, servo, g0, L):
     return most
 
 
-@njit(fastmath=_FAST, cache=True, inline="always")
+@njit(fastmath=_FAST, error_model="numpy", cache=True, inline="always")
 def _measure(s, tr, servo, g0, k, t, L):
     """Measure (noise, quantisation; velocity by backward difference), evaluate the reference,
     and fill the model's RNEA inputs with what the controller law feeds forward."""
@@ -268,7 +268,7 @@ def _measure(s, tr, servo, g0, k, t, L):
                                       + servo.kp[i] * (qr[i, l] - qm[i, l]))
 
 
-@njit(fastmath=_FAST, cache=True, inline="always")
+@njit(fastmath=_FAST, error_model="numpy", cache=True, inline="always")
 def _torques(s, plant, model, servo, rob, L):
     """The commanded torque, clipped to the limits: the model's RNEA output, model friction at the
     reference velocity (a measured velocity's sign near rest is noise: compensating it makes
@@ -309,7 +309,7 @@ def _torques(s, plant, model, servo, rob, L):
             sat[l] += 1
 
 
-@njit(fastmath=_FAST, cache=True, inline="always")
+@njit(fastmath=_FAST, error_model="numpy", cache=True, inline="always")
 def _substeps(s, plant, tr, servo, rob, g0, L):
     """Each lane's RK4 steps this tick (returns the most): at least ``substeps``; more while a
     moving joint is in (or crosses, at its last acceleration) the stiff band of its Coulomb
@@ -338,7 +338,7 @@ def _substeps(s, plant, tr, servo, rob, g0, L):
     return nmax
 
 
-@njit(fastmath=_FAST, cache=True, inline="always")
+@njit(fastmath=_FAST, error_model="numpy", cache=True, inline="always")
 def _integrate(aba, s, plant, servo, rob, nmax, L):
     """The actual robot over one tick, torque held: each lane takes its own ``nsub[l]`` RK4 steps
     (so a trial never depends on its lane neighbours); a lane done early is held meanwhile."""
@@ -386,7 +386,7 @@ def _integrate(aba, s, plant, servo, rob, nmax, L):
                     qd[i, l] += h / 6.0 * (rk_v[0, i, l] + 2.0 * rk_v[1, i, l] + 2.0 * rk_v[2, i, l] + rk_v[3, i, l])
 
 
-@njit(fastmath=_FAST, cache=True, inline="always")
+@njit(fastmath=_FAST, error_model="numpy", cache=True, inline="always")
 def _read(s, tr, out, servo, b, l, t):
     """The state at ``t_read`` (inside the tick that starts at ``t``) by cubic Hermite
     interpolation between the tick's ends, and the reference there."""
@@ -411,7 +411,7 @@ def _read(s, tr, out, servo, b, l, t):
     s.read[l] = True
 
 
-@njit(fastmath=_FAST, cache=True, inline="always")
+@njit(fastmath=_FAST, error_model="numpy", cache=True, inline="always")
 def _after_tick(s, plant, tr, out, servo, rob, g0, k, t, L):
     """Checks (finite state, velocity limit), the recorded trajectory, and the reading at t_read."""
     n = s.q.shape[0]
@@ -437,7 +437,7 @@ def _after_tick(s, plant, tr, out, servo, rob, g0, k, t, L):
             _read(s, tr, out, servo, b, l, t)
 
 
-@njit(fastmath=_FAST, cache=True, nogil=True)
+@njit(fastmath=_FAST, error_model="numpy", cache=True, nogil=True)
 def run_groups(aba, rnea, plant, model, servo, tr, out, first, step, L):
     """Groups ``first, first + step, ...`` (one call per thread: groups sorted by length are
     shared evenly, and each call is typed once, not once per group)."""
@@ -445,7 +445,7 @@ def run_groups(aba, rnea, plant, model, servo, tr, out, first, step, L):
         run_group(aba, rnea, plant, model, servo, tr, out, grp, L)
 
 
-@njit(fastmath=_FAST, cache=True, nogil=True)
+@njit(fastmath=_FAST, error_model="numpy", cache=True, nogil=True)
 def run_group(aba, rnea, plant, model, servo, tr, out, grp, L):
     """Every trial of group ``grp`` (lanes ``grp L .. grp L + L - 1``) until its ``t_stop``.
 
