@@ -49,3 +49,13 @@ def test_results_do_not_depend_on_the_thread_count(puma):
     big = puma.inverse_dynamics(q, q, q)
     small = np.concatenate([puma.inverse_dynamics(q[i:i + 7], q[i:i + 7], q[i:i + 7]) for i in range(0, len(q), 7)])
     np.testing.assert_array_equal(big, small)
+
+
+def test_a_forked_child_gets_threads_of_its_own():
+    """A child forked after the pool started (the figure renderers) must not wait on the parent's
+    threads, which it does not have."""
+    import multiprocessing as mp
+
+    assert threads.on_threads(abs, [-1, -2]) == [1, 2]  # the parent's pool is running
+    with mp.get_context("fork").Pool(1) as pool:
+        assert pool.apply_async(threads.on_threads, (abs, [-3, -4])).get(timeout=30) == [3, 4]

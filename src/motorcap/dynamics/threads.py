@@ -57,13 +57,17 @@ def _in_dask_worker() -> bool:
     return True
 
 
-_POOL: list[ThreadPoolExecutor] = []  # one pool for the process, started on first use
+_POOL: dict[int, ThreadPoolExecutor] = {}  # one pool per process (by pid), started on first use
 
 
 def _pool() -> ThreadPoolExecutor:
-    if not _POOL:
-        _POOL.append(ThreadPoolExecutor(allowed_threads(), thread_name_prefix="motorcap"))
-    return _POOL[0]
+    """This process's pool: a forked child (the report's figure renderers) inherits its parent's
+    pool object but none of its threads, so it starts its own."""
+    pid = os.getpid()
+    if pid not in _POOL:
+        _POOL.clear()
+        _POOL[pid] = ThreadPoolExecutor(allowed_threads(), thread_name_prefix="motorcap")
+    return _POOL[pid]
 
 
 def on_threads(fn: Callable[[Any], Any], items: list[Any]) -> list[Any]:
