@@ -37,7 +37,9 @@ def chunked(args: argparse.Namespace, fn: Any, spec: ChunkedSpec, out: Path) -> 
 def _map_spec(args: argparse.Namespace) -> MapSpec:
     robot = load(args)
     if bool(args.joints) == bool(args.cartesian):
-        raise InvalidParameterError("--joints/--cartesian", (args.joints, args.cartesian), "give exactly one grid")
+        raise InvalidParameterError("--joints/--cartesian", (args.joints, args.cartesian),
+                                    "give exactly one grid: --joints=NAME=START:STOP:COUNT,... (rad; joints "
+                                    f"{', '.join(robot.joint_names)}) or --cartesian=x=START:STOP:COUNT,... (m)")
     axes = parse_axes(args.joints or args.cartesian, bool(args.cartesian), robot)
     if args.distances_in is not None:
         raise InvalidParameterError("--distances-in", args.distances_in, "a map has no distances; its task is --task")
