@@ -23,14 +23,14 @@ from motorcap.human.fitts import FittsAnalysis, analyse_fitts
 from motorcap.robots import load_robot
 from motorcap.robots.model import Robot
 from motorcap.study.spec import Study
-from motorcap.task import ReachingTask, choose_task, tmt_sweep
+from motorcap.task import ReachingTask, TaskChoice, choose_task, tmt_sweep
 from motorcap.trials import warmup
 from motorcap.trials.closed_loop import run_closed_loop
 from motorcap.trials.quasi_static import fitts_grid, quasi_static_trials, speeds_grid
 from motorcap.trials.servo import ServoSettings
 
-STEPS = ("task", "quasi-static sweep", "fit", "human data", "Fitts speeds", "closed loop", "feasibility",
-         "robot Fitts law", "ranking")
+STEPS = ("task", "quasi-static sweep", "fit", "human data", "Fitts speeds", "feasibility", "robot Fitts law",
+         "ranking", "closed loop")
 
 
 @dataclass(frozen=True)
@@ -70,28 +70,51 @@ def run_study(study: Study, progress: Callable[[str], Any] = lambda step: None) 
             compiling.kill()  # the study failed or was interrupted: the cache can wait
 
 
-def _run(study: Study, progress: Callable[[str], Any], compiling: Any) -> StudyResult:
-    """The steps of :data:`STEPS` in order, each a few calls into the library (one page: the
-    study's recipe, read top to bottom)."""
-    robot = load_robot(study.robot, end_effector=study.end_effector)
+def _task(study: Study, robot: Robot) -> TaskChoice:
+    """The study's reaching task, choosing what it leaves open."""
     q_goal = (None if study.target is None else np.asarray(robot.configuration(study.target))
               if isinstance(study.target, str) else np.asarray(study.target, dtype=np.float64))
     direction = (None if study.direction is None else study.direction if isinstance(study.direction, str)
                  else np.asarray(study.direction))
-    choice = choose_task(robot, q_goal, direction,
-                         None if study.distances_m is None else np.asarray(study.distances_m))
-    task = choice.task
-    choices = list(choice.notes) + list(choice.warnings)
-    kind = study.controller
-    ctrl = controller_with_gains(robot, task.q_goal, kind, study.kp, study.kv)  # type: ignore[arg-type]
-    progress("task")
+    return choose_task(robot, q_goal, direction, None if study.distances_m is None else np.asarray(study.distances_m))
 
+
+def _ranking(study: Study, robot: Robot, task: ReachingTask, ctrl: Controller) -> tuple[pd.DataFrame, list[str]]:
+    """Fig. 3: the study's controllers and mass errors, and the other robots each on its own task
+    at the first distance; and what was chosen for those robots."""
+    entries, notes = [], []
+    for ck in study.compare_controllers:
+        c = ctrl if ck == study.controller else default_controller(robot, task.q_goal, ck)  # type: ignore[arg-type]
+        for delta in study.mass_errors:
+            label = f"{robot.name} {ck} δ={delta:+.1%}" if study.compare_robots else f"{ck} δ={delta:+.1%}"
+            entries.append(RankEntry(label, robot, robot.with_mass_error(delta), c, task.q_goal,
+                                     task.theta_diff[0], task.direction))
+    for other_name in study.compare_robots:
+        other = load_robot(other_name)
+        other_choice = choose_task(other, distances_m=task.distances_m[:1])
+        other_task = other_choice.task
+        notes += [f"chose {other.name}: {note}" for note in other_choice.notes]
+        for ck in study.compare_controllers:
+            c = default_controller(other, other_task.q_goal, ck)  # type: ignore[arg-type]
+            for delta in study.mass_errors:
+                entries.append(RankEntry(f"{other.name} {ck} δ={delta:+.1%}", other, other.with_mass_error(delta), c,
+                                         other_task.q_goal, other_task.theta_diff[0], other_task.direction))
+    return rank_robots(entries, rho=1.0 / study.tmt_s[0]), notes
+
+
+def _run(study: Study, progress: Callable[[str], Any], compiling: Any) -> StudyResult:
+    """The steps of :data:`STEPS`, the closed loop last: it is the only one that needs the servo
+    loop, which a child process may still be compiling meanwhile (:mod:`motorcap.trials.warmup`)."""
+    robot = load_robot(study.robot, end_effector=study.end_effector)
+    choice = _task(study, robot)
+    task = choice.task
+    ctrl = controller_with_gains(robot, task.q_goal, study.controller, study.kp, study.kv)  # type: ignore[arg-type]
+    progress("task")
     sweep = quasi_static_trials(robot, task, study.mass_errors, speeds_grid(task, tmt_sweep(*study.tmt_s)),
                                 controller=ctrl).assign(speeds="sweep")
     progress("quasi-static sweep")
     fit = fit_speed_accuracy(sweep)
     progress("fit")
-
     conditions = _human(study)
     human = analyse_fitts(conditions, study.human_csv or str(study.human_dataset)) if conditions is not None else None
     progress("human data")
@@ -105,18 +128,6 @@ def _run(study: Study, progress: Callable[[str], Any], compiling: Any) -> StudyR
                                                controller=ctrl).assign(speeds="fitts")
             parts.append(fitts_trials)
     progress("Fitts speeds")
-    if study.closed_loop:
-        warmup.finish(compiling, robot)
-        settings = ServoSettings(rate_hz=study.servo_rate_hz, substeps=study.substeps,
-                                 quantization_rad=study.quantization_rad, noise_rad=study.noise_rad, seed=study.seed)
-        speeds = speeds_grid(task, tmt_sweep(*study.tmt_s))
-        run = run_closed_loop(robot, task, study.mass_errors, speeds, ctrl, settings)
-        choices += run.notes
-        parts.append(run.table.assign(speeds="sweep"))
-    progress("closed loop")
-    trials = pd.concat(parts, ignore_index=True)
-    trials["trial"] = np.arange(len(trials))
-
     feas = None
     if usable is not None and fitts_trials is not None:
         first = fitts_trials[fitts_trials["mass_error"] == study.mass_errors[0]].reset_index(drop=True)
@@ -128,24 +139,20 @@ def _run(study: Study, progress: Callable[[str], Any], compiling: Any) -> StudyR
         rf = robot_fitts(robot, task, sorted(set(conditions["width_m"].round(12))), mass_error=study.mass_errors[0],
                          controller=ctrl)
     progress("robot Fitts law")
-    entries = []
-    for ck in study.compare_controllers:
-        c = ctrl if ck == kind else default_controller(robot, task.q_goal, ck)  # type: ignore[arg-type]
-        for delta in study.mass_errors:
-            label = f"{robot.name} {ck} δ={delta:+.1%}" if study.compare_robots else f"{ck} δ={delta:+.1%}"
-            entries.append(RankEntry(label, robot, robot.with_mass_error(delta), c, task.q_goal,
-                                     task.theta_diff[0], task.direction))
-    for other_name in study.compare_robots:  # each on its own task at the first distance
-        other = load_robot(other_name)
-        other_choice = choose_task(other, distances_m=task.distances_m[:1])
-        other_task = other_choice.task
-        choices += [f"chose {other.name}: {note}" for note in other_choice.notes]
-        for ck in study.compare_controllers:
-            c = default_controller(other, other_task.q_goal, ck)  # type: ignore[arg-type]
-            for delta in study.mass_errors:
-                entries.append(RankEntry(f"{other.name} {ck} δ={delta:+.1%}", other, other.with_mass_error(delta), c,
-                                         other_task.q_goal, other_task.theta_diff[0], other_task.direction))
-    ranking = rank_robots(entries, rho=1.0 / study.tmt_s[0])
+    ranking, ranking_notes = _ranking(study, robot, task, ctrl)
     progress("ranking")
+    servo_notes: tuple[str, ...] = ()
+    if study.closed_loop:
+        warmup.finish(compiling, robot)
+        settings = ServoSettings(rate_hz=study.servo_rate_hz, substeps=study.substeps,
+                                 quantization_rad=study.quantization_rad, noise_rad=study.noise_rad, seed=study.seed)
+        run = run_closed_loop(robot, task, study.mass_errors, speeds_grid(task, tmt_sweep(*study.tmt_s)), ctrl,
+                              settings)
+        servo_notes = run.notes
+        parts.append(run.table.assign(speeds="sweep"))
+    progress("closed loop")
+    trials = pd.concat(parts, ignore_index=True)
+    trials["trial"] = np.arange(len(trials))
+    choices = [*choice.notes, *choice.warnings, *servo_notes, *ranking_notes]
     return StudyResult(study, robot, task, ctrl, trials, fit, human, conditions, feas, rf, ranking,
                        float(position_condition_number(robot, task.q_goal)), tuple(choices))
