@@ -1,6 +1,7 @@
-"""Write tests/data/golden_capability.npz: a PUMA map, and a PUMA and a UR-like sweep, as this
-checkout computes them.  Run once before a change to the dynamics core; tests/test_golden.py then
-holds the changed code to these numbers (1e-12 of each field's largest magnitude).
+"""Write tests/data/golden_capability.npz: a PUMA map and two PUMA sweeps (mass errors; mass,
+friction and DH errors), as this checkout computes them.  Run once before a change to the
+dynamics core; tests/test_golden.py then holds the changed code to these numbers (1e-12 of
+each field's largest magnitude).
 
 Run:  python tests/make_golden.py
 """

@@ -31,6 +31,7 @@ from motorcap.dynamics.algorithms import TRACERS
 from motorcap.dynamics.chain import Chain
 from motorcap.dynamics.emit import HEADER, LANES, FloatArray, Slot, function, sources, structure, values
 from motorcap.dynamics.kernel_cache import load
+from motorcap.dynamics.states import ro
 from motorcap.dynamics.threads import on_threads, threads_deserved
 
 __all__ = ["LANES", "Kernel", "evaluate", "forget_kernels", "lane_kernel"]
@@ -100,12 +101,6 @@ def _new_kernel(chain: Chain, algorithm: str) -> Kernel:
     return Kernel(fn, values(list(slots), src), slots, INPUT_ROWS[algorithm], n_out, path, src)
 
 
-def _read_only(x: FloatArray) -> FloatArray:
-    v = np.ascontiguousarray(x, dtype=np.float64).view()
-    v.flags.writeable = False
-    return v
-
-
 def evaluate(kernel: Kernel, inputs: list[FloatArray], params: FloatArray | None = None) -> FloatArray:
     """Run ``kernel`` over its inputs, each C-contiguous float64 ``(B, n)`` or ``(1, n)`` (one row
     for every state); returns ``(B, kernel.outputs)``.  ``params`` defaults to the kernel's own."""
@@ -113,7 +108,7 @@ def evaluate(kernel: Kernel, inputs: list[FloatArray], params: FloatArray | None
     B = max(x.shape[0] for x in inputs)
     out = np.empty((B, kernel.outputs))
     if B:
-        xs = [_read_only(x) for x in inputs]  # one compiled specialisation: every input read-only
+        xs = ro(*(np.ascontiguousarray(x, dtype=np.float64) for x in inputs))  # one specialisation: read-only
         padded = tuple(xs) + (xs[0],) * (4 - len(xs))
         P = kernel.params if params is None else params
         threads = threads_deserved(B)
