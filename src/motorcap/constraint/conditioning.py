@@ -54,14 +54,25 @@ def position_condition_number(robot: Robot, q: ArrayLike, *, jacobian: FloatArra
     return np.asarray(np.where(np.isnan(cond), np.inf, cond), dtype=np.float64)
 
 
+_RANKS: dict[int, tuple[object, int]] = {}  # by chain identity: the rank is asked on every call
+
+
 def generic_position_rank(robot: Robot) -> int:
-    """Rank of the position Jacobian at generic configurations (1..3)."""
+    """Rank of the position Jacobian at generic configurations (1..3), once per chain."""
+    chain = robot.chain
+    hit = _RANKS.get(id(chain))
+    if hit is not None and hit[0] is chain:
+        return hit[1]
+    if len(_RANKS) > 256:
+        _RANKS.clear()
     rng = np.random.default_rng(12345)
     lo = np.where(np.isfinite(robot.lower_limits), robot.lower_limits, -np.pi)
     hi = np.where(np.isfinite(robot.upper_limits), robot.upper_limits, np.pi)
     J = robot.jacobian(rng.uniform(lo, hi, (8, robot.dof)))[..., :3, :]
     s = np.linalg.svd(J, compute_uv=False)
-    return max(1, int(np.max(np.sum(s > 1e-9 * s[..., :1], axis=-1))))
+    rank = max(1, int(np.max(np.sum(s > 1e-9 * s[..., :1], axis=-1))))
+    _RANKS[id(chain)] = (chain, rank)
+    return rank
 
 
 def regular_condition(robot: Robot, q: FloatArray, allow_singular: bool = False, *,

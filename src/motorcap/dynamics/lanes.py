@@ -19,7 +19,7 @@ on the threads :func:`motorcap.dynamics.threads.threads_deserved` grants (the GI
 from __future__ import annotations
 
 from collections import OrderedDict
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from itertools import pairwise
 from pathlib import Path
 from typing import Any
@@ -36,7 +36,7 @@ from motorcap.dynamics.threads import on_threads, threads_deserved
 
 __all__ = ["LANES", "Kernel", "evaluate", "forget_kernels", "lane_kernel"]
 
-INPUT_ROWS = {"aba": 4, "rnea": 3, "crba": 1, "frames": 1}  # inputs of n values each  # inputs of n values each
+INPUT_ROWS = {"aba": 4, "rnea": 3, "crba": 1, "frames": 1}  # inputs of n values each
 
 
 @dataclass(frozen=True, eq=False)
@@ -55,11 +55,16 @@ class Kernel:
     outputs: int
     source: Path
     _src: dict[str, FloatArray]
+    _zeroed: dict[tuple[str, ...], FloatArray] = field(default_factory=dict)  # memo of zeroed()
 
     def zeroed(self, *names: str) -> FloatArray:
         """``params`` with the slots of ``names`` (``"a0"`` gravity, ``"arm"`` motor inertia) set
-        to 0: the same code without those terms."""
-        return values(list(self.slots), self._src, names) if names else self.params
+        to 0: the same code without those terms (built once per combination)."""
+        if not names:
+            return self.params
+        if names not in self._zeroed:
+            self._zeroed[names] = values(list(self.slots), self._src, names)
+        return self._zeroed[names]
 
 
 _BY_STRUCTURE: dict[tuple[bytes, str], tuple[Any, tuple[Slot, ...], int, Path]] = {}
