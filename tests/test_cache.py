@@ -31,7 +31,7 @@ def fresh(tmp_path, monkeypatch):
 def test_cache_records_the_version_and_is_private(fresh, puma):
     k = lanes.lane_kernel(puma.chain, "rnea")
     assert k.source.parent == fresh
-    assert k.source.read_text().splitlines()[0] == f"# motorcap {VERSION}"
+    assert k.source.read_text().splitlines()[0] == f"; motorcap {VERSION}"
     assert (os.stat(fresh).st_mode & 0o077) == 0  # created 700
     assert kernel_cache.unsafe_folder(fresh) is None
 
@@ -51,33 +51,46 @@ def test_an_unsafe_cache_folder_is_never_imported_from(tmp_path, monkeypatch, pu
     why = kernel_cache.unsafe_folder(folder)
     assert "writable by others" in why or "another user" in why
     k = lanes.lane_kernel(puma.chain, "rnea")
-    assert k.source.parent != folder and not list(folder.glob("lanes_*.py"))
+    assert k.source.parent != folder and not list(folder.glob("lanes_*"))
     q = np.full((1, 6), 0.3)
     np.testing.assert_allclose(lanes.evaluate(k, [q, q, q]), [TAU_AT_03], rtol=1e-12)
     lanes.forget_kernels()
 
 
-def _forget(name: str) -> None:
-    kernel_cache.sys.modules.pop(name, None)
-
-
-def test_a_corrupt_compiled_entry_is_rebuilt_with_a_warning(fresh, puma):
-    _forget(lanes.lane_kernel(puma.chain, "rnea").source.stem)  # import it from this fresh folder
-    lanes.forget_kernels()
+@pytest.mark.parametrize("damage", ["garbage", "truncated", "flipped"])
+def test_a_corrupt_compiled_entry_is_rebuilt_with_a_warning(fresh, puma, damage):
     k = lanes.lane_kernel(puma.chain, "rnea")
-    index = list(fresh.glob(f"__pycache__/{k.source.stem}.*.nbi"))
-    assert index
-    for f in index:
-        f.write_text("garbage")
-    _forget(k.source.stem)
+    objects = list(fresh.glob(f"{k.source.stem}.*.o"))
+    assert len(objects) == 1
+    data = objects[0].read_bytes()
+    broken = {"garbage": b"garbage", "truncated": data[: len(data) // 2],
+              "flipped": data[:-100] + bytes([data[-100] ^ 1]) + data[-99:]}[damage]
+    objects[0].write_bytes(broken)
     lanes.forget_kernels()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         k2 = lanes.lane_kernel(puma.chain, "rnea")
-    assert any(issubclass(w.category, kernel_cache.CacheWarning) for w in caught)
+    assert any(issubclass(w.category, kernel_cache.CacheWarning) and "checksum" in str(w.message) for w in caught)
+    assert objects[0].read_bytes() == data  # rebuilt: the same code
     q = np.ones((2, 6)) * 0.3
     np.testing.assert_allclose(lanes.evaluate(k2, [q, q, q]), [TAU_AT_03] * 2, rtol=1e-12)
     assert k2.source == k.source
+
+
+def test_a_cache_that_cannot_take_the_object_code_still_runs(fresh, puma, monkeypatch):
+    k = lanes.lane_kernel(puma.chain, "rnea")
+    for f in fresh.glob("*.o"):
+        f.unlink()
+
+    def refuse(path, data):
+        raise PermissionError(13, "Permission denied", str(path))
+
+    monkeypatch.setattr(kernel_cache, "atomic_write_bytes", refuse)
+    lanes.forget_kernels()
+    k2 = lanes.lane_kernel(puma.chain, "rnea")
+    q = np.full((1, 6), 0.3)
+    np.testing.assert_allclose(lanes.evaluate(k2, [q, q, q]), [TAU_AT_03], rtol=1e-12)
+    assert k2.source == k.source and not list(fresh.glob("*.o"))
 
 
 def test_cache_info_and_clear(fresh, puma, capsys):
@@ -89,7 +102,7 @@ def test_cache_info_and_clear(fresh, puma, capsys):
         mp.setattr(caches, "package_numba_caches", lambda: [])
         assert main(["cache", "clear", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["removed_modules"] >= 1
-    assert not list(fresh.glob("lanes_*.py")) and not list(fresh.glob("__pycache__/lanes_*"))
+    assert not list(fresh.glob("lanes_*"))
 
 
 def test_unreadable_numba_cache_is_cleared_and_the_command_rerun(monkeypatch, capsys):

@@ -6,21 +6,23 @@ import math
 
 import numpy as np
 
-from motorcap.dynamics import emit, lanes
+from motorcap.dynamics import emit, lanes, native
 from motorcap.dynamics.symbolic import Graph
 
 
 def test_sincos_within_two_ulp_of_libm():
+    """The compiled sine and cosine (what every revolute joint runs) against libm."""
     g = Graph()
-    s, c = emit.sincos(g, g.name("x"))
-    code = "\n".join(g.body([("out_s", s), ("out_c", c)]))
-    fn = compile(code, "<sincos>", "exec")
+    s, c = emit.sincos(g, g.name("x0"))
+    fn = native.load(native.compile_ir(emit.function("sincos_test", g, emit.Params(g, {}), 1, [s, c])), "sincos_test")
     xs = np.concatenate([np.linspace(-60.0, 60.0, 20001), [0.0, -0.0, math.pi / 4, math.pi / 2, math.pi, 1e-300]])
+    xs = np.concatenate([xs, np.zeros(-len(xs) % emit.LANES)])
     worst = 0.0
-    for x in xs:
-        ns = {"np": np, "x": float(x)}
-        exec(fn, ns)
-        for got, want in ((ns["out_s"], math.sin(x)), (ns["out_c"], math.cos(x))):
+    for chunk in xs.reshape(-1, emit.LANES):
+        W = np.zeros((3, emit.LANES))
+        W[0] = chunk
+        fn(np.zeros(1), W)
+        for got, want in zip([*W[1], *W[2]], [*np.sin(chunk), *np.cos(chunk)], strict=True):
             worst = max(worst, abs(got - want) / max(math.ulp(1.0) * max(abs(want), 0.5 ** 10), math.ulp(want)))
     assert worst <= 2.0, worst
 
@@ -31,7 +33,19 @@ def test_tracer_folds_structural_zeros_and_ones():
     assert (x * 0.0).const == 0.0 and (x * 1.0) is x and (x + 0.0) is x and (0.0 - x).text != x.text
     a, b = x * y, y * x
     assert a is b  # commutative operands are shared
-    assert g.body([("out", a + 3.0)]) == ["t1 = x * y", "t2 = 3.0 + t1", "out = t2"]  # t0 = -x is dead
+    out = a + 3.0
+    assert [(v.text, op, tuple(u.text for u in args)) for v, op, args in g.needed([out])] == [
+        ("t1", "*", ("x", "y")), ("t2", "+", ("3.0", "t1"))]  # t0 = -x is dead
+
+
+def test_generated_ir_is_exact_ieee_arithmetic():
+    """Constants keep every bit, and only multiply-add contraction is allowed (no fast math)."""
+    g = Graph()
+    x = g.name("x0")
+    ir = emit.function("k", g, emit.Params(g, {}), 1, [x * 0.1 + 1e-300])
+    assert "0x3FB999999999999A" in ir and "0x01A56E1FC2F8F359" in ir
+    assert all(" contract " in line for line in ir.splitlines() if " fadd " in line or " fmul " in line)
+    assert "fast" not in ir and "nnan" not in ir
 
 
 def test_cache_file_rewritten_when_corrupt(tmp_path, monkeypatch, puma):
@@ -40,7 +54,7 @@ def test_cache_file_rewritten_when_corrupt(tmp_path, monkeypatch, puma):
     k = lanes.lane_kernel(puma.chain, "rnea")
     assert k.source.parent == tmp_path / "kernels"
     good = k.source.read_text()
-    k.source.write_text("garbage = (")
+    k.source.write_text("garbage")
     lanes.forget_kernels()
     lanes.lane_kernel(puma.chain, "rnea")
     assert k.source.read_text() == good
@@ -81,9 +95,9 @@ def test_each_algorithm_is_its_own_module_compiled_when_first_needed(tmp_path, m
     lanes.forget_kernels()
     try:
         puma.gravity_torques(np.zeros(6))
-        assert len(list((tmp_path / "kernels").glob("lanes_*.py"))) == 1
+        assert len(list((tmp_path / "kernels").glob("lanes_*.ll"))) == 1
         puma.mass_matrix(np.zeros(6))
-        assert len(list((tmp_path / "kernels").glob("lanes_*.py"))) == 2
+        assert len(list((tmp_path / "kernels").glob("lanes_*.ll"))) == 2
     finally:
         lanes.forget_kernels()
 

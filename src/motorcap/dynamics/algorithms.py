@@ -130,7 +130,7 @@ def aba(ch: Chain, src: dict[str, FloatArray]) -> tuple[Graph, Params, int, list
         outs.append(acc)
     dmin = D[0]
     for d in D[1:]:
-        dmin = g.assign(f"{dmin.text} if {dmin.text} < {d.text} else {d.text}")
+        dmin = g.where("<", dmin, d, dmin, d)
     outs.append(dmin)
     return g, P, 4 * n, outs
 

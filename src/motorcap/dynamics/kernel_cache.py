@@ -1,28 +1,32 @@
 """The on-disk cache of generated kernel modules, and its safety rules.
 
-A generated module is written once per structure and algorithm under the user's cache folder
-(``$MOTORCAP_CACHE``, else ``$XDG_CACHE_HOME/motorcap``, else ``~/.cache/motorcap``, each
-``/kernels``) and compiled by numba with its own on-disk cache next to it.  motorcap imports
-code only from a folder owned by the user and writable by nobody else; otherwise it falls
-back to a private temporary folder.  Each module records the motorcap version that wrote it;
-one that cannot be loaded is rebuilt once, with a :class:`CacheWarning`.
+A generated module (LLVM IR, ``lanes_<digest>.ll``) is written once per structure and
+algorithm under the user's cache folder (``$MOTORCAP_CACHE``, else ``$XDG_CACHE_HOME/motorcap``,
+else ``~/.cache/motorcap``, each ``/kernels``), and its object code once per CPU beside it
+(``lanes_<digest>.<host>.o``, :func:`motorcap.dynamics.native.host`), with a checksum.
+motorcap runs code only from a folder owned by the user and writable by nobody else;
+otherwise it falls back to a private temporary folder.  Each module records the motorcap
+version that wrote it; object code that fails its checksum or does not load is rebuilt once,
+with a :class:`CacheWarning`.
 """
 
 from __future__ import annotations
 
 import contextlib
 import hashlib
-import importlib.util
 import os
 import stat
-import sys
 import tempfile
 import warnings
 from pathlib import Path
 from typing import Any
 
-from motorcap._io import atomic_write_text
+from motorcap._io import atomic_write_bytes, atomic_write_text
+from motorcap.dynamics import native
+from motorcap.dynamics.native import NativeKernel
 from motorcap.exceptions import MotorcapError
+
+_MAGIC = b"motorcap kernel object\n"  # then the SHA-256 of the object code, then the code
 
 
 class CacheWarning(UserWarning):
@@ -71,76 +75,80 @@ def _private_folder(folder: Path) -> str | None:
     return unsafe_folder(folder)
 
 
+def _files(path: Path) -> list[Path]:
+    """A generated module's files: its IR and the object code built from it for every CPU (for
+    a module left by an earlier motorcap, which wrote numba source: numba's cache of it)."""
+    return [path, *path.parent.glob(f"{path.stem}.*.o"), *path.parent.glob(f"__pycache__/{path.stem}.*")]
+
+
 def _remove_module(path: Path) -> None:
-    """A generated module and numba's cache files of it."""
-    for f in [path, *path.parent.glob(f"__pycache__/{path.stem}.*")]:
+    for f in _files(path):
         with contextlib.suppress(OSError):
             f.unlink()
 
 
-def _exec(name: str, path: Path) -> Any:
-    spec = importlib.util.spec_from_file_location(name, path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
+def _object(path: Path, ir: str, name: str) -> NativeKernel:
+    """The kernel of ``ir`` from its cached object code for this CPU, compiled and stored first
+    when there is none; one that fails its checksum or does not load is rebuilt, with a warning."""
+    obj = path.with_name(f"{path.stem}.{native.host()}.o")
     try:
-        spec.loader.exec_module(module)
-    except BaseException:
-        del sys.modules[name]
-        raise
-    return module
+        data = obj.read_bytes()
+    except OSError:  # not built yet on this CPU
+        data = None
+    if data is not None:
+        code = data[len(_MAGIC) + 32:]
+        if data.startswith(_MAGIC) and data[len(_MAGIC):len(_MAGIC) + 32] == hashlib.sha256(code).digest():
+            try:
+                return native.load(code, name)
+            except Exception as exc:
+                why = f"{type(exc).__name__}: {exc}"
+        else:
+            why = "checksum mismatch"
+        warnings.warn(f"the cached kernel {obj} could not be loaded ({why}); rebuilt it", CacheWarning, stacklevel=3)
+    code = native.compile_ir(ir)
+    with contextlib.suppress(OSError):  # a read-only cache: compile on every start
+        atomic_write_bytes(obj, _MAGIC + hashlib.sha256(code).digest() + code)
+    return native.load(code, name)
 
 
-def load(source: str) -> tuple[Any, Path]:
-    """Import the generated ``source`` from the first safe, writable cache folder; a cached
-    module that cannot be loaded (corrupt, stale numba cache) is rebuilt once, with a warning."""
-    digest = hashlib.sha256(source.encode()).hexdigest()[:20]
-    name = f"lanes_{digest}"
+def load(ir: str, symbol: str) -> tuple[NativeKernel, Path]:
+    """The compiled kernel of the LLVM IR module ``ir``, which defines the function ``symbol``:
+    renamed after the module's digest (``lanes_<digest>``, one name per distinct kernel), written
+    to the first safe, writable cache folder, and compiled there once per CPU."""
+    name = "lanes_" + hashlib.sha256(ir.encode()).hexdigest()[:20]
+    ir = ir.replace(f"@{symbol}(", f"@{name}(")
     reasons = []
     for folder in (cache_dir(), _fallback_dir()):
         problem = _private_folder(folder)
         if problem:
             reasons.append(problem)
             continue
-        path = folder / f"{name}.py"
+        path = folder / f"{name}.ll"
         try:
-            if not path.exists() or path.read_text() != source:
-                atomic_write_text(path, source)
+            if not path.exists() or path.read_text() != ir:
+                atomic_write_text(path, ir)
             break
         except (OSError, UnicodeDecodeError) as exc:
             reasons.append(f"{path}: {exc}")
     else:
         raise MotorcapError("no private, writable folder for the generated kernels (" + "; ".join(reasons)
                             + "); set MOTORCAP_CACHE to a folder of your own")
-    if name in sys.modules:
-        return sys.modules[name], path
-    try:
-        return _exec(name, path), path
-    except Exception as exc:  # a corrupt or stale entry: rebuild it once
-        warnings.warn(f"the cached kernel {path} could not be loaded ({type(exc).__name__}); rebuilt it",
-                      CacheWarning, stacklevel=2)
-        _remove_module(path)
-        atomic_write_text(path, source)
-        try:
-            return _exec(name, path), path
-        except Exception as exc2:
-            raise MotorcapError(f"the generated kernel {path} cannot be loaded ({type(exc2).__name__}: {exc2}); "
-                                "run `motorcap cache clear` and try again") from None
+    return _object(path, ir, name), path
 
 
 def cache_entries() -> list[dict[str, Any]]:
     """The generated modules in the cache folders: path, motorcap version that wrote it, bytes
-    (with numba's compiled code)."""
+    (with the object code built from it)."""
     out = []
     for folder in dict.fromkeys((cache_dir(), _fallback_dir())):
-        for path in sorted(folder.glob("lanes_*.py")):
+        for path in sorted([*folder.glob("lanes_*.ll"), *folder.glob("lanes_*.py")]):
             try:
-                first = path.read_text().splitlines()[:2]
+                first = path.read_text().splitlines()[:1]
             except (OSError, UnicodeDecodeError):
                 first = []
-            version = next((x.split("motorcap ", 1)[1].strip() for x in first if x.startswith("# motorcap ")),
-                           "unknown")
-            size = sum(f.stat().st_size for f in [path, *folder.glob(f"__pycache__/{path.stem}.*")] if f.exists())
+            version = next((x.split("motorcap ", 1)[1].strip() for x in first
+                            if x.startswith(("; motorcap ", "# motorcap "))), "unknown")
+            size = sum(f.stat().st_size for f in _files(path) if f.exists())
             out.append({"path": str(path), "motorcap_version": version, "bytes": size})
     return out
 

@@ -3,7 +3,8 @@
 Every dynamics call of motorcap (inverse and forward dynamics, the mass matrix, the joint
 frames, and the closed-loop servo's plant) runs on code written for the robot at hand: the
 algorithms of :mod:`motorcap.dynamics.algorithms`, traced by :mod:`motorcap.dynamics.emit`
-into straight-line numba ``cfunc`` s that evaluate ``LANES`` states in lock step (SIMD).
+into straight-line SIMD code (LLVM IR, compiled by :mod:`motorcap.dynamics.native`) that
+evaluates ``LANES`` states in lock step.
 
 * Every parameter that is exactly 0 or ±1 (a DH twist of ±90°, an axis along z, a centre of
   mass on an axis) is folded into the code, every other one is read from a parameter vector,
@@ -22,7 +23,6 @@ from collections import OrderedDict
 from dataclasses import dataclass, field
 from itertools import pairwise
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
@@ -31,6 +31,7 @@ from motorcap.dynamics.algorithms import TRACERS
 from motorcap.dynamics.chain import Chain
 from motorcap.dynamics.emit import HEADER, LANES, FloatArray, Slot, function, sources, structure, values
 from motorcap.dynamics.kernel_cache import load
+from motorcap.dynamics.native import NativeKernel
 from motorcap.dynamics.states import ro
 from motorcap.dynamics.threads import on_threads, threads_deserved
 
@@ -43,12 +44,13 @@ INPUT_ROWS = {"aba": 4, "rnea": 3, "crba": 1, "frames": 1}  # inputs of n values
 class Kernel:
     """One compiled lane kernel of one robot.
 
-    ``fn(P, W)`` is the ``cfunc`` (see :mod:`motorcap.dynamics.algorithms` for each one's rows),
+    ``fn(P, W)`` is the compiled function (:class:`~motorcap.dynamics.native.NativeKernel`; see
+    :mod:`motorcap.dynamics.algorithms` for each one's rows),
     ``params`` the robot's parameter vector ``P`` (read-only), ``slots`` what each entry of
     ``P`` is, ``inputs`` the number of (B, n) inputs and ``outputs`` the values per state.
     """
 
-    fn: Any
+    fn: NativeKernel
     params: FloatArray
     slots: tuple[Slot, ...]
     inputs: int
@@ -67,7 +69,7 @@ class Kernel:
         return self._zeroed[names]
 
 
-_BY_STRUCTURE: dict[tuple[bytes, str], tuple[Any, tuple[Slot, ...], int, Path]] = {}
+_BY_STRUCTURE: dict[tuple[bytes, str], tuple[NativeKernel, tuple[Slot, ...], int, Path]] = {}
 _RECENT: OrderedDict[tuple[int, str], tuple[Chain, Kernel]] = OrderedDict()  # by chain identity
 _RECENT_SIZE = 256
 
@@ -100,8 +102,8 @@ def _new_kernel(chain: Chain, algorithm: str) -> Kernel:
     key = (structure(chain, src), algorithm)
     if key not in _BY_STRUCTURE:
         g, P, n_in, outs = TRACERS[algorithm](chain, src)
-        module, path = load(HEADER + "\n\n" + function(algorithm, g, P, n_in, outs))
-        _BY_STRUCTURE[key] = (getattr(module, algorithm), tuple(P.slots), len(outs), path)
+        fn, path = load(HEADER + "\n\n" + function(algorithm, g, P, n_in, outs), algorithm)
+        _BY_STRUCTURE[key] = (fn, tuple(P.slots), len(outs), path)
     fn, slots, n_out, path = _BY_STRUCTURE[key]
     return Kernel(fn, values(list(slots), src), slots, INPUT_ROWS[algorithm], n_out, path, src)
 

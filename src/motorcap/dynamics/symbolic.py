@@ -1,10 +1,11 @@
-"""A tiny tracer that turns scalar arithmetic into straight-line Python source.
+"""A tiny tracer that turns scalar arithmetic into straight-line code.
 
 :class:`Graph` hands out :class:`Sym` values; arithmetic on them records one
-assignment per operation, folds constants (``0·x = 0``, ``1·x = x``, ``x + 0 = x``)
+operation per assignment, folds constants (``0·x = 0``, ``1·x = x``, ``x + 0 = x``)
 and reuses identical sub-expressions.  Running an algorithm written for floats on
 ``Sym`` values therefore yields its code specialised to a robot's structure:
 the multiplications by the zeros and ones of its joint placements vanish.
+:func:`motorcap.dynamics.emit.function` writes the recorded operations out as LLVM IR.
 
 ``0·x`` is folded to ``0`` even where ``x`` could be NaN or inf: the folded zeros are
 structural (a joint placement's zero entries), and non-finite states are caught by
@@ -13,15 +14,11 @@ the callers' own checks.
 
 from __future__ import annotations
 
-import re
 from collections.abc import Sequence
 
-_NAME = re.compile(r"[A-Za-z_][A-Za-z_0-9]*")
-
-
-def identifiers(text: str) -> set[str]:
-    """The names a line of code mentions."""
-    return set(_NAME.findall(text))
+#: The operations a line may hold, with their operand counts: IEEE arithmetic, negation,
+#: ``floor``, and the selects ``x if a < b else y`` (``where<``) and ``x if a == b else y``.
+OPS = {"+": 2, "-": 2, "*": 2, "/": 2, "neg": 1, "floor": 1, "where<": 4, "where==": 4}
 
 
 class Sym:
@@ -60,12 +57,15 @@ class Sym:
         return self.g.binary("-", 0.0, self)
 
 
+Line = tuple[Sym, str, tuple[Sym, ...]]  # (variable, operation, operands)
+
+
 class Graph:
-    """Records the assignments of one straight-line function body."""
+    """Records the operations of one straight-line function body."""
 
     def __init__(self, prefix: str = "t") -> None:
-        self.lines: list[tuple[str, str]] = []  # (variable, expression)
-        self._seen: dict[tuple[str, str, str], Sym] = {}
+        self.lines: list[Line] = []
+        self._seen: dict[tuple[str, ...], Sym] = {}
         self._consts: dict[float, Sym] = {}
         self._prefix = prefix
         self._count = 0
@@ -73,32 +73,46 @@ class Graph:
     def const(self, x: float) -> Sym:
         x = float(x) + 0.0  # no signed zeros
         if x not in self._consts:
-            self._consts[x] = Sym(self, repr(x) if x >= 0 else f"({x!r})", x)
+            self._consts[x] = Sym(self, repr(x), x)
         return self._consts[x]
 
     def lift(self, x: Sym | float) -> Sym:
         return x if isinstance(x, Sym) else self.const(x)
 
     def name(self, text: str) -> Sym:
-        """A variable defined by the caller's own line(s)."""
+        """A variable the caller defines (an input or a parameter)."""
         return Sym(self, text)
 
-    def assign(self, expr: str) -> Sym:
-        """A new variable holding the raw expression ``expr``."""
-        v = Sym(self, f"{self._prefix}{self._count}")
-        self._count += 1
-        self.lines.append((v.text, expr))
-        return v
+    def op(self, op: str, *args: Sym | float) -> Sym:
+        """The variable holding ``op`` of ``args`` (see :data:`OPS`), without folding; an
+        operation already recorded on the same operands is reused."""
+        assert OPS[op] == len(args), (op, args)
+        xs = tuple(self.lift(a) for a in args)
+        key = (op, *(x.text for x in xs))
+        if key not in self._seen:
+            v = Sym(self, f"{self._prefix}{self._count}")
+            self._count += 1
+            self.lines.append((v, op, xs))
+            self._seen[key] = v
+        return self._seen[key]
 
-    def body(self, outputs: Sequence[tuple[str, Sym]]) -> list[str]:
-        """The assignments that ``outputs`` (target text, value) need, in order, then the outputs."""
-        live = {v.text for _, v in outputs}
+    def floor(self, x: Sym | float) -> Sym:
+        return self.op("floor", x)
+
+    def where(self, test: str, a: Sym | float, b: Sym | float, x: Sym | float, y: Sym | float) -> Sym:
+        """``x if a < b else y`` (``test`` ``"<"``) or ``x if a == b else y`` (``"=="``): a select,
+        false when ``a`` or ``b`` is NaN."""
+        return self.op(f"where{test}", a, b, x, y)
+
+    def needed(self, outputs: Sequence[Sym]) -> list[Line]:
+        """The lines that ``outputs`` need, in order."""
+        live = {v.text for v in outputs}
         keep = []
-        for name, expr in reversed(self.lines):
-            if name in live:
-                keep.append(f"{name} = {expr}")
-                live.update(identifiers(expr))
-        return keep[::-1] + [f"{target} = {v.text}" for target, v in outputs]
+        for line in reversed(self.lines):
+            if line[0].text in live:
+                keep.append(line)
+                live.update(a.text for a in line[2])
+        return keep[::-1]
 
     def binary(self, op: str, a: Sym | float, b: Sym | float) -> Sym:
         x, y = self.lift(a), self.lift(b)
@@ -115,6 +129,8 @@ class Graph:
         elif op == "-":
             if y.const == 0.0:
                 return x
+            if x.const == 0.0:
+                return self.op("neg", y)
         elif op == "*":
             if x.const == 0.0 or y.const == 0.0:
                 return self.const(0.0)
@@ -130,11 +146,7 @@ class Graph:
             return x
         if op in "+*" and x.text > y.text:
             x, y = y, x
-        key = (op, x.text, y.text)
-        if key not in self._seen:
-            left = "" if (op == "-" and x.const == 0.0) else x.text
-            self._seen[key] = self.assign(f"{left} {op} {y.text}".strip())
-        return self._seen[key]
+        return self.op(op, x, y)
 
 
 Vec = list[Sym]

@@ -1,0 +1,122 @@
+"""Generated kernels to machine code: LLVM IR compiled by llvmlite for this CPU, and loaded.
+
+The kernels of :func:`motorcap.dynamics.emit.function` are straight-line SIMD code with no
+calls, so they skip numba's front end (bytecode analysis and type inference cost seconds
+per kernel on a long body) and go straight to LLVM: parse, optimise at ``-O3``, emit an
+object file for the host CPU (:func:`compile_ir`).  The object files are what the on-disk
+cache keeps (:mod:`motorcap.dynamics.kernel_cache`), keyed by :func:`host` so a home folder
+shared by machines with other CPUs never runs code built for another.
+
+:func:`load` links an object into the process's one JIT engine and returns a
+:class:`NativeKernel`, which numba code receives as a first-class C function
+(``void(double *P, double *W)``, its wrapper-address protocol): the batch driver
+(:mod:`motorcap.dynamics._drive`) and the servo loop compile once for every kernel.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import threading
+from functools import cache
+from typing import Any
+
+import llvmlite.binding as llvm
+import numba.experimental.function_type  # noqa: F401 - numba's typing of WrapperAddressProtocol objects
+import numpy as np
+from numba import types
+from numba.core.types.function_type import WrapperAddressProtocol
+
+from motorcap.exceptions import MotorcapError
+
+SIGNATURE = types.void(types.CPointer(types.float64), types.CPointer(types.float64))
+_CALL = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)
+_LOCK = threading.Lock()
+
+
+class NativeKernel(WrapperAddressProtocol):
+    """A compiled kernel ``void name(double *P, double *W)`` at ``address`` in this process.
+
+    numba-compiled code takes it as a C function (``kernel(P.ctypes, W.ctypes)``); Python may
+    call it on float64 arrays (``kernel(P, W)``, C-contiguous, ``W`` of the kernel's rows by LANES).
+    """
+
+    def __init__(self, name: str, address: int) -> None:
+        self.name, self.address = name, address
+        self._call = _CALL(address)
+
+    def __wrapper_address__(self) -> int:
+        return self.address
+
+    def signature(self) -> Any:
+        return SIGNATURE
+
+    def __call__(self, P: np.ndarray, W: np.ndarray) -> None:
+        assert P.dtype == W.dtype == np.float64 and P.flags.c_contiguous and W.flags.c_contiguous
+        assert W.flags.writeable
+        self._call(P.ctypes.data, W.ctypes.data)
+
+    def __repr__(self) -> str:
+        return f"NativeKernel({self.name!r} at {self.address:#x})"
+
+
+@cache
+def _target() -> tuple[str, str, str]:
+    """This process's target: triple, CPU name and its features."""
+    llvm.initialize_native_target()
+    llvm.initialize_native_asmprinter()
+    return llvm.get_process_triple(), llvm.get_host_cpu_name(), llvm.get_host_cpu_features().flatten()
+
+
+def _machine() -> Any:
+    triple, cpu, features = _target()
+    return llvm.Target.from_triple(triple).create_target_machine(cpu=cpu, features=features, opt=3, jit=True)
+
+
+@cache
+def host() -> str:
+    """A short key of what compiled code depends on: the target, the CPU's features, LLVM's version."""
+    text = "|".join([*_target(), ".".join(map(str, llvm.llvm_version_info))])
+    return hashlib.sha256(text.encode()).hexdigest()[:12]
+
+
+@cache
+def _emitter() -> Any:
+    return _machine()
+
+
+@cache
+def _engine() -> Any:
+    """The process's JIT engine, which every kernel's object is linked into."""
+    return llvm.create_mcjit_compiler(llvm.parse_assembly(""), _machine())
+
+
+def compile_ir(ir: str) -> bytes:
+    """The object code of the LLVM IR module ``ir``, optimised at ``-O3`` for this CPU."""
+    with _LOCK:
+        tm = _emitter()
+        try:
+            module = llvm.parse_assembly(ir)
+            module.verify()
+        except RuntimeError as exc:
+            raise MotorcapError(f"motorcap generated invalid LLVM IR ({exc}); please report it") from None
+        module.triple = _target()[0]
+        module.data_layout = str(tm.target_data)
+        builder = llvm.create_pass_builder(tm, llvm.create_pipeline_tuning_options(speed_level=3))
+        builder.getModulePassManager().run(module, builder)
+        return bytes(tm.emit_object(module))
+
+
+def load(obj: bytes, name: str) -> NativeKernel:
+    """Link the object code ``obj`` into this process and return its function ``name``
+    (the same kernel, asked for again, is the one already linked)."""
+    with _LOCK:
+        engine = _engine()
+        address = engine.get_function_address(name)
+        if not address:
+            engine.add_object_file(llvm.ObjectFileRef.from_data(obj))
+            engine.finalize_object()
+            address = engine.get_function_address(name)
+        if not address:
+            raise MotorcapError(f"the compiled kernel holds no function {name}")
+        return NativeKernel(name, address)
