@@ -15,7 +15,7 @@ digital controller that only knows the *model*:
 Trials run in groups of ``LANES`` (``L``) in lock step: the dynamics of a group's states are
 one call of the robot's generated lane kernels (:mod:`motorcap.dynamics.lanes`), passed
 in as C function pointers so this loop compiles once for every robot.  Groups run in
-parallel (``prange``); noise comes from a counter-based hash of (seed, trial, tick,
+parallel (on threads, :func:`run_groups`); noise comes from a counter-based hash of (seed, trial, tick,
 joint), so results never depend on the grouping or the thread schedule.  Per-lane
 state is stored joint-major, ``x[i, lane]``.
 """
@@ -437,39 +437,9 @@ def _after_tick(s, plant, tr, out, servo, rob, g0, k, t, L):
             _read(s, tr, out, servo, b, l, t)
 
 
-@njit(fastmath=_FAST, error_model="numpy", cache=True, nogil=True)
-def run_groups(aba, rnea, plant, model, servo, tr, out, first, step, L):
-    """Groups ``first, first + step, ...`` (one call per thread: groups sorted by length are
-    shared evenly, and each call is typed once, not once per group)."""
-    for grp in range(first, tr.q_pre.shape[0] // L, step):
-        run_group(aba, rnea, plant, model, servo, tr, out, grp, L)
-
-
-@njit(fastmath=_FAST, error_model="numpy", cache=True, nogil=True)
-def run_group(aba, rnea, plant, model, servo, tr, out, grp, L):
-    """Every trial of group ``grp`` (lanes ``grp L .. grp L + L - 1``) until its ``t_stop``.
-
-    ``aba, rnea`` are the lane kernels of the actual robots and of the model (C function
-    pointers, :class:`motorcap.dynamics.lanes.Kernel`); ``plant`` (:class:`Plant`), ``model``
-    (:class:`Model`), ``servo`` (:class:`Servo`) and ``trials`` (:class:`Trials`, B a multiple
-    of the lane count ``L``) describe the experiment, ``out`` (:class:`Results`) receives it.
-    Groups are independent: callers run them on threads (the GIL is released).
-    """
-    g0 = grp * L
-    rob = plant.group_robot[grp]
-    s = _lanes(tr.q_pre.shape[1], L)
-    most = _start(s, tr, servo, g0, L)
-    for k in range(most):
-        t = k * servo.period
-        for l in range(L):
-            s.live[l] = s.live[l] and k < s.ticks[l]
-        _measure(s, tr, servo, g0, k, t, L)
-        if servo.kind != 2:
-            rnea(model.params.ctypes, s.Wr.ctypes)
-        _torques(s, plant, model, servo, rob, L)
-        nmax = _substeps(s, plant, tr, servo, rob, g0, L)
-        _integrate(aba, s, plant, servo, rob, nmax, L)
-        _after_tick(s, plant, tr, out, servo, rob, g0, k, t, L)
+@njit(fastmath=_FAST, error_model="numpy", cache=True, inline="always")
+def _results(s, out, g0, L):
+    """A finished group's counts and peaks into ``out``."""
     for l in range(L):
         b = g0 + l
         out.saturated[b] = s.sat[l]
@@ -478,3 +448,34 @@ def run_group(aba, rnea, plant, model, servo, tr, out, grp, L):
         out.tau_ratio[b, 0] = s.peak[l]
         out.tau_ratio[b, 1] = s.applied[l]
         out.failed[b] = s.fail[l]
+
+
+@njit(fastmath=_FAST, error_model="numpy", cache=True, nogil=True)
+def run_groups(aba, rnea, plant, model, servo, tr, out, first, step, L):
+    """Every trial of groups ``first, first + step, ...`` (group ``g`` is lanes ``g L .. g L + L - 1``),
+    each until its ``t_stop``.
+
+    ``aba, rnea`` are the lane kernels of the actual robots and of the model (C functions,
+    :class:`motorcap.dynamics.native.NativeKernel`); ``plant`` (:class:`Plant`), ``model``
+    (:class:`Model`), ``servo`` (:class:`Servo`) and ``trials`` (:class:`Trials`, B a multiple
+    of the lane count ``L``) describe the experiment, ``out`` (:class:`Results`) receives it.
+    Groups are independent: callers run one call per thread (the GIL is released), so groups
+    sorted by length are shared evenly; the loop is one compiled function, typed once.
+    """
+    for grp in range(first, tr.q_pre.shape[0] // L, step):
+        g0 = grp * L
+        rob = plant.group_robot[grp]
+        s = _lanes(tr.q_pre.shape[1], L)
+        most = _start(s, tr, servo, g0, L)
+        for k in range(most):
+            t = k * servo.period
+            for l in range(L):
+                s.live[l] = s.live[l] and k < s.ticks[l]
+            _measure(s, tr, servo, g0, k, t, L)
+            if servo.kind != 2:
+                rnea(model.params.ctypes, s.Wr.ctypes)
+            _torques(s, plant, model, servo, rob, L)
+            nmax = _substeps(s, plant, tr, servo, rob, g0, L)
+            _integrate(aba, s, plant, servo, rob, nmax, L)
+            _after_tick(s, plant, tr, out, servo, rob, g0, k, t, L)
+        _results(s, out, g0, L)

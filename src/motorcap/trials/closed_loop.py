@@ -87,7 +87,7 @@ def simulate(model: Robot, actual: Robot | Sequence[Robot], controller: Controll
              settings: ServoSettings, *, actual_index: ArrayLike | None = None, record_every: int = 0,
              start: FloatArray | None = None, start_velocity: FloatArray | None = None,
              friction: bool = True, trial_ids: ArrayLike | None = None) -> dict[str, np.ndarray]:
-    """Low-level batched run (B trials); see :func:`motorcap.trials._servo_kernel.run_group`.
+    """Low-level batched run (B trials); see :func:`motorcap.trials._servo_kernel.run_groups`.
 
     ``actual`` is the actual robot, or several, trial ``b`` driving ``actual[actual_index[b]]``
     (``actual_index`` (B,) ints, default 0).  ``controller=None`` runs the robot passively
