@@ -285,11 +285,11 @@ def test_computed_torque_long_cruise_matches_quasi_static(puma):
 def test_the_servo_loop_warmup_compiles_a_pendulum_trial(tmp_path, monkeypatch):
     """The child that compiles the servo loop on an empty cache runs a real (one-joint) trial,
     and is not started once the loop is cached."""
-    from motorcap.trials import warmup
+    from motorcap.trials import _warmup_child, warmup
 
-    pendulum = warmup.pendulum()
+    pendulum = _warmup_child.pendulum()
     assert pendulum.dof == 1 and pendulum.mass_matrix([0.3])[0, 0] == pytest.approx(0.01 + 0.09)  # I + m r²
-    warmup.compile_closed_loop()  # compiles (or loads) the loop, without error
+    _warmup_child.compile_closed_loop()  # compiles (or loads) the loop, without error
     assert warmup.servo_loop_cached()
     assert warmup.start() is None  # cached: no child
     monkeypatch.setattr(warmup, "servo_loop_cached", lambda: False)

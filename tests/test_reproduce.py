@@ -80,6 +80,26 @@ def test_existing_output_is_not_mixed(report, capsys):
     assert sorted(p.name for p in report.iterdir()) == before
 
 
+def test_the_servo_warmup_starts_before_the_command_and_ends_with_its_failure(report, monkeypatch, capsys):
+    """`reproduce` starts compiling the servo loop before its code loads (a child process); a
+    command that then fails leaves no child behind."""
+    import subprocess
+    import sys
+
+    from motorcap.trials import warmup
+
+    children = []
+
+    def start():
+        children.append(subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"]))
+        return children[-1]
+
+    monkeypatch.setattr(warmup, "start", start)
+    assert main(["reproduce", "--quick", "--out", str(report)]) == 2  # the folder exists: fails
+    assert "already exists" in capsys.readouterr().err
+    assert len(children) == 1 and children[0].poll() is not None  # started, then ended
+
+
 def test_force_replaces_only_a_folder_motorcap_wrote(tmp_path, capsys):
     out = tmp_path / "r"
     out.mkdir()

@@ -166,11 +166,11 @@ def _mass_errors(s: argparse.ArgumentParser, help_text: str) -> None:
 def _study_commands(sub: Any) -> None:
     s = sub.add_parser("reproduce", help="reproduce the paper's study on the PUMA 560 and write the report")
     report_args(s)
-    s.set_defaults(handler="study:cmd_reproduce")
+    s.set_defaults(handler="study:cmd_reproduce", early="motorcap.trials.warmup:start")
     s = sub.add_parser("study", help="run a study file (TOML) and write the same report")
     s.add_argument("file", metavar="FILE.toml", help="the study (schema: motorcap.study)")
     report_args(s)
-    s.set_defaults(handler="study:cmd_study")
+    s.set_defaults(handler="study:cmd_study", early="motorcap.trials.warmup:start")
 
 
 def _robot_commands(sub: Any) -> None:

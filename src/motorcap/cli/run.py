@@ -31,6 +31,18 @@ def handler(name: str) -> Handler:
     return func
 
 
+def start_early(args: argparse.Namespace) -> Any:
+    """Start what a command's ``early`` default names (``module:function``, called with no
+    arguments) before the command's own code loads; the closed-loop commands start compiling
+    the servo loop in a child process (:func:`motorcap.trials.warmup.start`).  Returns what it
+    returned (a process, or None)."""
+    name = getattr(args, "early", None)
+    if not name:
+        return None
+    module, _, function = name.partition(":")
+    return getattr(importlib.import_module(module), function)()
+
+
 def run_rebuilding_caches(func: Handler, args: argparse.Namespace) -> None:
     """Run the command; if numba's on-disk cache of a kernel is unreadable, clear that cache,
     say so, and run it once more (outputs are atomic, so nothing was half-written)."""
@@ -116,13 +128,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     warnings.showwarning = _say_warning
     main_thread = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _on_sigterm) if main_thread else None
+    args.started = None
     try:
         try:
+            args.started = start_early(args)
             func = handler(args.handler)
         except Exception as exc:  # importing the handler's code failed: a broken install
             return _unexpected(exc)
         return _run(func, args)
     finally:
+        if args.started is not None and args.started.poll() is None:  # the command failed before using it
+            args.started.kill()
+            args.started.wait()
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
 

@@ -6,6 +6,7 @@ reported through a callback (``progress(step_name)``), never printed here.
 
 from __future__ import annotations
 
+import subprocess
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -60,14 +61,22 @@ def _human(study: Study) -> pd.DataFrame | None:
     return human_conditions(study.human_csv, study.human_dataset)[0]
 
 
-def run_study(study: Study, progress: Callable[[str], Any] = lambda step: None) -> StudyResult:
-    """Run every step of the study (see :data:`STEPS`), calling ``progress`` after each."""
-    compiling = warmup.start() if study.closed_loop else None
+def run_study(study: Study, progress: Callable[[str], Any] = lambda step: None,
+              compiling: subprocess.Popen[bytes] | None = None) -> StudyResult:
+    """Run every step of the study (see :data:`STEPS`), calling ``progress`` after each.
+
+    ``compiling`` is a servo-loop warm-up already started (:func:`motorcap.trials.warmup.start`;
+    the CLI starts it before the study's code loads); otherwise one is started here when the
+    study has a closed loop."""
+    if not study.closed_loop:
+        warmup.stop(compiling)
+        compiling = None
+    elif compiling is None:
+        compiling = warmup.start()
     try:
         return _run(study, progress, compiling)
     finally:
-        if compiling is not None and compiling.poll() is None:
-            compiling.kill()  # the study failed or was interrupted: the cache can wait
+        warmup.stop(compiling)  # the study failed or was interrupted: the cache can wait
 
 
 def _task(study: Study, robot: Robot) -> TaskChoice:
