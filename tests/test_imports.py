@@ -145,3 +145,16 @@ def test_no_import_cycles():
 def test_the_walker_sees_imports(name):
     """The checks above would pass vacuously if the walker found nothing."""
     assert any(t.startswith("motorcap.") for t, _, _, _ in _imports(name))
+
+
+@pytest.mark.parametrize("module", ["motorcap", "motorcap.cli.run"])
+def test_start_up_loads_no_numerical_code(module):
+    """``import motorcap`` and the CLI's dispatcher (all ``motorcap --help`` loads) import no
+    compiler or heavy library: each costs a few tenths of a second."""
+    import subprocess
+    import sys
+
+    code = (f"import sys, {module}; heavy = {{'numba', 'llvmlite', 'scipy', 'pandas', 'matplotlib', 'xarray'}}; "
+            "print(sorted(heavy & {m.split('.')[0] for m in sys.modules}))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"

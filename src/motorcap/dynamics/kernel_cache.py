@@ -22,8 +22,6 @@ from pathlib import Path
 from typing import Any
 
 from motorcap._io import atomic_write_bytes, atomic_write_text
-from motorcap.dynamics import native
-from motorcap.dynamics.native import NativeKernel
 from motorcap.exceptions import MotorcapError
 
 _MAGIC = b"motorcap kernel object\n"  # then the SHA-256 of the object code, then the code
@@ -87,34 +85,36 @@ def _remove_module(path: Path) -> None:
             f.unlink()
 
 
-def _object(path: Path, ir: str, name: str) -> NativeKernel:
-    """The kernel of ``ir`` from its cached object code for this CPU, compiled and stored first
-    when there is none; one that fails its checksum or does not load is rebuilt, with a warning."""
-    obj = path.with_name(f"{path.stem}.{native.host()}.o")
+def _object_path(path: Path, host: str) -> Path:
+    return path.with_name(f"{path.stem}.{host}.o")
+
+
+def read_object(path: Path, host: str) -> bytes | None:
+    """The object code for the CPU ``host`` cached beside the module ``path``; None when there is
+    none, or when it fails its checksum (then with a :class:`CacheWarning`: it is rebuilt)."""
+    obj = _object_path(path, host)
     try:
         data = obj.read_bytes()
     except OSError:  # not built yet on this CPU
-        data = None
-    if data is not None:
-        code = data[len(_MAGIC) + 32:]
-        if data.startswith(_MAGIC) and data[len(_MAGIC):len(_MAGIC) + 32] == hashlib.sha256(code).digest():
-            try:
-                return native.load(code, name)
-            except Exception as exc:
-                why = f"{type(exc).__name__}: {exc}"
-        else:
-            why = "checksum mismatch"
-        warnings.warn(f"the cached kernel {obj} could not be loaded ({why}); rebuilt it", CacheWarning, stacklevel=3)
-    code = native.compile_ir(ir)
-    with contextlib.suppress(OSError):  # a read-only cache: compile on every start
-        atomic_write_bytes(obj, _MAGIC + hashlib.sha256(code).digest() + code)
-    return native.load(code, name)
+        return None
+    code = data[len(_MAGIC) + 32:]
+    if data.startswith(_MAGIC) and data[len(_MAGIC):len(_MAGIC) + 32] == hashlib.sha256(code).digest():
+        return code
+    warnings.warn(f"the cached kernel {obj} failed its checksum; rebuilt it", CacheWarning, stacklevel=3)
+    return None
 
 
-def load(ir: str, symbol: str) -> tuple[NativeKernel, Path]:
-    """The compiled kernel of the LLVM IR module ``ir``, which defines the function ``symbol``:
-    renamed after the module's digest (``lanes_<digest>``, one name per distinct kernel), written
-    to the first safe, writable cache folder, and compiled there once per CPU."""
+def write_object(path: Path, host: str, code: bytes) -> None:
+    """Cache the object code ``code`` for the CPU ``host`` beside the module ``path`` (with its
+    checksum); a cache that cannot take it is left as it is (the code is compiled on each start)."""
+    with contextlib.suppress(OSError):
+        atomic_write_bytes(_object_path(path, host), _MAGIC + hashlib.sha256(code).digest() + code)
+
+
+def store(ir: str, symbol: str) -> tuple[Path, str, str]:
+    """Write the LLVM IR module ``ir``, which defines the function ``symbol``, to the first safe,
+    writable cache folder, its function renamed after the module's digest (``lanes_<digest>``,
+    one name per distinct kernel); returns the file, the name and the renamed IR."""
     name = "lanes_" + hashlib.sha256(ir.encode()).hexdigest()[:20]
     ir = ir.replace(f"@{symbol}(", f"@{name}(")
     reasons = []
@@ -127,13 +127,11 @@ def load(ir: str, symbol: str) -> tuple[NativeKernel, Path]:
         try:
             if not path.exists() or path.read_text() != ir:
                 atomic_write_text(path, ir)
-            break
+            return path, name, ir
         except (OSError, UnicodeDecodeError) as exc:
             reasons.append(f"{path}: {exc}")
-    else:
-        raise MotorcapError("no private, writable folder for the generated kernels (" + "; ".join(reasons)
-                            + "); set MOTORCAP_CACHE to a folder of your own")
-    return _object(path, ir, name), path
+    raise MotorcapError("no private, writable folder for the generated kernels (" + "; ".join(reasons)
+                        + "); set MOTORCAP_CACHE to a folder of your own")
 
 
 def cache_entries() -> list[dict[str, Any]]:

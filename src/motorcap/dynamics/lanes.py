@@ -30,8 +30,7 @@ from motorcap.dynamics._drive import run_lanes
 from motorcap.dynamics.algorithms import TRACERS
 from motorcap.dynamics.chain import Chain
 from motorcap.dynamics.emit import HEADER, LANES, FloatArray, Slot, function, sources, structure, values
-from motorcap.dynamics.kernel_cache import load
-from motorcap.dynamics.native import NativeKernel
+from motorcap.dynamics.native import NativeKernel, cached
 from motorcap.dynamics.states import ro
 from motorcap.dynamics.threads import on_threads, threads_deserved
 
@@ -102,7 +101,7 @@ def _new_kernel(chain: Chain, algorithm: str) -> Kernel:
     key = (structure(chain, src), algorithm)
     if key not in _BY_STRUCTURE:
         g, P, n_in, outs = TRACERS[algorithm](chain, src)
-        fn, path = load(HEADER + "\n\n" + function(algorithm, g, P, n_in, outs), algorithm)
+        fn, path = cached(HEADER + "\n\n" + function(algorithm, g, P, n_in, outs), algorithm)
         _BY_STRUCTURE[key] = (fn, tuple(P.slots), len(outs), path)
     fn, slots, n_out, path = _BY_STRUCTURE[key]
     return Kernel(fn, values(list(slots), src), slots, INPUT_ROWS[algorithm], n_out, path, src)

@@ -4,8 +4,8 @@ The kernels of :func:`motorcap.dynamics.emit.function` are straight-line SIMD co
 calls, so they skip numba's front end (bytecode analysis and type inference cost seconds
 per kernel on a long body) and go straight to LLVM: parse, optimise at ``-O3``, emit an
 object file for the host CPU (:func:`compile_ir`).  The object files are what the on-disk
-cache keeps (:mod:`motorcap.dynamics.kernel_cache`), keyed by :func:`host` so a home folder
-shared by machines with other CPUs never runs code built for another.
+cache keeps (:func:`cached`, :mod:`motorcap.dynamics.kernel_cache`), keyed by :func:`host` so
+a home folder shared by machines with other CPUs never runs code built for another.
 
 :func:`load` links an object into the process's one JIT engine and returns a
 :class:`NativeKernel`, which numba code receives as a first-class C function
@@ -18,7 +18,9 @@ from __future__ import annotations
 import ctypes
 import hashlib
 import threading
+import warnings
 from functools import cache
+from pathlib import Path
 from typing import Any
 
 import llvmlite.binding as llvm
@@ -27,6 +29,7 @@ import numpy as np
 from numba import types
 from numba.core.types.function_type import WrapperAddressProtocol
 
+from motorcap.dynamics import kernel_cache
 from motorcap.exceptions import MotorcapError
 
 SIGNATURE = types.void(types.CPointer(types.float64), types.CPointer(types.float64))
@@ -120,3 +123,20 @@ def load(obj: bytes, name: str) -> NativeKernel:
         if not address:
             raise MotorcapError(f"the compiled kernel holds no function {name}")
         return NativeKernel(name, address)
+
+
+def cached(ir: str, symbol: str) -> tuple[NativeKernel, Path]:
+    """The kernel of the LLVM IR module ``ir`` (which defines ``symbol``) and the cache file of its
+    IR: the object code for this CPU from the cache, or compiled and cached first; object code
+    that does not load is rebuilt, with a :class:`~motorcap.dynamics.kernel_cache.CacheWarning`."""
+    path, name, ir = kernel_cache.store(ir, symbol)
+    code = kernel_cache.read_object(path, host())
+    if code is not None:
+        try:
+            return load(code, name), path
+        except Exception as exc:  # llvmlite raises RuntimeError and others
+            warnings.warn(f"the cached kernel of {path} could not be loaded ({type(exc).__name__}: {exc}); "
+                          "rebuilt it", kernel_cache.CacheWarning, stacklevel=2)
+    code = compile_ir(ir)
+    kernel_cache.write_object(path, host(), code)
+    return load(code, name), path
