@@ -105,6 +105,20 @@ def test_cache_info_and_clear(fresh, puma, capsys):
     assert not list(fresh.glob("lanes_*"))
 
 
+def test_stale_numba_modules_of_an_earlier_motorcap_are_listed_and_cleared(fresh, puma, capsys):
+    lanes.lane_kernel(puma.chain, "rnea")
+    (fresh / "lanes_0123456789abcdef0123.py").write_text("# motorcap 0.1.0\n")
+    (fresh / "__pycache__").mkdir()
+    (fresh / "__pycache__" / "lanes_0123456789abcdef0123.rnea-9.py311.nbi").write_bytes(b"x")
+    assert main(["cache", "info"]) == 0
+    assert "1 of them stale" in capsys.readouterr().out
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(caches, "package_numba_caches", lambda: [])
+        assert main(["cache", "clear", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["removed_modules"] == 2
+    assert not list(fresh.glob("lanes_*")) and not list(fresh.glob("__pycache__/*"))
+
+
 def test_unreadable_numba_cache_is_cleared_and_the_command_rerun(monkeypatch, capsys):
     calls = []
     boom = compile("def fail():\n    raise ValueError('invalid literal')\n", "/x/numba/core/caching.py", "exec")

@@ -136,7 +136,8 @@ def store(ir: str, symbol: str) -> tuple[Path, str, str]:
 
 def cache_entries() -> list[dict[str, Any]]:
     """The generated modules in the cache folders: path, motorcap version that wrote it, bytes
-    (with the object code built from it)."""
+    (with the object code built from it), and whether it is ``stale`` (numba source written by an
+    earlier motorcap, no longer used)."""
     out = []
     for folder in dict.fromkeys((cache_dir(), _fallback_dir())):
         for path in sorted([*folder.glob("lanes_*.ll"), *folder.glob("lanes_*.py")]):
@@ -147,7 +148,8 @@ def cache_entries() -> list[dict[str, Any]]:
             version = next((x.split("motorcap ", 1)[1].strip() for x in first
                             if x.startswith(("; motorcap ", "# motorcap "))), "unknown")
             size = sum(f.stat().st_size for f in _files(path) if f.exists())
-            out.append({"path": str(path), "motorcap_version": version, "bytes": size})
+            out.append({"path": str(path), "motorcap_version": version, "bytes": size,
+                        "stale": path.suffix == ".py"})  # numba source of an earlier motorcap: unused
     return out
 
 

@@ -42,8 +42,10 @@ def cmd_cache(args: argparse.Namespace) -> None:
     if args.json:
         print_json(info)
         return
+    stale = sum(e["stale"] for e in entries)
     print(f"generated kernels: {folder} ({len(entries)} modules, {info['bytes'] / 2**20:.1f} MiB with compiled code; "
-          f"written by motorcap {', '.join(info['versions']) or '-'})")
+          f"written by motorcap {', '.join(info['versions']) or '-'})"
+          + (f"; {stale} of them stale (numba source of an earlier motorcap, unused)" if stale else ""))
     problem = unsafe_folder(folder) if folder.exists() else None
     if problem:
         print(f"warning: not used: {problem}")
