@@ -138,3 +138,20 @@ def test_unreadable_numba_cache_is_cleared_and_the_command_rerun(monkeypatch, ca
     assert calls == [1, "cleared", 1]
     assert "cache was cleared" in output.SAID[-1]
     assert capsys.readouterr().out == "ran\n"
+
+
+def test_object_code_is_kept_per_cpu_and_generic_code_agrees(fresh, puma):
+    """A cache shared by unlike machines: code built for another CPU (here numba's ``generic``,
+    no vector extensions assumed) is a file of its own, and gives the same torques."""
+    import subprocess
+    import sys
+
+    q = np.full((1, 6), 0.3)
+    want = lanes.evaluate(lanes.lane_kernel(puma.chain, "rnea"), [q, q, q])
+    code = ("import numpy as np, motorcap; q = np.full((1, 6), 0.3); "
+            "print(repr(motorcap.load_robot('puma560').inverse_dynamics(q, q, q, friction=False).tolist()))")
+    env = dict(os.environ, MOTORCAP_CACHE=str(fresh.parent), NUMBA_CPU_NAME="generic")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True).stdout
+    np.testing.assert_allclose(eval(out), want, rtol=1e-13)
+    stem = lanes.lane_kernel(puma.chain, "rnea").source.stem
+    assert len(list(fresh.glob(f"{stem}.*.o"))) == 2

@@ -24,7 +24,8 @@ from pathlib import Path
 from typing import Any
 
 import llvmlite.binding as llvm
-import numba.experimental.function_type  # noqa: F401 - numba's typing of WrapperAddressProtocol objects
+import numba
+import numba.experimental.function_type  # registers numba's typing of WrapperAddressProtocol objects
 import numpy as np
 from numba import types
 from numba.core.types.function_type import WrapperAddressProtocol
@@ -65,10 +66,18 @@ class NativeKernel(WrapperAddressProtocol):
 
 @cache
 def _target() -> tuple[str, str, str]:
-    """This process's target: triple, CPU name and its features."""
+    """This process's target: triple, CPU name and its features; numba's ``NUMBA_CPU_NAME`` and
+    ``NUMBA_CPU_FEATURES`` when set (``generic`` makes code that runs on any CPU of the family,
+    for a cache shared by unlike machines)."""
     llvm.initialize_native_target()
     llvm.initialize_native_asmprinter()
-    return llvm.get_process_triple(), llvm.get_host_cpu_name(), llvm.get_host_cpu_features().flatten()
+    if numba.config.CPU_NAME:
+        return llvm.get_process_triple(), numba.config.CPU_NAME, numba.config.CPU_FEATURES or ""
+    try:
+        features = llvm.get_host_cpu_features().flatten()
+    except RuntimeError:  # some virtual machines do not say: the CPU name alone then
+        features = ""
+    return llvm.get_process_triple(), llvm.get_host_cpu_name(), features
 
 
 def _machine() -> Any:
