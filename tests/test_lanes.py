@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import ctypes
 import math
 
 import numpy as np
@@ -14,14 +15,16 @@ def test_sincos_within_two_ulp_of_libm():
     """The compiled sine and cosine (what every revolute joint runs) against libm."""
     g = Graph()
     s, c = emit.sincos(g, g.name("x0"))
-    fn = native.load(native.compile_ir(emit.function("sincos_test", g, emit.Params(g, {}), 1, [s, c])), "sincos_test")
+    kernel = native.load(native.compile_ir(emit.function("sincos_test", g, emit.Params(g, {}), 1, [s, c])),
+                         "sincos_test")
+    call = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)(kernel.address)
     xs = np.concatenate([np.linspace(-60.0, 60.0, 20001), [0.0, -0.0, math.pi / 4, math.pi / 2, math.pi, 1e-300]])
     xs = np.concatenate([xs, np.zeros(-len(xs) % emit.LANES)])
     worst = 0.0
     for chunk in xs.reshape(-1, emit.LANES):
         W = np.zeros((3, emit.LANES))
         W[0] = chunk
-        fn(np.zeros(1), W)
+        call(np.zeros(1).ctypes.data, W.ctypes.data)
         for got, want in zip([*W[1], *W[2]], [*np.sin(chunk), *np.cos(chunk)], strict=True):
             worst = max(worst, abs(got - want) / max(math.ulp(1.0) * max(abs(want), 0.5 ** 10), math.ulp(want)))
     assert worst <= 2.0, worst

@@ -15,7 +15,6 @@ a home folder shared by machines with other CPUs never runs code built for anoth
 
 from __future__ import annotations
 
-import ctypes
 import hashlib
 import threading
 import warnings
@@ -26,7 +25,6 @@ from typing import Any
 import llvmlite.binding as llvm
 import numba
 import numba.experimental.function_type  # registers numba's typing of WrapperAddressProtocol objects
-import numpy as np
 from numba import types
 from numba.core.types.function_type import WrapperAddressProtocol
 
@@ -34,31 +32,22 @@ from motorcap.dynamics import kernel_cache
 from motorcap.exceptions import MotorcapError
 
 SIGNATURE = types.void(types.CPointer(types.float64), types.CPointer(types.float64))
-_CALL = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)
 _LOCK = threading.Lock()
 
 
 class NativeKernel(WrapperAddressProtocol):
-    """A compiled kernel ``void name(double *P, double *W)`` at ``address`` in this process.
-
-    numba-compiled code takes it as a C function (``kernel(P.ctypes, W.ctypes)``); Python may
-    call it on float64 arrays (``kernel(P, W)``, C-contiguous, ``W`` of the kernel's rows by LANES).
-    """
+    """A compiled kernel ``void name(double *P, double *W)`` at ``address`` in this process;
+    numba-compiled code takes it as a C function (``kernel(P.ctypes, W.ctypes)``, ``W`` of the
+    kernel's rows by LANES: :func:`motorcap.dynamics.lanes.evaluate` is the way to run one)."""
 
     def __init__(self, name: str, address: int) -> None:
         self.name, self.address = name, address
-        self._call = _CALL(address)
 
     def __wrapper_address__(self) -> int:
         return self.address
 
     def signature(self) -> Any:
         return SIGNATURE
-
-    def __call__(self, P: np.ndarray, W: np.ndarray) -> None:
-        assert P.dtype == W.dtype == np.float64 and P.flags.c_contiguous and W.flags.c_contiguous
-        assert W.flags.writeable
-        self._call(P.ctypes.data, W.ctypes.data)
 
     def __repr__(self) -> str:
         return f"NativeKernel({self.name!r} at {self.address:#x})"
