@@ -1,7 +1,7 @@
 """Parallel kernels on a shared machine: idle, and beside a CPU-bound competitor.
 
 Run:  python benchmarks/bench_threads.py
-Each figure is measured in a fresh process, on the default thread count and on one thread
+Each run is a fresh process, on the default thread count and on one thread
 (``NUMBA_NUM_THREADS=1``, which motorcap's thread pool honours), idle and while another process
 spins on one core:
 * inverse dynamics of 10^4 PUMA states in one call (ns per state);
@@ -15,6 +15,7 @@ default should never be slower than one thread.
 from __future__ import annotations
 
 import os
+import statistics
 import subprocess
 import sys
 import time
@@ -52,16 +53,28 @@ def run(threads: str | None) -> tuple[float, float, float]:
     return big, small, loop
 
 
+ROUNDS = 3  # each figure is the median of this many runs, the modes interleaved (no order effect)
+
+
 def main() -> None:
-    print(f"machine: {os.cpu_count()} cores, affinity {len(os.sched_getaffinity(0))}")
+    print(f"machine: {os.cpu_count()} cores, affinity {len(os.sched_getaffinity(0))}; "
+          f"median of {ROUNDS} interleaved runs (min-max)")
     for load in (False, True):
         hog = subprocess.Popen([sys.executable, "-c", "while True: pass"]) if load else None
         time.sleep(0.3)
         try:
-            for name, threads in (("default threads", None), ("1 thread", "1")):
-                big, small, loop = run(threads)
-                print(f"{'beside a busy process' if load else 'idle':22s} {name:16s} inverse dynamics 10^4 states: "
-                      f"{big:6.0f} ns/state; 4-state calls: {small:6.1f} µs/call; closed-loop grid {loop:5.2f} s")
+            modes = (("default threads", None), ("1 thread", "1"))
+            runs: dict[str, list[tuple[float, float, float]]] = {name: [] for name, _ in modes}
+            for _ in range(ROUNDS):
+                for name, threads in modes:
+                    runs[name].append(run(threads))
+            for name, _ in modes:
+                big, small, loop = (sorted(x) for x in zip(*runs[name], strict=True))
+                print(f"{'beside a busy process' if load else 'idle':22s} {name:16s} "
+                      f"inverse dynamics 10^4 states: {statistics.median(big):4.0f} ns/state "
+                      f"({big[0]:.0f}-{big[-1]:.0f}); "
+                      f"4-state calls: {statistics.median(small):5.1f} µs/call ({small[0]:.1f}-{small[-1]:.1f}); "
+                      f"closed-loop grid {statistics.median(loop):4.2f} s ({loop[0]:.2f}-{loop[-1]:.2f})")
         finally:
             if hog is not None:
                 hog.kill()
