@@ -208,6 +208,26 @@ def test_cli_closed_loop(tmp_path, capsys):
     assert "too low" in capsys.readouterr().err and not (tmp_path / "x.csv").exists()
 
 
+@pytest.mark.parametrize("mode", ["closed-loop", "quasi-static"])
+def test_cli_starts_the_servo_warmup_only_for_a_closed_loop_and_waits_for_it(tmp_path, monkeypatch, mode):
+    import subprocess
+    import sys
+
+    from motorcap.trials import warmup
+
+    children = []
+
+    def start():
+        children.append(subprocess.Popen([sys.executable, "-c", "import time; time.sleep(2)"]))
+        return children[-1]
+
+    monkeypatch.setattr(warmup, "start", start)
+    assert main(["trials", "puma560", "--mode", mode, "--distances-in", "2", "--tmt", "0.5:1.0:0.5",
+                 "--mass-errors=-0.01", "--out", str(tmp_path / "cl.csv")]) == 0
+    assert len(children) == (mode == "closed-loop")
+    assert all(c.returncode == 0 for c in children)  # waited for (finished, not killed as an unused child is)
+
+
 def test_measured_csv_in_inches_fits_like_si(tmp_path, capsys):
     rho = np.array([1.0, 2.0, 3.0, 4.0])
     d_m = 1e-4 + 2e-6 * rho**2

@@ -166,11 +166,11 @@ def _mass_errors(s: argparse.ArgumentParser, help_text: str) -> None:
 def _study_commands(sub: Any) -> None:
     s = sub.add_parser("reproduce", help="reproduce the paper's study on the PUMA 560 and write the report")
     report_args(s)
-    s.set_defaults(handler="study:cmd_reproduce", early="motorcap.trials.warmup:start")
+    s.set_defaults(handler="study:cmd_reproduce", early="servo_loop")
     s = sub.add_parser("study", help="run a study file (TOML) and write the same report")
     s.add_argument("file", metavar="FILE.toml", help="the study (schema: motorcap.study)")
     report_args(s)
-    s.set_defaults(handler="study:cmd_study", early="motorcap.trials.warmup:start")
+    s.set_defaults(handler="study:cmd_study", early="servo_loop")
 
 
 def _robot_commands(sub: Any) -> None:
@@ -217,7 +217,7 @@ def _trial_commands(sub: Any) -> None:
     speeds.add_argument("--fitts-speeds", nargs="?", const="fitts1954-1oz", metavar="DATASET",
                         help="the human speeds D/MT of a Fitts dataset (default fitts1954-1oz)")
     s.add_argument("--out", required=True, metavar="FILE.csv", help="where to write the trials table")
-    s.set_defaults(handler="trials:cmd_trials")
+    s.set_defaults(handler="trials:cmd_trials", early="servo_loop")
 
     s = sub.add_parser("convert-log", help="joint logs of a real robot to measured trials (errors at G)")
     s.add_argument("log", metavar="LOG.csv", help="t_s, q_des_1..n, q_meas_1..n (rad), trial, distance_*, t_mt_s")
@@ -247,7 +247,7 @@ def _human_commands(sub: Any) -> None:
     human_args(s)
     _mass_error(s)
     s.add_argument("--mode", choices=["quasi-static", "closed-loop"], default="quasi-static")
-    s.set_defaults(handler="human:cmd_feasibility")
+    s.set_defaults(handler="human:cmd_feasibility", early="servo_loop")
 
     s = sub.add_parser("compare", help="rank robots, controllers and mass errors by pI_p (paper Fig. 3)")
     robot_args(s, "target configuration G, for every robot", task=True, many=True)

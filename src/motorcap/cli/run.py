@@ -32,15 +32,13 @@ def handler(name: str) -> Handler:
 
 
 def start_early(args: argparse.Namespace) -> Any:
-    """Start what a command's ``early`` default names (``module:function``, called with no
-    arguments) before the command's own code loads; the closed-loop commands start compiling
-    the servo loop in a child process (:func:`motorcap.trials.warmup.start`).  Returns what it
-    returned (a process, or None)."""
+    """Start what a command's ``early`` default names (a function of :mod:`motorcap.cli.early`,
+    called with ``args``) before the command's own code loads: the closed-loop commands start
+    compiling the servo loop in a child process.  Returns what it returned (a process, or None)."""
     name = getattr(args, "early", None)
     if not name:
         return None
-    module, _, function = name.partition(":")
-    return getattr(importlib.import_module(module), function)()
+    return getattr(importlib.import_module("motorcap.cli.early"), name)(args)
 
 
 def run_rebuilding_caches(func: Handler, args: argparse.Namespace) -> None:

@@ -16,6 +16,7 @@ from motorcap.exceptions import InvalidParameterError
 from motorcap.human.datasets import human_conditions
 from motorcap.human.fitts import analyse_fitts
 from motorcap.report.human import feasibility_summary, fitts_summary, format_feasibility, format_fitts, format_ranking
+from motorcap.trials import warmup
 from motorcap.units import INCH
 
 
@@ -40,6 +41,8 @@ def cmd_feasibility(args: argparse.Namespace) -> None:
     if not kept.any():
         raise InvalidParameterError("--distances-in", args.distances_in,
                                     "no human condition is at one of the task's distances")
+    if args.mode == "closed-loop":
+        warmup.finish(getattr(args, "started", None), robot)  # the servo loop compiled meanwhile (cli/early.py)
     table = feasibility(robot, conditions[kept].reset_index(drop=True), mass_error=args.mass_error, task=task,
                         controller=controller(args, robot, task.q_goal), mode=args.mode)
     if args.json:
