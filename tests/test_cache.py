@@ -13,11 +13,16 @@ import pytest
 from motorcap.cli import caches, main, output
 from motorcap.cli import run as cli_run
 from motorcap.dynamics import kernel_cache, lanes
-from motorcap.dynamics.emit import VERSION
+from motorcap.dynamics.emit import FRICTION, VERSION
 
 # Pinocchio's rnea of the PUMA 560 (tests.conftest.pin_puma) at q = qd = qdd = 0.3 rad (/s, /s²)
 TAU_AT_03 = [0.7478412386335758, 31.707015992044347, -4.381592137657323, 0.05942523944729535,
              0.031091848322207412, 0.05824734477356941]
+
+
+def _rnea(kernel, q):
+    """The Newton-Euler kernel without friction (what Pinocchio's rnea computes) at q = qd = qdd."""
+    return lanes.evaluate(kernel, [q, q, q], kernel.zeroed(*FRICTION))
 
 
 @pytest.fixture
@@ -53,7 +58,7 @@ def test_an_unsafe_cache_folder_is_never_imported_from(tmp_path, monkeypatch, pu
     k = lanes.lane_kernel(puma.chain, "rnea")
     assert k.source.parent != folder and not list(folder.glob("lanes_*"))
     q = np.full((1, 6), 0.3)
-    np.testing.assert_allclose(lanes.evaluate(k, [q, q, q]), [TAU_AT_03], rtol=1e-12)
+    np.testing.assert_allclose(_rnea(k, q), [TAU_AT_03], rtol=1e-12)
     lanes.forget_kernels()
 
 
@@ -73,7 +78,7 @@ def test_a_corrupt_compiled_entry_is_rebuilt_with_a_warning(fresh, puma, damage)
     assert any(issubclass(w.category, kernel_cache.CacheWarning) and "checksum" in str(w.message) for w in caught)
     assert objects[0].read_bytes() == data  # rebuilt: the same code
     q = np.ones((2, 6)) * 0.3
-    np.testing.assert_allclose(lanes.evaluate(k2, [q, q, q]), [TAU_AT_03] * 2, rtol=1e-12)
+    np.testing.assert_allclose(_rnea(k2, q), [TAU_AT_03] * 2, rtol=1e-12)
     assert k2.source == k.source
 
 
@@ -89,7 +94,7 @@ def test_a_cache_that_cannot_take_the_object_code_still_runs(fresh, puma, monkey
     lanes.forget_kernels()
     k2 = lanes.lane_kernel(puma.chain, "rnea")
     q = np.full((1, 6), 0.3)
-    np.testing.assert_allclose(lanes.evaluate(k2, [q, q, q]), [TAU_AT_03], rtol=1e-12)
+    np.testing.assert_allclose(_rnea(k2, q), [TAU_AT_03], rtol=1e-12)
     assert k2.source == k.source and not list(fresh.glob("*.o"))
 
 
@@ -147,7 +152,7 @@ def test_object_code_is_kept_per_cpu_and_generic_code_agrees(fresh, puma):
     import sys
 
     q = np.full((1, 6), 0.3)
-    want = lanes.evaluate(lanes.lane_kernel(puma.chain, "rnea"), [q, q, q])
+    want = _rnea(lanes.lane_kernel(puma.chain, "rnea"), q)
     code = ("import numpy as np, motorcap; q = np.full((1, 6), 0.3); "
             "print(repr(motorcap.load_robot('puma560').inverse_dynamics(q, q, q, friction=False).tolist()))")
     env = dict(os.environ, MOTORCAP_CACHE=str(fresh.parent), NUMBA_CPU_NAME="generic")

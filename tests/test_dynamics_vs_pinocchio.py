@@ -152,13 +152,18 @@ def test_gravity_and_motor_inertia_switches(puma, gravity, motor_inertia):
     assert rel_err(puma.mass_matrix(q, motor_inertia=motor_inertia), ref["M"]) <= RTOL
 
 
-def test_friction_is_added_outside_the_kernels(puma):
-    """τ with friction = rigid-body τ + viscous qd + Coulomb by the sign of qd, per joint."""
-    q, qd, qdd = random_states(puma, 20, seed=6)
+def test_friction_in_newton_euler_is_the_law_over_pinocchio(puma):
+    """τ with friction (computed inside the Newton-Euler kernel) = Pinocchio's rigid-body τ +
+    viscous qd + Coulomb by the sign of qd, per joint (the law written out here); forward
+    dynamics, which subtracts friction before ABA, inverts it."""
+    q, qd, qdd = random_states(puma, 200, seed=6)
     qd[0, 2] = 0.0  # at rest: no Coulomb
     c = puma.chain
     coul = np.where(qd > 0, c.coulomb_pos, np.where(qd < 0, c.coulomb_neg, 0.0))
-    np.testing.assert_allclose(puma.inverse_dynamics(q, qd, qdd) - puma.inverse_dynamics(q, qd, qdd, friction=False),
-                               c.viscous * qd + coul, rtol=1e-9, atol=1e-9)
-    assert coul[0, 2] == 0.0
-
+    model, fid = pin_puma()
+    rigid = pin_reference(model, fid, q, qd, qdd)["tau"]
+    tau = puma.inverse_dynamics(q, qd, qdd)
+    assert rel_err(tau, rigid + c.viscous * qd + coul) <= RTOL
+    assert coul[0, 2] == 0.0 and np.all(coul[1:] != 0.0)
+    np.testing.assert_allclose(puma.friction_torques(qd), c.viscous * qd + coul, rtol=1e-15, atol=0)
+    assert rel_err(puma.forward_dynamics(q, qd, tau), qdd) <= 1e-9

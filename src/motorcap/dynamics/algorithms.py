@@ -18,14 +18,33 @@ The method and its equations: ``docs/method.md`` §3 (dynamics) and ``docs/archi
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 from motorcap.dynamics import symbolic as S
 from motorcap.dynamics.chain import Chain
 from motorcap.dynamics.emit import FloatArray, Params, body_inertia, joint_pose, start
 from motorcap.dynamics.symbolic import Graph, Mat, Sym, Vec
 
 
+def friction(qd: Any, viscous: Any, coulomb_pos: Any, coulomb_neg: Any, where: Callable[..., Any]) -> Any:
+    """Joint friction, the one law (``docs/method.md`` §2): ``viscous qd``, plus ``coulomb_pos``
+    moving forward or ``coulomb_neg`` (negative) backward, no Coulomb part at rest.  Written once
+    for numbers and for the tracer: ``where(a, b, x, y)`` is ``x if a < b else y`` (numpy's
+    ``where`` in :func:`motorcap.dynamics.rigid_body.chain_friction`, a select in :func:`traced_friction`)."""
+    return viscous * qd + where(0.0, qd, coulomb_pos, where(qd, 0.0, coulomb_neg, 0.0))
+
+
+def traced_friction(g: Graph, P: Params, i: int, qd: Sym) -> Sym:
+    """:func:`friction` of joint ``i`` at velocity ``qd`` in a kernel: its parameters are slots
+    ``visc, cpos, cneg`` (zeroed when friction is off, so the same code serves both)."""
+    out: Sym = friction(qd, P("visc", i), P("cpos", i), P("cneg", i), lambda a, b, x, y: g.where("<", a, b, x, y))
+    return out
+
+
 def aba(ch: Chain, src: dict[str, FloatArray]) -> tuple[Graph, Params, int, list[Sym]]:
-    """Articulated-body algorithm; inputs ``X`` rows q, qd, τ (net of friction), armature.
+    """Articulated-body algorithm; inputs ``X`` rows q, qd, τ, armature; the joints' friction
+    (:func:`traced_friction`, zeroed when off) is taken from τ.
 
     Longer than the rest of the code on purpose: the three passes (velocities, articulated
     inertias inward, accelerations outward) share their per-joint state, and reading them as
@@ -75,10 +94,10 @@ def aba(ch: Chain, src: dict[str, FloatArray]) -> tuple[Graph, Params, int, list
         pn, pf = pA[i]
         if ch.kind[i] == 0:
             Ui = (S.matvec(A, ax), S.tmatvec(Bm, ax))
-            ui = tau[i] - S.dot(ax, pn)
+            ui = (tau[i] - traced_friction(g, P, i, qd[i])) - S.dot(ax, pn)
         else:
             Ui = (S.matvec(Bm, ax), S.matvec(Cm, ax))
-            ui = tau[i] - S.dot(ax, pf)
+            ui = (tau[i] - traced_friction(g, P, i, qd[i])) - S.dot(ax, pf)
         Di = S.dot(ax, Ui[0] if ch.kind[i] == 0 else Ui[1]) + arm[i]
         U[i], D[i], u[i] = Ui, Di, ui
         if i == 0:
@@ -136,7 +155,9 @@ def aba(ch: Chain, src: dict[str, FloatArray]) -> tuple[Graph, Params, int, list
 
 
 def rnea(ch: Chain, src: dict[str, FloatArray]) -> tuple[Graph, Params, int, list[Sym]]:
-    """Newton-Euler without friction: ``τ = M(q) qdd + h(q, qd) + g(q)`` with armature; X rows q, qd, qdd.
+    """Newton-Euler: ``τ = M(q) qdd + h(q, qd) + g(q) + F(qd)`` with armature; X rows q, qd, qdd.
+    Friction ``F`` (:func:`friction`) reads its own parameters (``visc, cpos, cneg``), which are
+    zeroed when it is off.
 
     In joint frames, body ``i``'s inertial force and moment about its joint origin are
     ``f = m a + dw × mc + w × (w × mc)`` and ``n = Io dw + w × Io w + mc × a``, with ``a``
@@ -173,7 +194,8 @@ def rnea(ch: Chain, src: dict[str, FloatArray]) -> tuple[Graph, Params, int, lis
             ns[i] = S.add(ns[i], S.add(S.matvec(Rs[i + 1], ns[i + 1]), S.cross(rs[i + 1], fc)))
             fs[i] = S.add(fs[i], fc)
         ax = P.vec("u", i)
-        t = S.dot(ax, ns[i] if ch.kind[i] == 0 else fs[i]) + P("arm", i) * qdd[i]
+        t = (S.dot(ax, ns[i] if ch.kind[i] == 0 else fs[i]) + P("arm", i) * qdd[i]
+             + traced_friction(g, P, i, qd[i]))
         outs.append(t)
     return g, P, 3 * n, outs[::-1]
 

@@ -39,7 +39,8 @@ Slot = tuple[str, tuple[int, ...]]
 
 _SNAP = 1e-15
 _SNAPPED = ("R", "u", "bR")  # rotations and unit axes: entries within 1e-15 of 0/±1 count as exact
-_ZERO_ONLY = ("a0", "arm")  # switched off at run time by zeroing their slots: never folded to ±1
+FRICTION = ("visc", "cpos", "cneg")  # the Newton-Euler kernel's friction: zeroed when friction is off
+_ZERO_ONLY = ("a0", "arm", *FRICTION)  # switched off at run time by zeroing their slots: never folded to ±1
 # fdlibm k_sin.c / k_cos.c on [-π/4, π/4], and π/2 in three parts (Cody-Waite)
 _SIN = (-1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04,
         2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10)
@@ -59,7 +60,8 @@ def sources(ch: Chain) -> dict[str, FloatArray]:
     Io = ch.inertia + m[:, None, None] * (np.einsum("ij,ij->i", c, c)[:, None, None] * np.eye(3)
                                           - np.einsum("ij,ik->ijk", c, c))
     return {"R": ch.place_R, "p": ch.place_p, "u": ch.axis, "Io": Io, "mc": m[:, None] * c, "m": m,
-            "a0": -(ch.base_R.T @ ch.gravity), "arm": ch.armature, "bR": ch.base_R, "bp": ch.base_p}
+            "a0": -(ch.base_R.T @ ch.gravity), "arm": ch.armature, "bR": ch.base_R, "bp": ch.base_p,
+            "visc": ch.viscous, "cpos": ch.coulomb_pos, "cneg": ch.coulomb_neg}
 
 
 def folded(name: str, x: float) -> float | None:

@@ -6,7 +6,8 @@ Every call runs on the robot's generated lane kernels (:mod:`motorcap.dynamics.l
 Newton-Euler for inverse dynamics and its parts, the articulated-body algorithm for forward
 dynamics, composite bodies for the mass matrix.  ``gravity=False`` and ``motor_inertia=False``
 zero their parameters of the same compiled code (nothing is computed and then cancelled);
-friction is added outside the kernels by :func:`friction_torques`.
+friction is part of the Newton-Euler and articulated-body kernels (its parameters zeroed when
+it is off); :func:`chain_friction` evaluates the same law on its own.
 """
 
 from __future__ import annotations
@@ -14,7 +15,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from motorcap.dynamics.algorithms import friction
 from motorcap.dynamics.chain import HasChain
+from motorcap.dynamics.emit import FRICTION
 from motorcap.dynamics.lanes import Kernel, evaluate, lane_kernel
 from motorcap.dynamics.states import as_states, to_chain, to_dof
 from motorcap.exceptions import InvalidParameterError
@@ -22,19 +25,18 @@ from motorcap.exceptions import InvalidParameterError
 FloatArray = NDArray[np.float64]
 
 
-def _switched(kernel: Kernel, gravity: bool, motor_inertia: bool) -> FloatArray:
-    """The kernel's parameters without gravity and/or motor inertia."""
-    return kernel.zeroed(*(() if gravity else ("a0",)), *(() if motor_inertia else ("arm",)))
+def _switched(kernel: Kernel, gravity: bool, motor_inertia: bool, friction: bool = False) -> FloatArray:
+    """The kernel's parameters without gravity, motor inertia and/or (Newton-Euler's) friction."""
+    return kernel.zeroed(*(() if gravity else ("a0",)), *(() if motor_inertia else ("arm",)),
+                         *(() if friction else FRICTION))
 
 
 def _rnea(robot: HasChain, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, gravity: bool,
           motor_inertia: bool, friction: bool) -> FloatArray:
     batch, (Q, QD, QDD) = as_states(robot, q, qd, qdd, names=("q", "qd", "qdd"))
-    QD = to_chain(robot, QD, False)
     k = lane_kernel(robot.chain, "rnea")
-    tau = evaluate(k, [to_chain(robot, Q, True), QD, to_chain(robot, QDD, False)], _switched(k, gravity, motor_inertia))
-    if friction:
-        tau += chain_friction(robot, QD)
+    tau = evaluate(k, [to_chain(robot, Q, True), to_chain(robot, QD, False), to_chain(robot, QDD, False)],
+                   _switched(k, gravity, motor_inertia, friction))
     return to_dof(robot, tau).reshape(*batch, robot.chain.dof)
 
 
@@ -61,12 +63,11 @@ def velocity_product_torques(robot: HasChain, q: ArrayLike, qd: ArrayLike) -> Fl
 
 def chain_friction(robot: HasChain, qd_chain: FloatArray, coulomb: bool = True, viscous: bool = True) -> FloatArray:
     """Friction of every chain joint at chain velocities ``qd_chain`` (..., m), N·m or N:
-    ``viscous qd + coulomb⁺ (qd > 0) + coulomb⁻ (qd < 0)`` (zero Coulomb at rest).  The
-    one place the friction law is written (the servo's plant smooths it, see ``docs/method.md``)."""
+    ``viscous qd + coulomb⁺ (qd > 0) + coulomb⁻ (qd < 0)`` (zero Coulomb at rest), the law of
+    :func:`motorcap.dynamics.algorithms.friction` (the servo's plant smooths it, see ``docs/method.md``)."""
     c = robot.chain
-    out = c.viscous * qd_chain if viscous else np.zeros_like(qd_chain)
-    if coulomb:
-        out = out + np.where(qd_chain > 0, c.coulomb_pos, np.where(qd_chain < 0, c.coulomb_neg, 0.0))
+    out = friction(qd_chain, c.viscous if viscous else 0.0, c.coulomb_pos if coulomb else 0.0,
+                   c.coulomb_neg if coulomb else 0.0, lambda a, b, x, y: np.where(np.less(a, b), x, y))
     return np.asarray(out, dtype=np.float64)
 
 
@@ -119,10 +120,9 @@ def forward_dynamics(robot: HasChain, q: ArrayLike, qd: ArrayLike, tau: ArrayLik
         except np.linalg.LinAlgError:
             raise InvalidParameterError("mass matrix", robot.chain.name, "singular at some states") from None
         return np.asarray(qdd.reshape(*batch, robot.chain.dof), dtype=np.float64)
-    net = TAU - chain_friction(robot, QD) if friction else TAU
     k = lane_kernel(c, "aba")
-    out = evaluate(k, [Q, QD, net, (c.armature if motor_inertia else np.zeros(c.n))[None]],
-                   _switched(k, gravity, True))
+    out = evaluate(k, [Q, QD, TAU, (c.armature if motor_inertia else np.zeros(c.n))[None]],
+                   _switched(k, gravity, True, friction))
     qdd = out[:, :-1]
     bad = int(np.count_nonzero(~(out[:, -1] > 0)))
     if bad:

@@ -101,7 +101,9 @@ class Graph:
 
     def where(self, test: str, a: Sym | float, b: Sym | float, x: Sym | float, y: Sym | float) -> Sym:
         """``x if a < b else y`` (``test`` ``"<"``) or ``x if a == b else y`` (``"=="``): a select,
-        false when ``a`` or ``b`` is NaN."""
+        false when ``a`` or ``b`` is NaN; ``x`` itself when ``x`` and ``y`` are the same."""
+        if self.lift(x).text == self.lift(y).text:
+            return self.lift(x)
         return self.op(f"where{test}", a, b, x, y)
 
     def needed(self, outputs: Sequence[Sym]) -> list[Line]:

@@ -19,6 +19,7 @@ from numpy.typing import ArrayLike
 
 from motorcap.constraint.error import quasi_static_error
 from motorcap.control.controller import Controller, ControllerKind, default_controller
+from motorcap.dynamics.emit import FRICTION
 from motorcap.dynamics.lanes import LANES, Kernel, lane_kernel
 from motorcap.dynamics.states import ro
 from motorcap.dynamics.threads import on_threads, threads_deserved
@@ -172,7 +173,8 @@ def _simulate_structure(model: Robot, robots: list[Robot], kernels: list[Kernel]
     km = lane_kernel(m, "rnea")
     mdiag = np.array([np.diagonal(r.mass_matrix(np.mean(trials[0][which == j], axis=0) if np.any(which == j)
                                                 else np.zeros(n))) for j, r in enumerate(robots)])
-    plant = K.Plant(*ro(np.array([kn.params for kn in kernels]), np.array([c.armature for c in chains]), *fr,
+    # the plant's kernels without their friction: the servo loop applies its own (smoothed) law
+    plant = K.Plant(*ro(np.array([kn.zeroed(*FRICTION) for kn in kernels]), np.array([c.armature for c in chains]), *fr,
                         np.array([r.torque_limits for r in robots]), np.array([r.velocity_limits for r in robots]),
                         which[order[::LANES]], mdiag))
     gains_and_sensing = ro(kp, kv, np.full(n, settings.friction_smoothing_rad_s),
@@ -183,7 +185,7 @@ def _simulate_structure(model: Robot, robots: list[Robot], kernels: list[Kernel]
     ordered = K.Trials(ro(ids[order].astype(np.int64))[0], *ro(*(np.ascontiguousarray(x[order]) for x in trials)))
     results = K.Results(out["q"], out["qd"], out["qref"], out["qdref"], out["edot"], ints["saturated_ticks"],
                         ints["ticks"], ints["velocity_exceeded"], peak, ints["failed"], traj, record_every)
-    model_in = K.Model(*ro(km.params, *frm))
+    model_in = K.Model(*ro(km.zeroed(*FRICTION), *frm))  # the servo adds the model's friction itself
     groups = Bp // LANES
     workers = threads_deserved(groups, seconds_each=1e-3)  # a group: a millisecond or more
     on_threads(lambda t: K.run_groups(kernels[0].fn, km.fn, plant, model_in, servo, ordered, results, t, workers,
