@@ -53,20 +53,20 @@ def run(threads: str | None) -> tuple[float, float, float]:
     return big, small, loop
 
 
-ROUNDS = 3  # each figure is the median of this many runs, the modes interleaved (no order effect)
+ROUNDS = 4  # each figure is the median of this many runs, the modes interleaved A B B A (no order effect)
 
 
 def main() -> None:
     print(f"machine: {os.cpu_count()} cores, affinity {len(os.sched_getaffinity(0))}; "
-          f"median of {ROUNDS} interleaved runs (min-max)")
+          f"median of {ROUNDS} runs, the modes in A B B A order (min-max)")
     for load in (False, True):
         hog = subprocess.Popen([sys.executable, "-c", "while True: pass"]) if load else None
         time.sleep(0.3)
         try:
             modes = (("default threads", None), ("1 thread", "1"))
             runs: dict[str, list[tuple[float, float, float]]] = {name: [] for name, _ in modes}
-            for _ in range(ROUNDS):
-                for name, threads in modes:
+            for r in range(ROUNDS):
+                for name, threads in modes[::-1] if r % 2 else modes:  # ABBA: no order effect
                     runs[name].append(run(threads))
             for name, _ in modes:
                 big, small, loop = (sorted(x) for x in zip(*runs[name], strict=True))
