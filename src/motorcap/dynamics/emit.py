@@ -15,9 +15,10 @@ The generated kernels (:mod:`motorcap.dynamics.algorithms`) are traced over a
   ``W`` (rows, LANES) holds the lane inputs and, in the rows after them, the outputs; every
   variable is one ``<LANES x double>`` SIMD value (:mod:`motorcap.dynamics.native` compiles it).
 
-The gravity ``a0`` and the motor inertia ``arm`` fold only when exactly 0 (never ±1), so the
-same compiled code serves ``gravity=False`` and ``motor_inertia=False``: their slots of ``P``
-are set to 0 (:meth:`Params.zeroed`), no term is computed and cancelled.
+The gravity ``a0``, the motor inertia ``arm`` and the friction (:data:`FRICTION`) fold only
+when exactly 0 (never ±1), so the same compiled code serves ``gravity=False``,
+``motor_inertia=False`` and ``friction=False``: their slots of ``P`` are set to 0
+(:meth:`motorcap.dynamics.lanes.Kernel.zeroed`), no term is computed and cancelled.
 """
 
 from __future__ import annotations

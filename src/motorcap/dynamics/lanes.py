@@ -59,7 +59,8 @@ class Kernel:
     _zeroed: dict[tuple[str, ...], FloatArray] = field(default_factory=dict)  # memo of zeroed()
 
     def zeroed(self, *names: str) -> FloatArray:
-        """``params`` with the slots of ``names`` (``"a0"`` gravity, ``"arm"`` motor inertia) set
+        """``params`` with the slots of ``names`` (``"a0"`` gravity, ``"arm"`` motor inertia, the
+        friction's ``"visc", "cpos", "cneg"``) set
         to 0: the same code without those terms (built once per combination)."""
         if not names:
             return self.params
