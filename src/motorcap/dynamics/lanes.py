@@ -60,8 +60,8 @@ class Kernel:
 
     def zeroed(self, *names: str) -> FloatArray:
         """``params`` with the slots of ``names`` (``"a0"`` gravity, ``"arm"`` motor inertia, the
-        friction's ``"visc", "cpos", "cneg"``) set
-        to 0: the same code without those terms (built once per combination)."""
+        friction's ``"visc", "cpos", "cneg"``) set to 0: the same code without those terms
+        (built once per combination)."""
         if not names:
             return self.params
         if names not in self._zeroed:
