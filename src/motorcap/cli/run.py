@@ -135,9 +135,8 @@ def main(argv: Sequence[str] | None = None) -> int:
             return _unexpected(exc)
         return _run(func, args)
     finally:
-        if args.started is not None and args.started.poll() is None:  # the command failed before using it
-            args.started.kill()
-            args.started.wait()
+        if args.started is not None:  # ended if the command failed before using it
+            importlib.import_module("motorcap.trials.warmup").stop(args.started)
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
 

@@ -4,10 +4,10 @@ Every function takes arrays of shape ``(..., n)`` (broadcast against each other)
 and returns ``(..., n)`` or ``(..., n, n)``.  SI units: rad, rad/s, rad/s², N·m.
 Every call runs on the robot's generated lane kernels (:mod:`motorcap.dynamics.lanes`):
 Newton-Euler for inverse dynamics and its parts, the articulated-body algorithm for forward
-dynamics, composite bodies for the mass matrix.  ``gravity=False`` and ``motor_inertia=False``
-zero their parameters of the same compiled code (nothing is computed and then cancelled);
-friction is part of the Newton-Euler and articulated-body kernels (its parameters zeroed when
-it is off); :func:`chain_friction` evaluates the same law on its own.
+dynamics, composite bodies for the mass matrix.  ``gravity=False``, ``motor_inertia=False`` and
+``friction=False`` zero their parameters of the same compiled code (nothing is computed and
+then cancelled); friction is part of the Newton-Euler and articulated-body kernels, and
+:func:`chain_friction` evaluates the same law on its own.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ from motorcap.exceptions import InvalidParameterError
 FloatArray = NDArray[np.float64]
 
 
-def _switched(kernel: Kernel, gravity: bool, motor_inertia: bool, friction: bool = False) -> FloatArray:
+def _switched(kernel: Kernel, gravity: bool, motor_inertia: bool, friction: bool) -> FloatArray:
     """The kernel's parameters without gravity, motor inertia and/or (Newton-Euler's) friction."""
     return kernel.zeroed(*(() if gravity else ("a0",)), *(() if motor_inertia else ("arm",)),
                          *(() if friction else FRICTION))
@@ -97,7 +97,7 @@ def mass_matrix(robot: HasChain, q: ArrayLike, *, motor_inertia: bool = True) ->
     c = robot.chain
     batch, (Q,) = as_states(robot, q, names=("q",))
     k = lane_kernel(c, "crba")
-    M = evaluate(k, [to_chain(robot, Q, True)], _switched(k, True, motor_inertia)).reshape(-1, c.n, c.n)
+    M = evaluate(k, [to_chain(robot, Q, True)], _switched(k, True, motor_inertia, True)).reshape(-1, c.n, c.n)
     if robot.chain.coupling is not None:
         G = robot.chain.coupling[0]
         M = G.T @ M @ G
