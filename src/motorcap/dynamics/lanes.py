@@ -43,8 +43,8 @@ INPUT_ROWS = {"aba": 4, "rnea": 3, "crba": 1, "frames": 1}  # inputs of n values
 class Kernel:
     """One compiled lane kernel of one robot.
 
-    ``fn(P, W)`` is the compiled function (:class:`~motorcap.dynamics.native.NativeKernel`; see
-    :mod:`motorcap.dynamics.algorithms` for each one's rows),
+    ``fn`` is the compiled function (:class:`~motorcap.dynamics.native.NativeKernel`, called
+    ``fn(P, W)`` from numba code; see :mod:`motorcap.dynamics.algorithms` for each one's rows),
     ``params`` the robot's parameter vector ``P`` (read-only), ``slots`` what each entry of
     ``P`` is, ``inputs`` the number of (B, n) inputs and ``outputs`` the values per state.
     """

@@ -42,7 +42,7 @@ def cmd_feasibility(args: argparse.Namespace) -> None:
         raise InvalidParameterError("--distances-in", args.distances_in,
                                     "no human condition is at one of the task's distances")
     if args.mode == "closed-loop":
-        warmup.finish(getattr(args, "started", None), robot)  # the servo loop compiled meanwhile (cli/early.py)
+        warmup.finish(args.started, robot)  # the servo loop compiled meanwhile (cli/early.py)
     table = feasibility(robot, conditions[kept].reset_index(drop=True), mass_error=args.mass_error, task=task,
                         controller=controller(args, robot, task.q_goal), mode=args.mode)
     if args.json:

@@ -25,7 +25,7 @@ def run(study: Study, args: argparse.Namespace) -> None:
             bar.set_postfix_str(name)
             bar.update(1)
 
-        result = run_study(study, progress=step, compiling=getattr(args, "started", None))
+        result = run_study(study, progress=step, compiling=args.started)
         for note in result.choices:
             say(note if note.startswith(("warning:", "chose")) else f"chose {note}")
         bar.total = len(STEPS) + len(all_figures(result)) + 1

@@ -58,7 +58,7 @@ def cmd_trials(args: argparse.Namespace) -> None:
     else:
         settings = ServoSettings(rate_hz=args.servo_rate, substeps=args.substeps, accel_per_s2=args.accel,
                                  quantization_rad=args.quantization, noise_rad=args.noise, seed=args.seed)
-        warmup.finish(getattr(args, "started", None), robot)  # the servo loop compiled meanwhile (cli/early.py)
+        warmup.finish(args.started, robot)  # the servo loop compiled meanwhile (cli/early.py)
         with progress_bar("closed loop", "trial") as bar:
             run = run_closed_loop(robot, task, args.mass_errors, speeds, ctrl, settings, progress=bar)
         for note in run.notes:
