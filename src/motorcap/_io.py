@@ -200,3 +200,19 @@ def staging_folder(out: Path) -> Path:
     """A new hidden folder beside ``out`` to build it in, named with this process id."""
     parent = out.parent if str(out.parent) else Path(".")
     return Path(tempfile.mkdtemp(prefix=f".{out.name}.{os.getpid()}.", suffix=".part", dir=parent))
+
+
+def publish_folder(tmp: Path, out: Path, force: bool) -> None:
+    """Put the finished staging folder ``tmp`` in place of ``out`` (marked as motorcap's): the
+    old ``out`` (one motorcap wrote, with ``force``) is swapped out whole, never mixed."""
+    mark_folder(tmp)
+    os.chmod(tmp, permission_bits(directory=True))
+    if out.exists():
+        check_output_folder(out, force)  # it may have appeared while this run computed
+        old = out.with_name(f".{out.name}.{os.getpid()}.old.part")
+        shutil.rmtree(old, ignore_errors=True)
+        os.replace(out, old)
+        os.replace(tmp, out)
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        os.replace(tmp, out)

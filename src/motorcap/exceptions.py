@@ -42,6 +42,10 @@ class RobotFileError(_PathError):
     """A robot description file (URDF, DH TOML, sidecar) is missing or malformed."""
 
 
+class LogFileError(_PathError):
+    """A robot's log (rosbag2, joint-log CSV) is unreadable, truncated or does not fit the plan."""
+
+
 class StudyFileError(_PathError):
     """A study file (TOML) has an unknown key, a wrong type or an impossible value."""
 

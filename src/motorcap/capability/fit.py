@@ -56,7 +56,10 @@ class SpeedAccuracyFit:
     residuals: pd.DataFrame
 
 
-def _ols(X: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+def ols(X: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """Ordinary least squares of ``y`` (m,) on the columns of ``X`` (m, p), columns scaled for
+    conditioning: the estimates (p,), their standard errors (NaN without residual degrees of
+    freedom), the residuals (m,) and the (centred) R²."""
     scale = np.abs(X).max(axis=0)
     scale[scale == 0] = 1.0
     beta_s, *_ = np.linalg.lstsq(X / scale, y, rcond=None)
@@ -95,7 +98,7 @@ def fit_speed_accuracy(table: pd.DataFrame, *, linear_term: bool = False,
         tcrit = float(stats.t.ppf(0.975, len(rho) - p)) if len(rho) > p else np.nan
         for axis in axes:
             y = g[ERROR_COLUMNS[axis]].to_numpy(dtype=float)
-            beta, se, resid, r2 = _ols(X, y)
+            beta, se, resid, r2 = ols(X, y)
             est = dict(zip(model.parameters, beta, strict=True))
             err = dict(zip(model.parameters, se, strict=True))
             row: dict[str, Any] = {str(k): v for k, v in zip(keys, key, strict=True)}

@@ -7,6 +7,7 @@ import argparse
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
 from motorcap.cli.options import parse_floats
 from motorcap.cli.output import say
@@ -15,7 +16,7 @@ from motorcap.exceptions import InvalidParameterError
 from motorcap.geometry import unit_direction
 from motorcap.robots import load_robot
 from motorcap.robots.model import Robot
-from motorcap.task import TaskChoice, choose_task
+from motorcap.task import ReachingTask, TaskChoice, choose_task
 from motorcap.units import INCH
 
 
@@ -51,6 +52,25 @@ def task_choice(args: argparse.Namespace, robot: Robot) -> TaskChoice:
     for warning in choice.warnings:
         say(f"{robot.name}: {warning}")
     return choice
+
+
+def human_task(args: argparse.Namespace, robot: Robot, conditions: pd.DataFrame) -> tuple[ReachingTask, pd.DataFrame]:
+    """The reaching task for human ``conditions`` (``distance_m`` ...) and the conditions at its
+    distances.  A robot with a named ``qg`` and no task options gets the human's distances; the
+    conditions at distances the task does not have are left out, and said."""
+    if args.distances_in is None and not args.q and args.direction is None and "qg" in robot.configurations:
+        # the human's distances, in inches to 12 digits (as if given on the command line)
+        args.distances_in = np.array([float(f"{d / INCH:.12g}") for d in sorted(set(conditions["distance_m"]))])
+    task = task_choice(args, robot).task
+    kept = np.isin(np.round(conditions["distance_m"].to_numpy(), 9), np.round(task.distances_m, 9))
+    if not kept.all():
+        dropped = sorted({float(d) / INCH for d in conditions["distance_m"][~kept]})
+        say(f"{robot.name}: human conditions at {', '.join(f'{d:g}' for d in dropped)} in left out "
+            "(not distances of the task)")
+    if not kept.any():
+        raise InvalidParameterError("--distances-in", args.distances_in,
+                                    "no human condition is at one of the task's distances")
+    return task, conditions[kept].reset_index(drop=True)
 
 
 def per_joint(name: str, values: np.ndarray | None, robot: Robot) -> tuple[float, ...] | None:

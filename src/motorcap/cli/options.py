@@ -282,6 +282,62 @@ def _chunked_commands(sub: Any) -> None:
     s.set_defaults(handler="sweep:cmd_sweep")
 
 
+def _experiment_commands(sub: Any) -> None:
+    e = sub.add_parser("experiment", help="the paper's experiment on your own arm: plan, ingest the log, identify")
+    esub = e.add_subparsers(dest="experiment_command", required=True, parser_class=Parser)
+    s = esub.add_parser("plan", help="every trial of the reaching task as trajectories the arm's controller runs")
+    robot_args(s, "target configuration G", task=True)
+    speeds = s.add_mutually_exclusive_group()
+    speeds.add_argument("--fitts-speeds", nargs="?", const="fitts1954-1oz", default=None, metavar="DATASET",
+                        help="the human speeds D/MT of a Fitts dataset; asked for, every condition must fit the "
+                             "arm's limits (the default: those of fitts1954-1oz that fit)")
+    speeds.add_argument("--tmt", type=tmt_range, default=None, metavar="START:STOP:STEP",
+                        help="a movement-time sweep in s instead, e.g. 0.3:1.0:0.1")
+    s.add_argument("--rate", type=float, default=500.0, metavar="HZ", help="sampling rate of the trajectories "
+                   "(default 500 Hz)")
+    s.add_argument("--servo-rate", type=float, default=None, metavar="HZ",
+                   help="the arm's servo rate (Hz; default 1000, more when the gains need it): the predictions and "
+                        "the identification simulate it")
+    s.add_argument("--dwell", type=float, default=1.0, metavar="S", help="rest before and after each trial (s, "
+                   "default 1)")
+    s.add_argument("--home", metavar="Q", help="where the arm starts (a named configuration or radians; default: the "
+                   "first trial's pre-motion position)")
+    s.add_argument("--repeats", type=int, default=1, metavar="N", help="run each condition N times in a row")
+    s.add_argument("--limit-margin", type=float, default=0.9, metavar="F",
+                   help="fraction of each velocity, acceleration and torque limit a trial may use (default 0.9)")
+    s.add_argument("--accel-limits", type=floats("--accel-limits"), metavar="A",
+                   help="per-joint acceleration limits (rad/s²), --accel-limits=a1,...,an, when known")
+    _mass_error(s, "mass error of the predictions written in the plan (default -0.01)")
+    s.add_argument("--mode", choices=["quasi-static", "closed-loop"], default="quasi-static",
+                   help="predictions: quasi-static, or closed-loop too (at the servo rate)")
+    s.add_argument("--out", required=True, metavar="DIR", help="the plan folder")
+    s.add_argument("--force", action="store_true", help="replace a plan folder motorcap wrote")
+    s.set_defaults(handler="experiment:cmd_plan", early="servo_loop")
+
+    s = esub.add_parser("ingest", help="a robot's log (rosbag2 or CSV) against its plan: measured errors at G")
+    s.add_argument("log", metavar="LOG", help="rosbag2 (.mcap, .db3, or the bag folder) or a joint-log .csv")
+    s.add_argument("--plan", required=True, metavar="DIR", help="the folder `motorcap experiment plan` wrote")
+    s.add_argument("--out", required=True, metavar="FILE.csv", help="where to write the measured trials")
+    s.add_argument("--topic", action="append", metavar="NAME",
+                   help="the JointState and/or controller-state topic to read, when the bag has several (repeatable)")
+    s.add_argument("--time-offset", type=float, default=None, metavar="S",
+                   help="log clock minus plan clock (s), instead of the alignment motorcap finds")
+    s.add_argument("--robot", metavar="ROBOT", help="the robot, if not where the plan says (name or file)")
+    s.add_argument("--json", action="store_true", help="machine-readable summary")
+    s.set_defaults(handler="experiment:cmd_ingest")
+
+    s = esub.add_parser("identify", help="the model error (mass scale, friction constant) that explains the "
+                                         "measured trials")
+    s.add_argument("file", metavar="TRIALS.csv", help="the measured trials `motorcap experiment ingest` wrote")
+    s.add_argument("--plan", required=True, metavar="DIR", help="the plan folder")
+    s.add_argument("--per-link", action="store_true", help="fit each link's mass scale instead of one for all")
+    s.add_argument("--no-constant", action="store_true",
+                   help="no constant error per axis (assume the model holds the arm's friction)")
+    s.add_argument("--robot", metavar="ROBOT", help="the robot, if not where the plan says (name or file)")
+    s.add_argument("--json", action="store_true", help="machine-readable output")
+    s.set_defaults(handler="experiment:cmd_identify", early="servo_loop")
+
+
 def get_argument_parser() -> argparse.ArgumentParser:
     """The full ``motorcap`` argument parser."""
     p = Parser(prog="motorcap", description="Robot motor capability: Lin & Lee's pseudo index of performance.")
@@ -292,6 +348,7 @@ def get_argument_parser() -> argparse.ArgumentParser:
     _trial_commands(sub)
     _human_commands(sub)
     _chunked_commands(sub)
+    _experiment_commands(sub)
     return p
 
 

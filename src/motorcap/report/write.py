@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import contextlib
 import json
-import os
 import shutil
 from collections.abc import Callable
 from pathlib import Path
@@ -23,8 +22,7 @@ from motorcap._io import (
     atomic_write_text,
     check_output_folder,
     claim,
-    mark_folder,
-    permission_bits,
+    publish_folder,
     remove_dead_staging,
     staging_folder,
 )
@@ -90,17 +88,7 @@ def _write_claimed(result: StudyResult, out: Path, force: bool, progress: Callab
                                                            default=_json_default) + "\n")
         atomic_write_text(tmp / "report.html", render(s, pngs, _tables(result)))
         progress("report")
-        mark_folder(tmp)
-        os.chmod(tmp, permission_bits(directory=True))
-        if out.exists():
-            check_output_folder(out, force)  # it may have appeared while this run computed
-            old = out.with_name(f".{out.name}.{os.getpid()}.old.part")
-            shutil.rmtree(old, ignore_errors=True)
-            os.replace(out, old)
-            os.replace(tmp, out)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            os.replace(tmp, out)
+        publish_folder(tmp, out, force)
     except BaseException:
         with contextlib.suppress(OSError):
             shutil.rmtree(tmp)

@@ -366,6 +366,30 @@ def _simulate_in_parts(model: Robot, actuals: list[Robot], ctrl: Controller, til
     return merged
 
 
+def errors_at_goal(model: Robot, actuals: Sequence[Robot], controller: Controller, task: ReachingTask,
+                   speeds: pd.DataFrame, settings: ServoSettings) -> FloatArray:
+    """The closed-loop end-effector error at G (A, N, 3) m, ``d = p_actual - p_reference``, of
+    every speed row (N) for every actual robot (A) under the model's ``controller``: the same
+    trials as :func:`closed_loop_trials` (start at the servo's rest, no noise), for robots that
+    differ in their inertial parameters (mass errors per link, for example)."""
+    settings = choose_servo(model, controller, task.q_goal, settings, actuals).settings
+    paths = _paths(task, speeds, settings)
+    _check_size(paths, len(actuals) - 1, settings)
+    A, N = len(actuals), len(paths.T)
+    which = np.repeat(np.arange(A), N)
+    start = np.concatenate([_static_start(model, actual, controller, paths.q_pre) for actual in actuals])
+    tiled = [np.tile(x, (A,) + (1,) * (x.ndim - 1))
+             for x in (paths.q_pre, paths.theta, paths.rho, paths.accel, paths.t_read, paths.t_stop)]
+    q_pre, theta, rho, accel, t_read, t_stop = tiled
+    res = simulate(model, list(actuals), controller, q_pre, theta, rho, accel, t_read, t_stop, settings,
+                   actual_index=which, start=start)
+    if np.any(res["failed"] > 0):
+        raise InvalidParameterError("closed loop", int(np.sum(res["failed"] > 0)),
+                                    "trials diverged; raise --servo-rate or lower the gains")
+    p_ref = model.forward_kinematics(res["qref"][:N]).position
+    return np.stack([actuals[a].forward_kinematics(res["q"][a * N:(a + 1) * N]).position - p_ref for a in range(A)])
+
+
 class ClosedLoopRun(NamedTuple):
     """The closed-loop trials (with the agreement columns), the servo settings used, and what was
     chosen for them, in words."""

@@ -7,12 +7,11 @@ import argparse
 
 import numpy as np
 
-from motorcap.cli.common import controller, gains, load, task_choice
-from motorcap.cli.output import print_json, say
+from motorcap.cli.common import controller, gains, human_task, load, task_choice
+from motorcap.cli.output import print_json
 from motorcap.compare.ranking import RankEntry, rank_robots
 from motorcap.compare.transfer import feasibility
 from motorcap.control.controller import controller_with_gains
-from motorcap.exceptions import InvalidParameterError
 from motorcap.human.datasets import human_conditions
 from motorcap.human.fitts import analyse_fitts
 from motorcap.report.human import feasibility_summary, fitts_summary, format_feasibility, format_fitts, format_ranking
@@ -29,21 +28,10 @@ def cmd_fitts(args: argparse.Namespace) -> None:
 def cmd_feasibility(args: argparse.Namespace) -> None:
     robot = load(args)
     conditions, _ = human_conditions(args.human, args.dataset)
-    if args.distances_in is None and not args.q and args.direction is None and "qg" in robot.configurations:
-        # the human's distances, in inches to 12 digits (as if given on the command line)
-        args.distances_in = np.array([float(f"{d / INCH:.12g}") for d in sorted(set(conditions["distance_m"]))])
-    task = task_choice(args, robot).task
-    kept = np.isin(np.round(conditions["distance_m"].to_numpy(), 9), np.round(task.distances_m, 9))
-    if not kept.all():
-        dropped = sorted({float(d) / INCH for d in conditions["distance_m"][~kept]})
-        say(f"{robot.name}: human conditions at {', '.join(f'{d:g}' for d in dropped)} in left out "
-            "(not distances of the task)")
-    if not kept.any():
-        raise InvalidParameterError("--distances-in", args.distances_in,
-                                    "no human condition is at one of the task's distances")
+    task, kept = human_task(args, robot, conditions)
     if args.mode == "closed-loop":
         warmup.finish(args.started, robot)  # the servo loop compiled meanwhile (cli/early.py)
-    table = feasibility(robot, conditions[kept].reset_index(drop=True), mass_error=args.mass_error, task=task,
+    table = feasibility(robot, kept, mass_error=args.mass_error, task=task,
                         controller=controller(args, robot, task.q_goal), mode=args.mode)
     if args.json:
         print_json(feasibility_summary(table, robot.name, args.mass_error, args.mode))
