@@ -331,8 +331,9 @@ def _experiment_commands(sub: Any) -> None:
     s.add_argument("file", metavar="TRIALS.csv", help="the measured trials `motorcap experiment ingest` wrote")
     s.add_argument("--plan", required=True, metavar="DIR", help="the plan folder")
     s.add_argument("--per-link", action="store_true", help="fit each link's mass scale instead of one for all")
-    s.add_argument("--no-constant", action="store_true",
-                   help="no constant error per axis (assume the model holds the arm's friction)")
+    s.add_argument("--friction", choices=["coulomb", "constant", "none"], default="coulomb",
+                   help="how the arm's friction beyond the model's is fitted: a Coulomb coefficient per moving joint "
+                        "(default), a constant error per axis, or none (the model's friction is right)")
     s.add_argument("--robot", metavar="ROBOT", help="the robot, if not where the plan says (name or file)")
     s.add_argument("--json", action="store_true", help="machine-readable output")
     s.set_defaults(handler="experiment:cmd_identify", early="servo_loop")

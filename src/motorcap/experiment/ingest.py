@@ -12,7 +12,7 @@
 2. *Error at G.*  ``e(t) = q_measured(t) - q_plan(t - τ_k)`` at the samples around ``t_G +
    τ_k``, interpolated linearly at that instant; ``d = FK(q_G + e) - FK(q_G)``.
 3. *Uncertainty.*  Per joint, the encoder noise (the spread of the measured positions at rest,
-   in the second half of each rest and dwell) and quantization (the step of the measured
+   in the second half of each rest and dwell, from second differences) and quantization (the step of the measured
    values' lattice, ``step/√12``); the interpolation error ``|ë| (t_G - t_i)(t_{i+1} - t_G) / 2``
    from the second differences of ``e``; and the clock's ``σ_τ`` times the speed at G.
    Mapped to the end-effector by the position Jacobian at G.  The stated bound per axis is
@@ -181,26 +181,25 @@ def _lattice_step(values: FloatArray) -> float:
 
 
 def encoder_noise(plan: Plan, log: JointLog, al: Alignment) -> tuple[FloatArray, FloatArray, int]:
-    """Per joint (n,): the noise σ of the measured positions at rest (pooled over the second
-    halves of every rest and dwell), the quantization step, and how many rest samples gave them."""
+    """Per joint (n,): the noise σ of the measured positions at rest (from their second
+    differences, pooled over the second halves of every rest and dwell), the quantization step,
+    and how many second differences gave them."""
     n = plan.dof
-    sums, count, windows = np.zeros(n), 0, 0
+    sums, count = np.zeros(n), 0
     for k, tr in enumerate(plan.trials):
         if not al.covered[k]:
             continue
         for a, b in ((tr.t_rest_s, tr.t_motion_s), (tr.t_e_s, tr.t_end_s)):
             lo, hi = 0.5 * (a + b) + al.offset_s[k], b + al.offset_s[k]
             sel = (log.t >= lo) & (log.t < hi)
-            if sel.sum() >= 3:
-                x = log.q[sel]
-                sums += np.sum((x - x.mean(axis=0)) ** 2, axis=0)
-                count += int(sel.sum())
-                windows += 1
-    if count - windows >= 2:
-        sigma = np.sqrt(sums / (count - windows))
-    else:  # no rest in the log: the samples' high-pass spread (second differences)
+            if sel.sum() >= 5:  # second differences: blind to the slow creep of an arm settling
+                d2 = np.diff(log.q[sel], 2, axis=0)
+                sums += np.sum(d2**2, axis=0)
+                count += d2.shape[0]
+    if count < 10:  # no rest in the log: the second differences of the whole log
         d2 = np.diff(log.q, 2, axis=0)
-        sigma = np.std(d2, axis=0) / np.sqrt(6.0)
+        sums, count = np.sum(d2**2, axis=0), d2.shape[0]
+    sigma = np.sqrt(sums / count / 6.0)  # white noise: var(q[i+1] - 2 q[i] + q[i-1]) = 6 σ²
     steps = np.array([_lattice_step(log.q[:, j]) for j in range(n)])
     return sigma, steps, count
 
@@ -265,8 +264,8 @@ def measure(robot: Robot, plan: Plan, log: JointLog, al: Alignment | None = None
         if dwell.sum() >= 2:
             x = log.q[dwell]
             tol = max(1e-2, 3 * float(np.max(np.abs(e_g))))
-            stopped = bool(np.max(np.abs(x.mean(axis=0) - q_end)) <= tol
-                           and np.max(np.ptp(x, axis=0) - 10 * sigma_j - steps) <= 1e-4)
+            still = np.ptp(x, axis=0) <= 10 * sigma_j + steps + 1e-4  # at rest: no more than noise and creep
+            stopped = bool(np.max(np.abs(x.mean(axis=0) - q_end)) <= tol and still.all())
         else:
             stopped = False
         near = int(np.sum(np.abs(log.t - tg) <= 2.0 / plan.rate_hz))
@@ -277,7 +276,8 @@ def measure(robot: Robot, plan: Plan, log: JointLog, al: Alignment | None = None
             "dx_m": d[0], "dy_m": d[1], "dz_m": d[2], "d_along_m": float(along(d, u)),
             "direction_x": u[0], "direction_y": u[1], "direction_z": u[2],
             "plan_trial": k, "condition": tr.condition, "repeat": tr.repeat,
-            "t_g_plan_s": tr.t_g_s, "t_g_log_s": tg, "time_offset_s": tau, "time_offset_sigma_s": al.sigma_s[k],
+            "t_g_plan_s": tr.t_g_s, "t_g_log_s": log.origin_s + tg, "time_offset_s": log.origin_s + tau,
+            "time_offset_sigma_s": al.sigma_s[k],
             "alignment": al.anchor, "alignment_rms_rad": al.rms_rad[k],
             "sigma_dx_m": sigma_d[0], "sigma_dy_m": sigma_d[1], "sigma_dz_m": sigma_d[2],
             "bound_dx_m": bound[0], "bound_dy_m": bound[1], "bound_dz_m": bound[2],

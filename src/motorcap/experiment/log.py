@@ -27,8 +27,10 @@ MAX_CSV_BYTES = 2 * 1024**3
 class JointLog:
     """Measured positions ``q`` (k, n) at ``t`` (k,) s, and the controller's reference
     ``q_ref`` (k2, n) at ``t_ref`` (k2,) s when recorded (else None); rad (m for prismatic
-    joints), in the order of ``joint_names``.  ``measured_from`` and ``reference_from`` name
-    the topics (or columns) read; ``notes`` say what was dropped."""
+    joints), in the order of ``joint_names``.  Times count from ``origin_s`` on the log's own
+    clock (a bag's stamps are nanoseconds since 1970: kept exact by counting from the first).
+    ``measured_from`` and ``reference_from`` name the topics (or columns) read; ``notes`` say
+    what was dropped."""
 
     source: str
     joint_names: tuple[str, ...]
@@ -39,6 +41,7 @@ class JointLog:
     measured_from: str
     reference_from: str | None
     notes: tuple[str, ...] = ()
+    origin_s: float = 0.0
 
 
 def read_log(path: str | Path, joint_names: tuple[str, ...], topics: list[str] | None = None) -> JointLog:
@@ -90,22 +93,23 @@ def _from_bag(path: Path, joint_names: tuple[str, ...], chosen: list[str]) -> Jo
         if s.missing_joints:
             raise LogFileError(source, f"topic {s.topic} has no joint {', '.join(s.missing_joints)} of the plan "
                                        f"(a log of another robot, or name the right topic with --topic)")
-        if s.t.size == 0:
+        if s.t_ns.size == 0:
             raise LogFileError(source, f"topic {s.topic} has no message with all the plan's joints "
                                        f"({', '.join(joint_names)})")
     notes: list[str] = []
     ctrl = by[controllers[0]] if controllers else None
     meas = by[states[0]] if states else ctrl
     assert meas is not None
-    t, q, note = clean(meas.t, meas.positions, source, meas.topic)
+    origin = min(int(s.t_ns.min()) for s in read)
+    t, q, note = clean((meas.t_ns - origin) * 1e-9, meas.positions, source, meas.topic)
     notes += note
     t_ref = q_ref = None
     if ctrl is not None and ctrl.reference is not None:
-        t_ref, q_ref, note = clean(ctrl.t, ctrl.reference, source, f"{ctrl.topic} (reference)")
+        t_ref, q_ref, note = clean((ctrl.t_ns - origin) * 1e-9, ctrl.reference, source, f"{ctrl.topic} (reference)")
         notes += note
     measured_from = meas.topic if meas is not ctrl else f"{meas.topic} (feedback)"
     return JointLog(source, joint_names, t, q, t_ref, q_ref, measured_from,
-                    f"{ctrl.topic} (reference)" if ctrl is not None else None, tuple(notes))
+                    f"{ctrl.topic} (reference)" if ctrl is not None else None, tuple(notes), origin * 1e-9)
 
 
 def _from_csv(path: Path, joint_names: tuple[str, ...]) -> JointLog:

@@ -129,13 +129,13 @@ def goal_json(joint_names: tuple[str, ...], t_from_start: FloatArray, q: FloatAr
 
 @dataclass(frozen=True)
 class TopicSamples:
-    """What one topic held for the requested joints: ``t`` (k,) s (header stamps, or the
-    log time where a stamp is zero), ``positions`` (k, n) in the requested joint order, and for
+    """What one topic held for the requested joints: ``t_ns`` (k,) int ns (header stamps, or
+    the log time where a stamp is zero), ``positions`` (k, n) in the requested joint order, and for
     a controller state ``reference`` (k, n); ``skipped`` messages lacked a requested joint."""
 
     topic: str
     msgtype: str
-    t: FloatArray
+    t_ns: NDArray[np.int64]
     positions: FloatArray
     reference: FloatArray | None
     skipped: int
@@ -249,10 +249,10 @@ def _deserializer(store_list: list[Any], msgtype: str, source: str, topic: str) 
     return deserialize
 
 
-def _stamp(msg: Any, log_ns: int) -> float:
+def _stamp(msg: Any, log_ns: int) -> int:
     st = msg.header.stamp
     ns = int(st.sec) * 1_000_000_000 + int(st.nanosec)
-    return (ns if ns else log_ns) * 1e-9
+    return ns if ns else int(log_ns)
 
 
 def _read_topic(reader: Any, connections: list[Any], topic: str, msgtype: str, joint_names: tuple[str, ...],
@@ -260,7 +260,7 @@ def _read_topic(reader: Any, connections: list[Any], topic: str, msgtype: str, j
     deserialize = _deserializer([own, *fallbacks], msgtype, source, topic)
     n = len(joint_names)
     index_cache: dict[tuple[str, ...], NDArray[np.intp] | None] = {}
-    t: list[float] = []
+    t: list[int] = []
     pos: list[FloatArray] = []
     ref: list[FloatArray] = []
     skipped = 0
@@ -297,7 +297,7 @@ def _read_topic(reader: Any, connections: list[Any], topic: str, msgtype: str, j
         if r is not None:
             ref.append(r)
     missing = tuple(name for name in joint_names if name not in seen)
-    return TopicSamples(topic, msgtype, np.asarray(t, dtype=np.float64),
+    return TopicSamples(topic, msgtype, np.asarray(t, dtype=np.int64),
                         np.asarray(pos, dtype=np.float64).reshape(-1, n),
                         np.asarray(ref, dtype=np.float64).reshape(-1, n) if msgtype == CONTROLLER_STATE else None,
                         skipped, missing)

@@ -181,7 +181,7 @@ def _simulate_structure(model: Robot, robots: list[Robot], kernels: list[Kernel]
                            np.full(n, settings.quantization_rad), np.full(n, settings.noise_rad))
     servo = K.Servo(CONTROLLER_CODE[kind], *gains_and_sensing, int(settings.seed),  # type: ignore[call-arg,arg-type]
                     1.0 / rate, substeps, float(settings.stiff_ratio), MAX_SUBSTEPS,
-                    not (settings.noise_rad > 0 or settings.quantization_rad > 0))
+                    not (settings.noise_rad > 0 or settings.quantization_rad > 0 or settings.encoder_velocity))
     ordered = K.Trials(ro(ids[order].astype(np.int64))[0], *ro(*(np.ascontiguousarray(x[order]) for x in trials)))
     results = K.Results(out["q"], out["qd"], out["qref"], out["qdref"], out["edot"], ints["saturated_ticks"],
                         ints["ticks"], ints["velocity_exceeded"], peak, ints["failed"], traj, record_every)

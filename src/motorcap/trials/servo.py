@@ -63,6 +63,9 @@ class ServoSettings:
         friction_smoothing_rad_s: the velocity scale ``v_eps`` of the tanh-smoothed Coulomb
             friction of the actual robot (rad/s or m/s): friction is within 1e-8 of
             Coulomb's above ``10 v_eps``.
+        encoder_velocity: the controller takes the velocity as the backward difference of the
+            measured positions over one tick, as a real servo does (always so with noise or
+            quantization); False with neither: it reads the true velocity.
     """
 
     rate_hz: float | None = None
@@ -74,6 +77,7 @@ class ServoSettings:
     seed: int = 0
     friction_smoothing_rad_s: float = 1e-4
     stiff_ratio: float = 1.0
+    encoder_velocity: bool = False
 
     def __post_init__(self) -> None:
         if self.rate_hz is not None and not (np.isfinite(self.rate_hz) and 0 < self.rate_hz <= MAX_RATE_HZ):

@@ -124,7 +124,7 @@ def cmd_ingest(args: argparse.Namespace) -> None:
             raise InvalidParameterError("--time-offset", args.time_offset, "must be a finite number of seconds")
         from dataclasses import replace
 
-        al = replace(al, offset_s=np.full(len(plan.trials), float(args.time_offset)),
+        al = replace(al, offset_s=np.full(len(plan.trials), float(args.time_offset) - log.origin_s),
                      sigma_s=np.zeros(len(plan.trials)))
     check_alignment(plan, log, al)
     table, notes = measure(robot, plan, log, al)
@@ -163,15 +163,15 @@ def cmd_identify(args: argparse.Namespace) -> None:
     robot = _plan_robot(args, plan)
     table = read_csv(args.file)
     warmup.finish(args.started, robot)
-    result = identify(robot, plan, table, per_link=args.per_link, constant=not args.no_constant,
-                      source=str(args.file))
+    result = identify(robot, plan, table, per_link=args.per_link, friction=args.friction, source=str(args.file))
     if args.json:
         print_json(result.to_json())
         return
     print(result.sentence())
     print(f"{'parameter':<28}{'estimate':>14}{'std. error':>14}{'95 % ±':>14}")
     for p, e, s, c in zip(result.parameters, result.estimate, result.se, result.ci95, strict=True):
-        scale, unit = (100.0, " %") if p.startswith("mass_error") else (1e6, " µm")
+        scale, unit = ((100.0, " %") if p.startswith("mass_error") else (1.0, " N·m") if p.startswith("coulomb")
+                       else (1e6, " µm"))
         print(f"{p:<28}{e * scale:>12.4g}{unit}{s * scale:>12.4g}{unit}{c * scale:>12.4g}{unit}")
     print(f"{result.trials} trials, {result.dof} residual degrees of freedom; RMS of the measured errors "
           f"{result.rms_measured_m * 1e6:.3g} µm, of the servo's own part {result.rms_servo_own_m * 1e6:.3g} µm, "
