@@ -56,7 +56,8 @@ def write_urdf(folder: Path, arm: dict = ARM) -> Path:  # type: ignore[type-arg]
         lo, hi = (float(x) for x in np.radians(rng))
         lines += [
             f'  <joint name="{name}" type="revolute"><parent link="{parent}"/><child link="{child}"/>',
-            f'    <origin xyz="{pos[0]!r} {pos[1]!r} {pos[2]!r}" rpy="0 0 0"/><axis xyz="{axis[0]} {axis[1]} {axis[2]}"/>',
+            f'    <origin xyz="{pos[0]!r} {pos[1]!r} {pos[2]!r}" rpy="0 0 0"/>',
+            f'    <axis xyz="{axis[0]} {axis[1]} {axis[2]}"/>',
             f'    <limit lower="{lo!r}" upper="{hi!r}" effort="{tau!r}" velocity="{vel!r}"/>',
             f'    <dynamics damping="{arm["damping"][i]!r}" friction="0"/></joint>',
             f'  <link name="{child}"><inertial><origin xyz="{com[0]!r} {com[1]!r} {com[2]!r}" rpy="0 0 0"/>',
@@ -81,8 +82,8 @@ def mjcf(arm: dict = ARM, *, mass_scale: float = 1.0, frictionloss: tuple[float,
     """The arm as MJCF: masses and inertias times ``mass_scale``, joint ``frictionloss`` (N·m),
     motor actuators (gear 1, force range the torque limit), a site ``tool0`` at the tool."""
     body_open, body_close = [], []
-    for i, ((name, axis, pos, rng, tau, _), (m, com, inertia)) in enumerate(zip(arm["joints"], arm["links"],
-                                                                               strict=True)):
+    for i, ((name, axis, pos, rng, _, _), (m, com, inertia)) in enumerate(zip(arm["joints"], arm["links"],
+                                                                             strict=True)):
         I = [mass_scale * x for x in inertia]
         body_open.append(
             f'<body name="link{i + 1}" pos="{pos[0]!r} {pos[1]!r} {pos[2]!r}">'

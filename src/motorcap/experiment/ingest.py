@@ -6,9 +6,11 @@
    sent as one goal per trial has a gap before each).  The anchor is the controller's recorded
    reference when the log has it: it *is* the plan, so ``τ_k`` is exact to the samples' timing.
    Without it the measured positions are matched to the plan over the move into the trial
-   (slow, where the tracking error is smallest); a lag proportional to speed then cannot be
-   told from a clock offset, and the error along the motion is not measured (said in the
-   output).
+   (slow, where the tracking error is smallest, less a constant per trial); a tracking error
+   that follows the speed (friction the model lacks, a viscous error, a latency) then cannot be
+   told from a clock offset: on the stand-in arm of the tests, with 0.8 N·m of unmodelled
+   friction, the clock comes out 1.5–5 ms late, and the error along the motion is not measured
+   (said in the output).
 2. *Error at G.*  ``e(t) = q_measured(t) - q_plan(t - τ_k)`` at the samples around ``t_G +
    τ_k``, interpolated linearly at that instant; ``d = FK(q_G + e) - FK(q_G)``.
 3. *Uncertainty.*  Per joint, the encoder noise (the spread of the measured positions at rest,
@@ -111,7 +113,8 @@ def _local_offset(plan: Plan, t: FloatArray, q: FloatArray, lo: float, hi: float
         return guess, np.inf, np.inf, False
     r = _interp(x, t, q) - q_plan[None]
     if demean:
-        r = r - np.nanmean(np.where(inside[..., None], r, np.nan), axis=1, keepdims=True)
+        w = inside[..., None]
+        r = r - np.sum(np.where(w, r, 0.0), axis=1, keepdims=True) / np.maximum(w.sum(axis=1, keepdims=True), 1)
     cost = np.where(cover >= 0.9, np.sum(np.where(inside[..., None], r**2, 0.0), axis=(1, 2))
                     / np.maximum(inside.sum(axis=1), 1), np.inf)
     tau = float(shifts[int(np.argmin(cost))])
@@ -264,7 +267,9 @@ def measure(robot: Robot, plan: Plan, log: JointLog, al: Alignment | None = None
         if dwell.sum() >= 2:
             x = log.q[dwell]
             tol = max(1e-2, 3 * float(np.max(np.abs(e_g))))
-            still = np.ptp(x, axis=0) <= 10 * sigma_j + steps + 1e-4  # at rest: no more than noise and creep
+            # at rest: creeping at under 2 % of the fastest joint's cruise speed (beyond the noise)
+            span = float(log.t[dwell][-1] - log.t[dwell][0])
+            still = np.ptp(x, axis=0) - 10 * sigma_j - steps <= 0.02 * float(np.max(np.abs(qd_g))) * max(span, 1e-9)
             stopped = bool(np.max(np.abs(x.mean(axis=0) - q_end)) <= tol and still.all())
         else:
             stopped = False

@@ -101,11 +101,15 @@ def _from_bag(path: Path, joint_names: tuple[str, ...], chosen: list[str]) -> Jo
     meas = by[states[0]] if states else ctrl
     assert meas is not None
     origin = min(int(s.t_ns.min()) for s in read)
-    t, q, note = clean((meas.t_ns - origin) * 1e-9, meas.positions, source, meas.topic)
+
+    def seconds(t_ns: NDArray[np.int64]) -> FloatArray:
+        return np.asarray((t_ns - origin) * 1e-9, dtype=np.float64)
+
+    t, q, note = clean(seconds(meas.t_ns), meas.positions, source, meas.topic)
     notes += note
     t_ref = q_ref = None
     if ctrl is not None and ctrl.reference is not None:
-        t_ref, q_ref, note = clean((ctrl.t_ns - origin) * 1e-9, ctrl.reference, source, f"{ctrl.topic} (reference)")
+        t_ref, q_ref, note = clean(seconds(ctrl.t_ns), ctrl.reference, source, f"{ctrl.topic} (reference)")
         notes += note
     measured_from = meas.topic if meas is not ctrl else f"{meas.topic} (feedback)"
     return JointLog(source, joint_names, t, q, t_ref, q_ref, measured_from,

@@ -409,7 +409,8 @@ def check_limits(robot: Robot, plan: Plan, accel_limits: FloatArray | None = Non
         over = excess > 1e-9 * np.maximum(1.0, np.abs(value))
         if not over.any():
             continue
-        i, j = np.unravel_index(int(np.argmax(np.where(over, excess, -np.inf))), over.shape)
+        i = int(np.flatnonzero(over.any(axis=1))[0])  # the first instant the plan leaves a limit
+        j = int(np.argmax(np.where(over[i], excess[i], -np.inf)))
         trial = int(plan.trial_at(t[i]))
         lim = limits[what]
         where = _trial_words(plan, trial)
