@@ -338,3 +338,37 @@ def test_a_bag_of_a_hundred_million_messages_is_refused_before_reading(humble, t
     (big / "metadata.yaml").write_text(meta)
     cli_error(capsys, ["experiment", "ingest", str(big), "--plan", str(plan), "--out", str(tmp_path / "t.csv")],
               "100,000,000 messages")
+
+
+@pytest.mark.parametrize("name", ["ur5", "panda", "tiago"])
+def test_plan_ingest_identify_on_published_arms_with_no_option(name, tmp_path, capsys):
+    """The whole path on published arms, nothing but the robot's name: a plan, a joint log of an arm
+    that tracks it with a constant 0.1 mrad lag of every joint plus noise (CSV), its ingestion (the
+    errors at G are FK(q_G - 1e-4) - FK(q_G), to the stated bound) and its identification."""
+    import motorcap
+
+    if name not in motorcap.published_robots():
+        pytest.skip(f"{name}'s package is not installed")
+
+    plan_dir = tmp_path / "plan"
+    assert main(["experiment", "plan", name, "--out", str(plan_dir)]) == 0
+    p = read_plan(plan_dir)
+    t = p.sample_times()
+    q, _, _ = p.reference(t)
+    rng = np.random.default_rng(0)
+    log = pd.DataFrame({"t_s": t + 100.0})
+    for j in range(p.dof):
+        log[f"q_des_{j + 1}"] = q[:, j]
+    for j in range(p.dof):
+        log[f"q_meas_{j + 1}"] = q[:, j] - 1e-4 + rng.normal(0.0, 1e-6, t.size)
+    log.to_csv(tmp_path / "log.csv", index=False, float_format="%.17g")
+    table = _ingest(tmp_path / "log.csv", plan_dir, tmp_path / "trials.csv")
+    robot = motorcap.load_robot(name)
+    expect = (robot.forward_kinematics(p.task.q_goal - 1e-4).position
+              - robot.forward_kinematics(p.task.q_goal).position)
+    err = np.abs(table[["dx_m", "dy_m", "dz_m"]].to_numpy() - expect)
+    assert np.all(err <= table[["bound_dx_m", "bound_dy_m", "bound_dz_m"]].to_numpy())
+    capsys.readouterr()
+    assert main(["experiment", "identify", str(tmp_path / "trials.csv"), "--plan", str(plan_dir), "--json"]) == 0
+    fit = json.loads(capsys.readouterr().out)
+    assert np.isfinite(fit["parameters"]["mass_error"]["estimate"]) and fit["trials"] == len(table)

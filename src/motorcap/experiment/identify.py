@@ -93,11 +93,11 @@ class Identification:
             links = [(p[len("mass_error_"):], *self.value(p)) for p in self.parameters if p.startswith("mass_error_")]
             parts.append("its links' masses as if off by " + ", ".join(f"{n} {100 * v:+.3g} % ± {100 * h:.2g} %"
                                                                          for n, v, h in links))
-        coulomb = [(p[len("coulomb_"):-len("_nm")], *self.value(p)) for p in self.parameters
+        coulomb = [(*p[len("coulomb_"):].rsplit("_", 1), *self.value(p)) for p in self.parameters
                    if p.startswith("coulomb_")]
         if coulomb:
             parts.append("with Coulomb friction beyond the model's of " + ", ".join(
-                f"{v:.3g} ± {h:.2g} N·m on {n}" for n, v, h in coulomb))
+                f"{v:.3g} ± {h:.2g} {'N·m' if u == 'nm' else 'N'} on {n}" for n, u, v, h in coulomb))
         if "constant_x_m" in self.parameters:
             c = [self.value(f"constant_{a}_m")[0] * 1e6 for a in "xyz"]
             parts.append(f"with a constant error of [{', '.join(f'{x:.3g}' for x in c)}] µm (friction or stiction "
@@ -196,8 +196,9 @@ def identify(robot: Robot, plan: Plan, measured: pd.DataFrame, *, per_link: bool
 
 
 def _friction_robots(robot: Robot, plan: Plan) -> tuple[list[str], list[Robot], list[float]]:
-    """For each joint that moves in the trials: the parameter's name, the robot with that joint's
-    Coulomb friction raised by a small step (N·m: the torque of 1e-4 rad of servo error), the step."""
+    """For each joint that moves in the trials: the parameter's name (``coulomb_<joint>_nm``, or
+    ``_n`` for a prismatic joint), the robot with that joint's Coulomb friction raised by a small
+    step (N·m or N: the torque of 1e-4 rad or m of servo error), the step."""
     moving = np.flatnonzero(np.any(plan.task.theta_diff != 0, axis=0))
     names, robots, steps = [], [], []
     for j in moving:
@@ -206,7 +207,7 @@ def _friction_robots(robot: Robot, plan: Plan) -> tuple[list[str], list[Robot], 
         joints = list(robot.joints)
         jt = joints[k]
         joints[k] = dataclasses.replace(jt, coulomb_pos=jt.coulomb_pos + step, coulomb_neg=jt.coulomb_neg - step)
-        names.append(f"coulomb_{robot.joint_names[j]}_nm")
+        names.append(f"coulomb_{robot.joint_names[j]}_{'nm' if robot.actuated[j].kind == 'revolute' else 'n'}")
         robots.append(robot.replace(joints=tuple(joints)))
         steps.append(step)
     return names, robots, steps

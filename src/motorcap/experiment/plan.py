@@ -409,9 +409,11 @@ def check_limits(robot: Robot, plan: Plan, accel_limits: FloatArray | None = Non
         over = excess > 1e-9 * np.maximum(1.0, np.abs(value))
         if not over.any():
             continue
-        i = int(np.flatnonzero(over.any(axis=1))[0])  # the first instant the plan leaves a limit
-        j = int(np.argmax(np.where(over[i], excess[i], -np.inf)))
-        trial = int(plan.trial_at(t[i]))
+        first = int(np.flatnonzero(over.any(axis=1))[0])  # the first piece of the plan that leaves a limit:
+        trial = int(plan.trial_at(t[first]))  # its worst instant and joint
+        piece = np.flatnonzero(plan.trial_at(t) == trial)
+        i, j = np.unravel_index(int(np.argmax(np.where(over[piece], excess[piece], -np.inf))), over[piece].shape)
+        i = int(piece[i])
         lim = limits[what]
         where = _trial_words(plan, trial)
         if what == "position":

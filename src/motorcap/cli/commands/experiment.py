@@ -88,21 +88,40 @@ def cmd_plan(args: argparse.Namespace) -> None:
           f"`motorcap experiment ingest BAG --plan {args.out} --out trials.csv`")
 
 
+SLOWER = (1.5, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0)  # the human's movement times × these, when too few fit
+ENOUGH = 0.75  # of the conditions must fit the limits
+
+
 def _feasible_speeds(robot: Robot, task: ReachingTask, speeds: pd.DataFrame, ctrl: Controller,
                      args: argparse.Namespace, accel: tuple[float, ...] | None) -> pd.DataFrame:
     """The default speeds (Fitts' conditions) the arm can run within its limits; the others are
-    left out and said (speeds the user asks for are refused instead, by :func:`build_plan`)."""
-    problems = within_limits(robot, task, speeds, ctrl, rate_hz=args.rate, limit_margin=args.limit_margin,
+    left out and said.  When fewer than :data:`ENOUGH` of them fit, the conditions' movement
+    times are stretched by the smallest of :data:`SLOWER` at which that many do (said too).  Speeds the user asks for are refused
+    instead, by :func:`build_plan`."""
+    def check(table: pd.DataFrame) -> list[str | None]:
+        return within_limits(robot, task, table, ctrl, rate_hz=args.rate, limit_margin=args.limit_margin,
                              accel_limits=accel)
+
+    problems = check(speeds)
+    if sum(p is None for p in problems) < ENOUGH * len(problems):
+        first = next(p for p in problems if p is not None)
+        for factor in SLOWER:
+            slower = speeds.assign(t_mt_s=speeds["t_mt_s"] * factor)
+            problems = check(slower)
+            if sum(p is None for p in problems) >= ENOUGH * len(problems):
+                say(f"{robot.name}: its limits allow few of the human's speeds ({str(first).split('; ')[0]}), so the "
+                    f"plan runs the conditions {factor:g} times slower; give --tmt for other speeds")
+                speeds = slower
+                break
+        else:
+            raise InvalidParameterError("plan speeds", "fitts1954-1oz", f"too few conditions fit the arm's limits "
+                                        f"even {SLOWER[-1]:g} times slower: {first}; give --tmt")
     keep = [p is None for p in problems]
     for k, p in enumerate(problems):
         if p is not None:
             D, T = task.distances_m[int(speeds["distance_index"].iloc[k])], float(speeds["t_mt_s"].iloc[k])
             say(f"{robot.name}: left out the condition D = {D / INCH:.4g} in, MT = {T:.4g} s: "
                 f"{p.split(': ', 1)[-1].split('; ')[0]}")
-    if not any(keep):
-        raise InvalidParameterError("--fitts-speeds", args.fitts_speeds, "no condition fits the arm's limits: "
-                                    + str(problems[0]))
     return speeds[keep].reset_index(drop=True)
 
 
@@ -170,8 +189,8 @@ def cmd_identify(args: argparse.Namespace) -> None:
     print(result.sentence())
     print(f"{'parameter':<28}{'estimate':>14}{'std. error':>14}{'95 % ±':>14}")
     for p, e, s, c in zip(result.parameters, result.estimate, result.se, result.ci95, strict=True):
-        scale, unit = ((100.0, " %") if p.startswith("mass_error") else (1.0, " N·m") if p.startswith("coulomb")
-                       else (1e6, " µm"))
+        scale, unit = ((100.0, " %") if p.startswith("mass_error") else (1e6, " µm") if p.startswith("constant")
+                       else (1.0, " N·m") if p.endswith("_nm") else (1.0, " N"))
         print(f"{p:<28}{e * scale:>12.4g}{unit}{s * scale:>12.4g}{unit}{c * scale:>12.4g}{unit}")
     print(f"{result.trials} trials, {result.dof} residual degrees of freedom; RMS of the measured errors "
           f"{result.rms_measured_m * 1e6:.3g} µm, of the servo's own part {result.rms_servo_own_m * 1e6:.3g} µm, "
