@@ -96,8 +96,8 @@ def _feasible_speeds(robot: Robot, task: ReachingTask, speeds: pd.DataFrame, ctr
                      args: argparse.Namespace, accel: tuple[float, ...] | None) -> pd.DataFrame:
     """The default speeds (Fitts' conditions) the arm can run within its limits; the others are
     left out and said.  When fewer than :data:`ENOUGH` of them fit, the conditions' movement
-    times are stretched by the smallest of :data:`SLOWER` at which that many do (said too).  Speeds the user asks for are refused
-    instead, by :func:`build_plan`."""
+    times are stretched by the smallest of :data:`SLOWER` at which that many do (said too).
+    Speeds the user asks for are refused instead, by :func:`build_plan`."""
     def check(table: pd.DataFrame) -> list[str | None]:
         return within_limits(robot, task, table, ctrl, rate_hz=args.rate, limit_margin=args.limit_margin,
                              accel_limits=accel)
