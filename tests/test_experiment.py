@@ -372,3 +372,32 @@ def test_plan_ingest_identify_on_published_arms_with_no_option(name, tmp_path, c
     assert main(["experiment", "identify", str(tmp_path / "trials.csv"), "--plan", str(plan_dir), "--json"]) == 0
     fit = json.loads(capsys.readouterr().out)
     assert np.isfinite(fit["parameters"]["mass_error"]["estimate"]) and fit["trials"] == len(table)
+
+
+def test_a_study_shows_the_measured_points_and_the_identified_model_error(jazzy, arm_urdf, tmp_path, capsys):
+    """`[measured] plan + log` in a study: the report has the measured trials, the identification
+    and the measured pI_p beside the analytic one; the study takes the plan's task and servo."""
+    sc, plan, bag, _ = jazzy
+    study = tmp_path / "study.toml"
+    study.write_text(f'[study]\nrobot = "{arm_urdf}"\ntmt_s = [0.3, 1.0, 0.1]\n[closed_loop]\nenabled = false\n'
+                     f'[measured]\nplan = "{plan}"\nlog = "{bag}"\n')
+    out = tmp_path / "report"
+    assert main(["study", str(study), "--out", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert "the arm behaves as if its model's masses were off by" in err
+    s = json.loads((out / "summary.json").read_text())
+    m = s["measured"]
+    assert m["trials"] == 16 and len(m["pIp"]) == 4
+    delta = m["identification"]["parameters"]["mass_error"]
+    assert abs(delta["estimate"] - sc["mass_error"]) <= delta["ci95"]
+    assert s["parameters"]["q_goal_rad"] == read_plan(plan).task.q_goal.tolist()
+    trials = pd.read_csv(out / "trials.csv")
+    assert (trials["mode"] == "measured").sum() == 16
+    page = (out / "report.html").read_text()
+    assert "Measured on the arm" in page and "measured pI<sub>p</sub>" in page
+
+
+def test_a_study_log_without_its_plan_is_refused(tmp_path, capsys):
+    study = tmp_path / "s.toml"
+    study.write_text('[measured]\nlog = "run.mcap"\n')
+    cli_error(capsys, ["study", str(study), "--out", str(tmp_path / "r")], "a log is read against its plan")

@@ -412,8 +412,8 @@ def check_limits(robot: Robot, plan: Plan, accel_limits: FloatArray | None = Non
         first = int(np.flatnonzero(over.any(axis=1))[0])  # the first piece of the plan that leaves a limit:
         trial = int(plan.trial_at(t[first]))  # its worst instant and joint
         piece = np.flatnonzero(plan.trial_at(t) == trial)
-        i, j = np.unravel_index(int(np.argmax(np.where(over[piece], excess[piece], -np.inf))), over[piece].shape)
-        i = int(piece[i])
+        ii, jj = np.unravel_index(int(np.argmax(np.where(over[piece], excess[piece], -np.inf))), over[piece].shape)
+        i, j = int(piece[ii]), int(jj)
         lim = limits[what]
         where = _trial_words(plan, trial)
         if what == "position":

@@ -109,11 +109,28 @@ def fig_dx_vs_speed(r: StudyResult, delta: float, number: str) -> Figure:
         ax.plot(v, np.abs(g["d_along_m"] - row["a_m"]) / INCH, "^", color="red", ms=3, label="simulation")
         rho = np.linspace(0, g["rho_per_s"].max(), 200)
         ax.plot(rho * D / INCH, np.abs(row["c_m_s2"]) * rho**2 / INCH, color="blue", label="quadratic fit")
+        _measured_points(ax, r, D)
         ax.set_title(f"D = {D / INCH:g} in:  |c| = {abs(row['c_m_s2']) / INCH:.3e} in·s²")
         ax.set_xlabel("ρ·D (in/s)")
         ax.set_ylabel("|d_x - a'| (in)")
     return _finish(fig, axes[0], f"Fig. {number}: velocity-dependent error vs speed, δ = {delta:+.1%} "
                    "(velocity-independent terms subtracted, as in the paper)")
+
+
+def _measured_points(ax: Any, r: StudyResult, D: float) -> None:
+    """The real arm's trials at distance ``D`` on a Figs. 5–7 panel: |d - a'| with the measured
+    fit's own intercept, and that fit's quadratic."""
+    if r.measured is None:
+        return
+    m = r.measured.trials[np.isclose(r.measured.trials["distance_m"], D)]
+    fit = r.measured.pip[np.isclose(r.measured.pip["distance_m"], D)]
+    if m.empty or fit.empty:
+        return
+    a, c = float(fit["a_m"].iloc[0]), float(fit["c_m_s2"].iloc[0])
+    ax.plot(m["speed_m_per_s"] / INCH, np.abs(m["d_along_m"] - a) / INCH, "*", color="black", ms=6,
+            label="measured (real arm)")
+    rho = np.linspace(0, m["rho_per_s"].max(), 100)
+    ax.plot(rho * D / INCH, abs(c) * rho**2 / INCH, "--", color="black", lw=1, label="measured fit")
 
 
 def fig8_coefficients(r: StudyResult) -> Figure:
@@ -145,8 +162,14 @@ def fig9_robot_vs_human(r: StudyResult) -> Figure:
     for ax, D in zip(axes, shown, strict=False):
         g = f[np.isclose(f["distance_m"], D)]
         v = g["speed_m_per_s"].to_numpy() / INCH
-        ax.semilogy(v, g["robot_error_m"] / INCH, "o", color="red", label="robot |d_x|")
+        ax.semilogy(v, g["robot_error_m"] / INCH, "o", color="red", label="robot |d| along the motion, predicted")
         ax.semilogy(v, g["width_m"] / INCH, "s", color="blue", label="human: target width W")
+        if r.measured is not None:
+            m = r.measured.trials[np.isclose(r.measured.trials["distance_m"], D)]
+            m = m[np.isfinite(m["width_m"])]
+            if not m.empty:
+                ax.semilogy(m["speed_m_per_s"] / INCH, np.abs(m["d_along_m"]) / INCH, "*", color="black", ms=7,
+                            label="robot |d|, measured")
         for x, w in zip(v, g["width_m"] / INCH, strict=True):
             ax.annotate(f"W={w:g}", (x, w), textcoords="offset points", xytext=(3, 3), fontsize=6)
         ax.set_title(f"D = {D / INCH:g} in")
@@ -199,7 +222,12 @@ def fig_closed_loop(r: StudyResult) -> Figure:
         bad = c[~c["qs_holds"].astype(bool) & ~sat]
         ax.plot(bad["t_mt_s"], bad["model_part_d_along_m"] / INCH, "x", color="black", ms=4,
                 label="model-error part off > 5 %")
-        shown = np.r_[q["d_along_m"], c.loc[~sat, "d_along_m"], c.loc[~sat, "servo_own_d_along_m"]] / INCH
+        if r.measured is not None:
+            m = r.measured.trials[np.isclose(r.measured.trials["distance_m"], D)]
+            ax.plot(m["t_mt_s"], m["d_along_m"] / INCH, "*", color="black", ms=6, label="measured (real arm)")
+        measured = (r.measured.trials.loc[np.isclose(r.measured.trials["distance_m"], D), "d_along_m"]
+                    if r.measured is not None else [])
+        shown = np.r_[q["d_along_m"], c.loc[~sat, "d_along_m"], c.loc[~sat, "servo_own_d_along_m"], measured] / INCH
         shown = shown[np.isfinite(shown)]
         lo, hi = (shown.min(), shown.max()) if shown.size else (-1.0, 1.0)
         pad = 0.1 * (hi - lo + 1e-12)

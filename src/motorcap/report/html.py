@@ -37,6 +37,27 @@ def _chosen(par: dict[str, Any]) -> str:
         f"<li>{html.escape(x)}</li>" for x in items) + "</ul>"
 
 
+def _measured(s: dict[str, Any]) -> str:
+    """The experiment on the real arm: what the identification says, and the measured pI_p."""
+    m = s.get("measured") or {}
+    if not m:
+        return ""
+    ident = m.get("identification")
+    text = f"<p>{html.escape(ident['sentence'])}.</p>" if ident else ""
+    rows = "".join(
+        f"<tr><td>{p['distance_m'] / INCH:g}</td><td>{p['n']}</td><td>{p['pIp_per_m_s2']:.4g}</td>"
+        f"<td>[{_num(p['pIp_low'])}, {_num(p['pIp_high'])}]</td><td>{p['analytic_pIp_per_m_s2']:.4g}</td>"
+        f"<td>{100 * p['analytic_mass_error']:+.3g} %</td></tr>" for p in m["pIp"])
+    table = ("<table><tr><th>D (in)</th><th>trials</th><th>measured pI<sub>p</sub> (1/(m·s²))</th><th>95 % interval"
+             "</th><th>analytic pI<sub>p</sub></th><th>at mass error</th></tr>" + rows + "</table>") if rows else ""
+    return (f"<h2>Measured on the arm</h2><p>{m['trials']} measured trials (the black stars in the figures).</p>"
+            f"{text}{table}")
+
+
+def _num(v: Any) -> str:
+    return "∞" if v is None else f"{v:.4g}"
+
+
 def render(summary: dict[str, Any], pngs: dict[str, bytes], tables: dict[str, pd.DataFrame]) -> str:
     """The page: method in brief, verdict, pI_p tables, figures, human and closed-loop results."""
     s = summary
@@ -70,6 +91,7 @@ The human side is Fitts' (1954) tapping data; the robot is compared at the human
 <p>Along the motion; pI<sub>p</sub> in 1/(m·s²) (multiply by 0.0254 for 1/(in·s²)); analytic from Eq. 9, fitted
 from the quasi-static sweep.</p>
 {_table(tables['pip'])}
+{_measured(s)}
 <h2>Figures</h2>{figs}
 <h2>Robot against human at Fitts' speeds</h2>{_table(tables['feasibility']) if 'feasibility' in tables else ''}
 <h2>Human Fitts' law</h2>{_table(tables['human']) if 'human' in tables else ''}

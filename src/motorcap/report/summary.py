@@ -89,5 +89,18 @@ def summary(r: StudyResult, figures: list[str]) -> dict[str, Any]:
             r.robot_fitts, ["distance_m", "width_m", "id_bits", "t_min_s", "binding"]),
         "ranking": _records(r.ranking, ["label", "pIp_per_m_s2", "c_m_s2", "a_m", "rank_by_pIp",
                                         "rank_with_intercept"]),
+        "measured": _measured(r),
         "figures": figures,
     }
+
+
+def _measured(r: StudyResult) -> dict[str, Any]:
+    """The experiment on the real arm: its trials' count, the identified model error, and the
+    measured pI_p per distance beside the analytic one."""
+    m = r.measured
+    if m is None:
+        return {}
+    out: dict[str, Any] = {"trials": len(m.trials), "pIp": _records(m.pip, list(m.pip.columns))}
+    if m.identification is not None:
+        out["identification"] = m.identification.to_json()
+    return out

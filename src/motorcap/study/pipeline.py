@@ -6,6 +6,7 @@ reported through a callback (``progress(step_name)``), never printed here.
 
 from __future__ import annotations
 
+import dataclasses
 import subprocess
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -18,20 +19,44 @@ from motorcap.capability.fit import SpeedAccuracyFit, fit_speed_accuracy
 from motorcap.compare.ranking import RankEntry, rank_robots
 from motorcap.compare.transfer import feasibility, robot_fitts
 from motorcap.constraint.conditioning import position_condition_number
+from motorcap.constraint.error import inverse_abs
 from motorcap.control.controller import Controller, controller_with_gains, default_controller
+from motorcap.exceptions import InvalidParameterError
+from motorcap.experiment.files import read_plan
+from motorcap.experiment.identify import Identification, identify
+from motorcap.experiment.ingest import align, check_alignment, measure
+from motorcap.experiment.log import read_log
+from motorcap.experiment.plan import Plan
 from motorcap.human.datasets import human_conditions
 from motorcap.human.fitts import FittsAnalysis, analyse_fitts
 from motorcap.robots import load_robot
 from motorcap.robots.model import Robot
 from motorcap.study.spec import Study
+from motorcap.tables import read_csv
 from motorcap.task import ReachingTask, TaskChoice, choose_task, tmt_sweep
 from motorcap.trials import warmup
 from motorcap.trials.closed_loop import run_closed_loop
+from motorcap.trials.measured import normalize_measured
 from motorcap.trials.quasi_static import fitts_grid, quasi_static_trials, speeds_grid
+from motorcap.trials.schema import validate_trials
 from motorcap.trials.servo import ServoSettings
 
 STEPS = ("task", "quasi-static sweep", "fit", "human data", "Fitts speeds", "feasibility", "robot Fitts law",
-         "ranking", "closed loop")
+         "ranking", "closed loop", "measured")
+
+
+@dataclass(frozen=True)
+class Measured:
+    """The experiment on the real arm: its ``trials`` (``mode = measured``), the model error that
+    explains them (None without a plan), and per distance the measured pI_p along the motion
+    with its 95 % interval beside the analytic one (at the identified mass error when there is
+    one): ``pip`` columns ``distance_m``, ``n``, the fit's ``a_m``, ``c_m_s2``, ``ci95_c_m_s2``,
+    ``pIp_per_m_s2``, ``pIp_low``, ``pIp_high``, ``analytic_pIp_per_m_s2``, ``analytic_mass_error``."""
+
+    trials: pd.DataFrame
+    identification: Identification | None
+    pip: pd.DataFrame
+    notes: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -52,6 +77,7 @@ class StudyResult:
     ranking: pd.DataFrame
     condition_number: float
     choices: tuple[str, ...] = ()  # what motorcap chose (task, servo) and why, in words
+    measured: Measured | None = None
 
 
 def _human(study: Study) -> pd.DataFrame | None:
@@ -115,9 +141,22 @@ def _run(study: Study, progress: Callable[[str], Any], compiling: Any) -> StudyR
     """The steps of :data:`STEPS`, the closed loop last: it is the only one that needs the servo
     loop, which a child process may still be compiling meanwhile (:mod:`motorcap.trials.warmup`)."""
     robot = load_robot(study.robot, end_effector=study.end_effector)
-    choice = _task(study, robot)
+    plan = read_plan(study.measured_plan) if study.measured_plan else None
+    if plan is not None:  # the experiment's own task, controller and servo
+        if plan.joint_names != robot.joint_names:
+            raise InvalidParameterError("[measured] plan", study.measured_plan,
+                                        f"was made for the joints {list(plan.joint_names)}, not {robot.name}'s "
+                                        f"{list(robot.joint_names)}")
+        choice = TaskChoice(plan.task, (), (f"the task, the controller and the {plan.servo_rate_hz:g} Hz servo of "
+                                            f"the experiment's plan in {study.measured_plan}",))
+        ctrl = plan.controller
+        if study.servo_rate_hz is None:
+            study = dataclasses.replace(study, servo_rate_hz=plan.servo_rate_hz)
+    else:
+        choice = _task(study, robot)
+        ctrl = controller_with_gains(robot, choice.task.q_goal, study.controller, study.kp,  # type: ignore[arg-type]
+                                     study.kv)
     task = choice.task
-    ctrl = controller_with_gains(robot, task.q_goal, study.controller, study.kp, study.kv)  # type: ignore[arg-type]
     progress("task")
     sweep = quasi_static_trials(robot, task, study.mass_errors, speeds_grid(task, tmt_sweep(*study.tmt_s)),
                                 controller=ctrl).assign(speeds="sweep")
@@ -160,8 +199,62 @@ def _run(study: Study, progress: Callable[[str], Any], compiling: Any) -> StudyR
         servo_notes = run.notes
         parts.append(run.table.assign(speeds="sweep"))
     progress("closed loop")
+    measured = _measured(study, robot, task, ctrl, plan)
+    if measured is not None:
+        parts.append(measured.trials.assign(speeds="measured"))
+    progress("measured")
     trials = pd.concat(parts, ignore_index=True)
     trials["trial"] = np.arange(len(trials))
     choices = [*choice.notes, *choice.warnings, *servo_notes, *ranking_notes]
     return StudyResult(study, robot, task, ctrl, trials, fit, human, conditions, feas, rf, ranking,
-                       float(position_condition_number(robot, task.q_goal)), tuple(choices))
+                       float(position_condition_number(robot, task.q_goal)), tuple(choices), measured)
+
+
+def _measured(study: Study, robot: Robot, task: ReachingTask, ctrl: Controller, plan: Plan | None) -> Measured | None:
+    """The study's measured trials: the log ingested against the plan, or the trials table; the
+    model error that explains them (with a plan); the measured pI_p per distance."""
+    if not (study.measured_log or study.measured_trials):
+        return None
+    notes: list[str] = []
+    if study.measured_log:
+        assert plan is not None
+        log = read_log(study.measured_log, plan.joint_names, list(study.measured_topics) or None)
+        al = align(plan, log)
+        check_alignment(plan, log, al)
+        table, more = measure(robot, plan, log, al)
+        notes += [f"measured: {n}" for n in (*log.notes, *more)]
+    else:
+        assert study.measured_trials is not None
+        raw = read_csv(study.measured_trials)
+        table = raw if "plan_trial" in raw.columns else normalize_measured(raw, study.measured_trials)
+        table = validate_trials(table, study.measured_trials)
+    ident = None
+    if plan is not None and "plan_trial" in table.columns:
+        ident = identify(robot, plan, table, friction=study.measured_friction,  # type: ignore[arg-type]
+                         source=study.measured_trials or str(study.measured_log))
+        notes.append(f"measured: {ident.sentence()}")
+    return Measured(table, ident, _measured_pip(robot, task, ctrl, table, ident), tuple(notes))
+
+
+def _measured_pip(robot: Robot, task: ReachingTask, ctrl: Controller, table: pd.DataFrame,
+                  ident: Identification | None) -> pd.DataFrame:
+    """Per distance with at least three distinct speeds: the fitted pI_p along the motion, its
+    95 % interval (from c's), and the analytic pI_p (Eq. 9) at the identified mass error."""
+    delta = ident.value("mass_error")[0] if ident is not None and "mass_error" in ident.parameters else -0.01
+    rows = []
+    for D, g in table.groupby("distance_m"):
+        if g["rho_per_s"].nunique() < 3:
+            continue
+        p = fit_speed_accuracy(g.assign(mass_error=np.nan), group_by=("distance_m",), axes=("along",)).params.iloc[0]
+        c, h = abs(float(p["c_m_s2"])), float(p["ci95_c_m_s2"])
+        k = int(np.argmin(np.abs(task.distances_m - float(D))))  # type: ignore[arg-type]
+        qs = quasi_static_trials(robot, task, [delta], pd.DataFrame({"distance_index": [k], "t_mt_s": [1.0],
+                                                                     "width_m": [np.nan]}), controller=ctrl)
+        rows.append({"distance_m": float(D), "n": int(p["n"]), "a_m": float(p["a_m"]),  # type: ignore[arg-type]
+                     "c_m_s2": float(p["c_m_s2"]), "ci95_c_m_s2": h,
+                     "pIp_per_m_s2": float(inverse_abs(c)), "pIp_low": 1.0 / (c + h) if c + h > 0 else np.inf,
+                     "pIp_high": 1.0 / (c - h) if c > h else np.inf,
+                     "analytic_pIp_per_m_s2": float(inverse_abs(float(qs["analytic_c_along_m_s2"].iloc[0]))),
+                     "analytic_mass_error": delta})
+    return pd.DataFrame(rows, columns=["distance_m", "n", "a_m", "c_m_s2", "ci95_c_m_s2", "pIp_per_m_s2", "pIp_low",
+                                       "pIp_high", "analytic_pIp_per_m_s2", "analytic_mass_error"])

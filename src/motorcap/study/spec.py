@@ -27,6 +27,13 @@ Schema (every key optional unless marked; unknown keys are errors naming the key
     [compare]
     controllers = ["pd-feedforward", "computed-torque"]
     robots = ["panda", "iiwa"]        # ranked beside this robot (Fig. 3), each on its own chosen task
+    [measured]                        # the experiment on the real arm (motorcap experiment ...)
+    plan = "plan/"                    # the folder `motorcap experiment plan` wrote: the study takes its
+                                      # task, controller and servo rate
+    log = "run.mcap"                  # the robot's rosbag2 (or joint-log CSV), ingested against the plan;
+    trials = "measured.csv"           # or the measured trials `motorcap experiment ingest` wrote
+    topic = ["/joint_states"]         # which topics to read, when the bag has several
+    friction = "coulomb"              # the identification's friction model: coulomb, constant or none
 """
 
 from __future__ import annotations
@@ -71,6 +78,11 @@ class Study:
     seed: int = 0
     compare_controllers: tuple[str, ...] = ("pd-feedforward", "computed-torque")
     compare_robots: tuple[str, ...] = ()  # other robots ranked beside this one (Fig. 3), each on its own task
+    measured_plan: str | None = None  # the experiment's plan folder: its task, controller and servo rate
+    measured_log: str | None = None  # the robot's log, ingested against the plan
+    measured_trials: str | None = None  # or the measured trials table
+    measured_topics: tuple[str, ...] = ()
+    measured_friction: str = "coulomb"
 
     def quick(self) -> Study:
         """A reduced grid for smoke tests: T_mt every 0.1 s."""
@@ -196,5 +208,27 @@ def load_study(path: str | Path) -> Study:
     kw["compare_robots"] = tuple(str(path.parent / r) if r.endswith((".urdf", ".xml", ".toml"))
                                  and not Path(r).is_absolute() else r for r in robots)
     cp.done()
+
+    me = Fields(path, "measured", top.raw("measured", {}), StudyFileError)
+    for key in ("plan", "log", "trials"):
+        if me.has(key):
+            value = me.string(key)
+            kw[f"measured_{key}"] = value if Path(value).is_absolute() else str(path.parent / value)
+        else:
+            me.raw(key)
+    if "measured_log" in kw and "measured_trials" in kw:
+        me.fail(me.key("log"), "give log or trials, not both")
+    if "measured_log" in kw and "measured_plan" not in kw:
+        me.fail(me.key("log"), "a log is read against its plan: give plan too")
+    topics = me.raw("topic", [])
+    topics = [topics] if isinstance(topics, str) else topics
+    if not (isinstance(topics, list) and all(isinstance(t, str) and t for t in topics)):
+        me.fail(me.key("topic"), "must be a topic name or a list of them")
+    kw["measured_topics"] = tuple(topics)
+    friction = me.string("friction", "coulomb")
+    if friction not in ("coulomb", "constant", "none"):
+        me.fail(me.key("friction"), f"must be coulomb, constant or none, got {friction!r}")
+    kw["measured_friction"] = friction
+    me.done()
     top.done()
     return Study(**kw)

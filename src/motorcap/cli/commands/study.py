@@ -28,6 +28,8 @@ def run(study: Study, args: argparse.Namespace) -> None:
         result = run_study(study, progress=step, compiling=args.started)
         for note in result.choices:
             say(note if note.startswith(("warning:", "chose")) else f"chose {note}")
+        for note in result.measured.notes if result.measured else ():
+            say(note)
         bar.total = len(STEPS) + len(all_figures(result)) + 1
         s = write_report(result, out, force=args.force, progress=step)
     if args.json:
