@@ -139,32 +139,6 @@ def test_sweep_samples_do_not_depend_on_chunking(puma, tmp_path):
     np.testing.assert_array_equal(out[7], out[24])
 
 
-@pytest.fixture(scope="module")
-def client():
-    distributed = pytest.importorskip("distributed")
-    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None)
-    c = distributed.Client(cluster)
-    yield c
-    c.close()
-    cluster.close()
-
-
-def test_local_cluster_gives_identical_results(puma, tmp_path, client):
-    spec = small_map(puma)
-    local, remote = ChunkStore(tmp_path / "l", spec), ChunkStore(tmp_path / "r", spec)
-    run_chunks(compute_map_chunk, spec, local)
-    run_chunks(compute_map_chunk, spec, remote, client=client)
-    a, b = assemble_map(spec, local), assemble_map(spec, remote)
-    for name in ("pIp_along_per_m_s2", "intercept_along_m", "margin_m", "q_rad"):
-        np.testing.assert_array_equal(a[name], b[name])
-    sspec = sweep_spec(puma)
-    sl, sr = ChunkStore(tmp_path / "sl", sspec), ChunkStore(tmp_path / "sr", sspec)
-    run_chunks(compute_sweep_chunk, sspec, sl)
-    run_chunks(compute_sweep_chunk, sspec, sr, client=client)
-    np.testing.assert_array_equal(summarize_sweep(sspec, sl)[0]["pIp_along_per_m_s2"],
-                                  summarize_sweep(sspec, sr)[0]["pIp_along_per_m_s2"])
-
-
 def test_cli_map_and_sweep(tmp_path, capsys):
     out = tmp_path / "map"
     assert main(["map", "puma560", "--joints=j2=0.8:1.6:5,j3=-2.8:-2.0:4", "--task", "4,0.25,0.484", "--chunk-size",

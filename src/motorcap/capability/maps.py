@@ -231,6 +231,8 @@ def parse_axes(text: str, cartesian: bool, robot: Robot) -> tuple[GridAxis, ...]
         valid: Sequence[str] = ("x", "y", "z") if cartesian else robot.joint_names
         if name not in valid:
             raise InvalidParameterError("grid axis", name, f"must be one of {', '.join(valid)}")
+        if any(a.name == name for a in axes):
+            raise InvalidParameterError("grid axis", name, "is given twice; give each axis once")
         if not cartesian:
             j = robot.joint_names.index(name)
             lo, hi = float(robot.lower_limits[j]), float(robot.upper_limits[j])

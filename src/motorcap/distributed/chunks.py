@@ -156,9 +156,14 @@ def run_chunks(fn: Callable[[Any, int], dict[str, np.ndarray]], spec: ChunkedSpe
     from distributed import as_completed
 
     futures = {client.submit(fn, spec, i, pure=False, key=f"{fn.__name__}-{store.digest}-{i}"): i for i in missing}
-    for fut, arrays in as_completed(futures, with_results=True):
-        i = futures[fut]
-        store.save(i, arrays)
-        computed.append(i)
-        progress(total - len(missing) + len(computed), total)
+    try:
+        for fut in as_completed(list(futures), loop=client.loop):  # the client's loop: never dask's default client
+            i = futures[fut]
+            store.save(i, fut.result())
+            computed.append(i)
+            progress(total - len(missing) + len(computed), total)
+            if stop_after is not None and len(computed) >= stop_after:
+                raise KeyboardInterrupt
+    finally:
+        client.cancel(list(futures))
     return computed

@@ -33,7 +33,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from motorcap.arrays import frozen_array
 from motorcap.control.controller import Controller
-from motorcap.exceptions import InvalidParameterError, ResourceLimitError
+from motorcap.exceptions import InvalidParameterError, ResourceLimitError, TableError
 from motorcap.robots.model import Robot
 from motorcap.task import ReachingTask
 from motorcap.units import INCH
@@ -474,8 +474,6 @@ def _trial_json(plan: Plan, tr: PlannedTrial) -> dict[str, Any]:
 
 def plan_from_json(d: dict[str, Any], source: str = "plan.json") -> Plan:
     """The :class:`Plan` that :func:`plan_to_json` wrote."""
-    from motorcap.exceptions import TableError
-
     if not isinstance(d, dict) or d.get("format") != "motorcap-plan":
         raise TableError(source, "not a motorcap plan (write one with `motorcap experiment plan`)")
     try:

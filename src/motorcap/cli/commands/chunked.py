@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import shutil
 from pathlib import Path
 from typing import Any
 
@@ -24,11 +25,17 @@ def chunked(args: argparse.Namespace, fn: Any, spec: ChunkedSpec, out: Path) -> 
     if args.workers is not None and args.scheduler:
         raise InvalidParameterError("--workers/--scheduler", (args.workers, args.scheduler), "give one of them")
     client = connect(args.workers, args.scheduler) if (args.workers or args.scheduler) else None  # before --out
+    new = not out.exists()
     try:
         with claim(out):
             store = ChunkStore(out, spec, force=args.force)
-            with progress_bar("chunks", "chunk") as progress:
-                return store, run_chunks(fn, spec, store, client=client, progress=progress)
+            try:
+                with progress_bar("chunks", "chunk") as progress:
+                    return store, run_chunks(fn, spec, store, client=client, progress=progress)
+            except BaseException:
+                if new and not any(store.done(i) for i in range(spec.chunks)):
+                    shutil.rmtree(out, ignore_errors=True)  # nothing computed: leave nothing
+                raise
     finally:
         if client is not None:
             client.close()
@@ -68,6 +75,9 @@ def cmd_map(args: argparse.Namespace) -> None:
     counts = map_summary(spec, grid)
     feasible = counts.pop("feasible_points", None)
     summary = {"out": str(out), "points": counts.pop("points"), "chunks": counts.pop("chunks"),
+               "ran": {"points": spec.points, "mass_error": spec.mass_error, "controller": spec.controller,
+                       "task": None if spec.task is None else {"distance_m": spec.task[0], "width_m": spec.task[1],
+                                                               "mt_s": spec.task[2]}},
                "computed_chunks": len(computed), **counts, "files": files}
     if feasible is not None:
         summary["feasible_points"] = feasible
@@ -76,5 +86,5 @@ def cmd_map(args: argparse.Namespace) -> None:
         print_json(summary)
     else:
         print(f"map of {spec.points} points ({summary['reachable_points']} reachable, {summary['singular_points']} "
-              f"singular) written to {out}/{', '.join(files)}; {len(computed)} of {spec.chunks} "
-              "chunks computed in this run")
+              f"singular) at mass error {spec.mass_error:+g} written to {out}/{', '.join(files)}; {len(computed)} of "
+              f"{spec.chunks} chunks computed in this run")

@@ -8,6 +8,7 @@ robot's log (a rosbag2 or a joint-log CSV) against the plan and writes the measu
 from __future__ import annotations
 
 import argparse
+import dataclasses
 from typing import Any
 
 import numpy as np
@@ -141,9 +142,7 @@ def cmd_ingest(args: argparse.Namespace) -> None:
     if args.time_offset is not None:
         if not np.isfinite(args.time_offset):
             raise InvalidParameterError("--time-offset", args.time_offset, "must be a finite number of seconds")
-        from dataclasses import replace
-
-        al = replace(al, offset_s=np.full(len(plan.trials), float(args.time_offset) - log.origin_s),
+        al = dataclasses.replace(al, offset_s=np.full(len(plan.trials), float(args.time_offset) - log.origin_s),
                      sigma_s=np.zeros(len(plan.trials)))
     check_alignment(plan, log, al)
     table, notes = measure(robot, plan, log, al)

@@ -44,11 +44,17 @@ def cmd_sweep(args: argparse.Namespace) -> None:
     samples, summary = summarize_sweep(spec, store)
     write_netcdf(samples, out / "sweep.nc")
     figs = sweep_figure(samples, out)
-    summary.update(out=str(out), computed_chunks=len(computed), chunks=spec.chunks, files=["sweep.nc", *figs])
+    ran = {"samples": spec.samples, "seed": spec.seed, "mass_sd": spec.mass_sd, "friction_sd": spec.friction_sd,
+           "dh_sd_m": spec.dh_sd_m, "dh_sd_rad": spec.dh_sd_rad}
+    summary.update(ran=ran, out=str(out), computed_chunks=len(computed), chunks=spec.chunks,
+                   files=["sweep.nc", *figs])
     atomic_write_text(out / "summary.json", json_text(summary) + "\n")
     if args.json:
         print_json(summary)
         return
+    print(f"{spec.samples} samples (seed {spec.seed}) of model errors with SDs: mass and inertia {spec.mass_sd:g}, "
+          f"friction {spec.friction_sd:g}, DH lengths {spec.dh_sd_m:g} m, DH angles {spec.dh_sd_rad:g} rad; written to "
+          f"{out}/sweep.nc")
     for row in summary["per_distance"]:
         p = row["pIp_along_per_m_s2"]
         print(f"D = {row['distance_m'] / INCH:g} in: pI_p median {p['median']:.4g} 1/(m·s²), 95 % of samples in "
