@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -73,11 +74,21 @@ def test_two_runs_identical_summary(report, tmp_path):
     assert (out / "fig2_quadratic.svg").read_bytes() == (report / "fig2_quadratic.svg").read_bytes()
 
 
-def test_existing_output_is_not_mixed(report, capsys):
+def test_existing_output_is_not_mixed(report, tmp_path, capsys):
+    """A study never writes into an existing folder without --force; `reproduce` run again (the
+    README's first line, twice) replaces the report an earlier `reproduce` wrote, whole."""
     before = sorted(p.name for p in report.iterdir())
-    assert main(["reproduce", "--quick", "--out", str(report)]) == 2
+    study = tmp_path / "s.toml"
+    study.write_text('[study]\nrobot = "puma560"\n')
+    assert main(["study", str(study), "--quick", "--out", str(report)]) == 2
     assert "already exists" in capsys.readouterr().err
     assert sorted(p.name for p in report.iterdir()) == before
+    again = tmp_path / "again"
+    shutil.copytree(report, again)
+    (again / "stale.png").write_bytes(b"an old figure")
+    assert main(["reproduce", "--quick", "--out", str(again)]) == 0
+    assert "replacing the report that an earlier `motorcap reproduce` wrote" in capsys.readouterr().err
+    assert sorted(p.name for p in again.iterdir()) == before  # replaced whole: nothing old kept
 
 
 def test_the_servo_warmup_starts_before_the_command_and_ends_with_its_failure(report, monkeypatch, capsys):
@@ -95,7 +106,10 @@ def test_the_servo_warmup_starts_before_the_command_and_ends_with_its_failure(re
         return children[-1]
 
     monkeypatch.setattr(warmup, "start", start)
-    assert main(["reproduce", "--quick", "--out", str(report)]) == 2  # the folder exists: fails
+    foreign = report.parent / "foreign"
+    foreign.mkdir()
+    (foreign / "notes.txt").write_text("not motorcap's")
+    assert main(["reproduce", "--quick", "--out", str(foreign)]) == 2  # the folder exists: fails
     assert "already exists" in capsys.readouterr().err
     assert len(children) == 1 and children[0].poll() is not None  # started, then ended
 

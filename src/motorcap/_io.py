@@ -129,9 +129,22 @@ def check_output_folder(path: str | Path, force: bool) -> None:
                                     "not replace it; choose a new folder")
 
 
-def mark_folder(folder: Path) -> None:
-    """Put :data:`MARKER` in a folder motorcap writes."""
-    (folder / MARKER).write_text("written by motorcap; --force may replace this folder\n")
+def mark_folder(folder: Path, by: str = "") -> None:
+    """Put :data:`MARKER` in a folder motorcap writes, naming the command (``by``) when given."""
+    (folder / MARKER).write_text(f"written by motorcap{' ' + by if by else ''}; --force may replace this folder\n")
+
+
+def written_by(folder: str | Path) -> str | None:
+    """The command named in ``folder``'s :data:`MARKER` (``""`` when none is named), or None when
+    ``folder`` is not a folder motorcap wrote."""
+    path = Path(folder) / MARKER
+    if os.path.islink(folder) or not path.is_file():
+        return None
+    try:
+        first = path.read_text(encoding="utf-8", errors="replace")[:200].split(";")[0]
+    except OSError:
+        return None
+    return first.removeprefix("written by motorcap").strip()
 
 
 def _alive(pid: int) -> bool:
@@ -202,10 +215,11 @@ def staging_folder(out: Path) -> Path:
     return Path(tempfile.mkdtemp(prefix=f".{out.name}.{os.getpid()}.", suffix=".part", dir=parent))
 
 
-def publish_folder(tmp: Path, out: Path, force: bool) -> None:
-    """Put the finished staging folder ``tmp`` in place of ``out`` (marked as motorcap's): the
-    old ``out`` (one motorcap wrote, with ``force``) is swapped out whole, never mixed."""
-    mark_folder(tmp)
+def publish_folder(tmp: Path, out: Path, force: bool, by: str = "") -> None:
+    """Put the finished staging folder ``tmp`` in place of ``out`` (marked as motorcap's, by the
+    command ``by``): the old ``out`` (one motorcap wrote, with ``force``) is swapped out whole,
+    never mixed."""
+    mark_folder(tmp, by)
     os.chmod(tmp, permission_bits(directory=True))
     if out.exists():
         check_output_folder(out, force)  # it may have appeared while this run computed

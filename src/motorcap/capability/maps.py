@@ -214,7 +214,7 @@ def map_table(grid: Labelled) -> Any:
 
 def parse_axes(text: str, cartesian: bool, robot: Robot) -> tuple[GridAxis, ...]:
     """``j2=-0.5:1.5:41,j3=-3:-1:41`` (joint, rad) or ``x=0.3:0.7:21,z=0.8:1.4:21`` (m)."""
-    axes = []
+    axes: list[GridAxis] = []
     for part in text.split(","):
         name, _, rng = part.partition("=")
         bits = rng.split(":")

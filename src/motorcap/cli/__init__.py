@@ -6,6 +6,21 @@ command's handler lives in :mod:`.commands`, imported only when that command run
 ``motorcap --help`` never loads the numerical code.
 """
 
-from motorcap.cli.run import console_main, main
+import sys
+from types import TracebackType
+
+
+def _one_line_interrupt(kind: type[BaseException], exc: BaseException, tb: TracebackType | None) -> None:
+    """Ctrl-C before :func:`~motorcap.cli.run.main` takes over (while the command's modules load):
+    one line, not a traceback; Python then ends the process as interrupted (status 130)."""
+    if issubclass(kind, KeyboardInterrupt):
+        sys.stderr.write("motorcap: interrupted; nothing half-written was left\n")
+        return
+    sys.__excepthook__(kind, exc, tb)
+
+
+sys.excepthook = _one_line_interrupt  # set before anything heavy is imported
+
+from motorcap.cli.run import console_main, main  # noqa: E402
 
 __all__ = ["console_main", "main"]

@@ -131,6 +131,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         try:
             args.started = start_early(args)
             func = handler(args.handler)
+        except Terminated:
+            print("motorcap: terminated; nothing half-written was left", file=sys.stderr)
+            return 143
+        except KeyboardInterrupt:  # while the command's modules load
+            print("motorcap: interrupted; nothing half-written was left", file=sys.stderr)
+            return 130
         except Exception as exc:  # importing the handler's code failed: a broken install
             return _unexpected(exc)
         return _run(func, args)

@@ -57,21 +57,23 @@ def _tables(r: StudyResult) -> dict[str, pd.DataFrame]:
 
 
 def write_report(result: StudyResult, out: str | Path, *, force: bool = False,
-                 progress: Callable[[str], Any] = lambda step: None) -> dict[str, Any]:
+                 progress: Callable[[str], Any] = lambda step: None, by: str = "") -> dict[str, Any]:
     """Write figures (PNG, SVG), ``trials.csv``, ``summary.json`` and ``report.html`` into ``out``.
 
     ``out`` is claimed for the run (a concurrent run to it is refused), built in a hidden
     staging folder and renamed into place; an existing ``out`` is replaced only with ``force``
-    and only if motorcap wrote it.  Staging folders of dead runs beside it are removed.
+    and only if motorcap wrote it.  Staging folders of dead runs beside it are removed.  ``by``
+    names the command in the folder's marker.
     """
     out = Path(out)
     check_output_folder(out, force)
     with claim(out):
         remove_dead_staging(out)
-        return _write_claimed(result, out, force, progress)
+        return _write_claimed(result, out, force, progress, by)
 
 
-def _write_claimed(result: StudyResult, out: Path, force: bool, progress: Callable[[str], Any]) -> dict[str, Any]:
+def _write_claimed(result: StudyResult, out: Path, force: bool, progress: Callable[[str], Any],
+                   by: str) -> dict[str, Any]:
     tmp = staging_folder(out)
     try:
         pngs: dict[str, bytes] = {}
@@ -88,7 +90,7 @@ def _write_claimed(result: StudyResult, out: Path, force: bool, progress: Callab
                                                            default=_json_default) + "\n")
         atomic_write_text(tmp / "report.html", render(s, pngs, _tables(result)))
         progress("report")
-        publish_folder(tmp, out, force)
+        publish_folder(tmp, out, force, by)
     except BaseException:
         with contextlib.suppress(OSError):
             shutil.rmtree(tmp)

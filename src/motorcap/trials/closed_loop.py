@@ -189,7 +189,7 @@ def _simulate_structure(model: Robot, robots: list[Robot], kernels: list[Kernel]
     groups = Bp // LANES
     workers = threads_deserved(groups, seconds_each=1e-3)  # a group: a millisecond or more
     on_threads(lambda t: K.run_groups(kernels[0].fn, km.fn, plant, model_in, servo, ordered, results, t, workers,
-                                      LANES), list(range(workers)))
+                                      LANES), list(range(workers)), interruptible=True)
     return {**{name: v[back] for name, v in (out | ints).items()}, "peak_torque_ratio": peak[back, 0],
             "peak_applied_torque_ratio": peak[back, 1], "trajectory": traj[back]}
 

@@ -7,7 +7,7 @@ import sys
 
 from tqdm import tqdm
 
-from motorcap._io import check_output_folder, claim
+from motorcap._io import check_output_folder, claim, written_by
 from motorcap.cli.output import print_json, quiet, say
 from motorcap.report.figures import all_figures
 from motorcap.report.write import write_report
@@ -15,8 +15,9 @@ from motorcap.study.pipeline import STEPS, run_study
 from motorcap.study.spec import Study, load_study, paper_study
 
 
-def run(study: Study, args: argparse.Namespace) -> None:
-    """Run ``study`` with a progress bar and write its report to ``--out``."""
+def run(study: Study, args: argparse.Namespace, by: str = "") -> None:
+    """Run ``study`` with a progress bar and write its report to ``--out`` (marked as written by
+    the command ``by``)."""
     out = args.out
     check_output_folder(out, args.force)  # fail before the computation, not after it
     with claim(out), tqdm(total=len(STEPS) + 10, desc=study.name, unit="step", disable=quiet(),
@@ -31,7 +32,7 @@ def run(study: Study, args: argparse.Namespace) -> None:
         for note in result.measured.notes if result.measured else ():
             say(note)
         bar.total = len(STEPS) + len(all_figures(result)) + 1
-        s = write_report(result, out, force=args.force, progress=step)
+        s = write_report(result, out, force=args.force, progress=step, by=by)
     if args.json:
         print_json({"out": str(out), "verdicts": s["verdicts"], "figures": s["figures"]})
     else:
@@ -40,7 +41,12 @@ def run(study: Study, args: argparse.Namespace) -> None:
 
 
 def cmd_reproduce(args: argparse.Namespace) -> None:
-    run(paper_study(quick=args.quick), args)
+    """The paper's study; a report folder an earlier ``reproduce`` wrote is replaced (whole, once
+    the new one is written), as running the README's first line twice expects."""
+    if not args.force and written_by(args.out) == "reproduce":
+        args.force = True
+        say(f"replacing the report that an earlier `motorcap reproduce` wrote in {args.out}")
+    run(paper_study(quick=args.quick), args, by="reproduce")
 
 
 def cmd_study(args: argparse.Namespace) -> None:
