@@ -55,7 +55,8 @@ from motorcap.robots.model import FloatArray, Frame, Joint, Link, Robot
 _MAX_BYTES = 32 * 1024 * 1024
 _MOVING = ("revolute", "continuous", "prismatic")
 _TOOL_WORDS = {"finger", "fingers", "gripper", "jaw", "knuckle", "thumb", "claw", "hand", "fingertip"}
-_EE_WORDS = {"tcp", "tool", "tool0", "flange", "ee", "eef", "end", "effector", "endeffector"}
+_EE_WORDS = {"tcp", "tool", "tool0", "flange", "ee", "eef", "end", "effector", "endeffector", "attachment", "pinch",
+             "grasp"}
 
 
 def _words(name: str) -> set[str]:
@@ -358,15 +359,42 @@ def load_urdf(path: str | Path, *, end_effector: str | None = None, sidecar: str
     warnings: list[str] = []
     links, invalid = _links(path, root_el)
     joints = _joints(path, root_el, links, warnings)
+    return assemble(path, Tree(root_el.get("name") or path.stem, "URDF", links, invalid, joints, warnings),
+                    end_effector=end_effector, sidecar=sidecar)
+
+
+@dataclass
+class Tree:
+    """A robot file read into links and joints, before the chain is chosen: ``links`` by name (inertia
+    in each link's frame), ``joints`` by name (parent and child links, origin, axis, the drive data
+    as :class:`Joint` keywords in ``attrs``), links whose inertial data are ``invalid`` and why,
+    ``warnings`` on what was read; ``gravity`` (3,) m/s²; ``notes`` on what the format holds that
+    was not read."""
+
+    name: str
+    kind: str
+    links: dict[str, Link]
+    invalid: dict[str, str]
+    joints: dict[str, _UJoint]
+    warnings: list[str]
+    gravity: tuple[float, float, float] = (0.0, 0.0, -9.81)
+    notes: tuple[str, ...] = ()
+
+
+def assemble(path: Path, tree: Tree, *, end_effector: str | None = None, sidecar: str | Path | None = None) -> Robot:
+    """The :class:`Robot` of a tree read from ``path`` (URDF or MJCF) and its optional sidecar: the
+    chain to the end-effector (the default's rule in the module docstring), the bodies it carries,
+    the joints off it locked."""
+    links, invalid, joints, warnings = tree.links, tree.invalid, tree.joints, tree.warnings
     root, parent_of = _tree(path, links, joints)
     side_path = Path(sidecar) if sidecar is not None else _sidecar(path)
     side: dict[str, Any] = read_toml(side_path) if side_path is not None else {}
     sp = side_path or path
     top = Fields(sp, "", side)
     rf = Fields(sp, "robot", top.raw("robot", {}))
-    name = rf.string("name", root_el.get("name") or path.stem)
-    gravity = rf.vector("gravity_m_s2", 3, [0.0, 0.0, -9.81])
-    source = rf.string("source", f"URDF {path.name}" + (f" + {side_path.name}" if side_path else ""))
+    name = rf.string("name", tree.name)
+    gravity = rf.vector("gravity_m_s2", 3, list(tree.gravity))
+    source = rf.string("source", f"{tree.kind} {path.name}" + (f" + {side_path.name}" if side_path else ""))
     rf.done()
     ef = Fields(sp, "end_effector", top.raw("end_effector", {}))
     ee_link = end_effector or (ef.string("link") if ef.has("link") else None)
@@ -398,7 +426,8 @@ def load_urdf(path: str | Path, *, end_effector: str | None = None, sidecar: str
     ends = [lk for lk in links if lk not in has_child and lk not in rigid
             and any(j.type in _MOVING for j in _path(lk, parent_of))]
     ee = Frame(ee_link if np.allclose(tool, np.eye(4)) else f"{ee_link}+tool", k, T @ tool)
-    notes = _notes(ee_link, chose_ee, locked, follows_chain, chain, side_path is None, warnings)
+    notes = _notes(ee_link, chose_ee, locked, follows_chain, chain, side_path is None and tree.kind == "URDF",
+                   warnings) + list(tree.notes)
     try:
         return Robot(name=name, joints=tuple(out_joints), links=tuple(out_links), gravity=np.array(gravity),
                      end_effector=ee, frames=frames, source=source, notes=tuple(notes),

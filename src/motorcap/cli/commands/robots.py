@@ -8,7 +8,7 @@ from motorcap.cli.caches import clear_caches, package_numba_caches
 from motorcap.cli.output import print_json
 from motorcap.dynamics.kernel_cache import cache_dir, cache_entries, unsafe_folder
 from motorcap.report.info import format_info, robot_info
-from motorcap.robots import builtin_robots, load_robot, published_robots
+from motorcap.robots import builtin_robots, load_robot, menagerie_names, published_robots
 
 
 def cmd_robots(args: argparse.Namespace) -> None:
@@ -20,10 +20,16 @@ def cmd_robots(args: argparse.Namespace) -> None:
     if args.json:
         print_json({"robots": rows, "not_installed": missing})
         return
+    width = max(10, *(len(str(r["name"])) for r in rows))
     for r in rows:
-        print(f"{r['name']:10s} {r['description']}")
-    if missing:
-        print(f"(also by name once installed with pip install 'motorcap[robots]': {', '.join(missing)})")
+        print(f"{r['name']:{width}s} {r['description']}")
+    menagerie = sorted(set(missing) & menagerie_names())
+    others = sorted(set(missing) - set(menagerie))
+    if others:
+        print(f"(also by name once their packages are installed, pip install 'motorcap[robots]' for URDF or "
+              f"'motorcap[mjcf]' and robosuite for MJCF: {', '.join(others)})")
+    if menagerie:
+        print(f"(and from a MuJoCo Menagerie checkout named by MENAGERIE_PATH: {', '.join(menagerie)})")
 
 
 def cmd_cache(args: argparse.Namespace) -> None:
