@@ -18,9 +18,9 @@ Drive data from the model: ``armature`` → the joint-side motor inertia; ``damp
 friction; ``frictionloss`` → Coulomb friction of that size in both directions (MuJoCo enforces
 it as a constraint, a force of at most that size that stops the joint in the band; motorcap's
 law is the same force once the joint moves, smoothed by tanh over ``1e-4`` rad/s in the closed
-loop); the torque limit from the joint's ``actuatorfrcrange``, else from its actuators: a
-``forcerange`` times the gear, or for a motor (gain 1, no bias) its ``ctrlrange`` times the
-gear; joint ``range`` → limits.  What is not read is said in the robot's notes: tendons,
+loop); the torque limit from the joint's ``actuatorfrcrange`` and its actuators: the gear times
+the smaller of the ``forcerange`` and, for a motor (fixed gain, no bias), ``ctrlrange`` times the
+gain; joint ``range`` → limits.  What is not read is said in the robot's notes: tendons,
 position and velocity actuators' own gains (motorcap's controller is its own; give ``--kp``),
 springs (``stiffness``), contacts.
 """
@@ -246,11 +246,12 @@ def _torque_limits(mujoco: Any, m: Any) -> dict[int, float]:
         gear = abs(float(m.actuator_gear[a][0]))
         motor = (int(m.actuator_gaintype[a]) == mujoco.mjtGain.mjGAIN_FIXED
                  and int(m.actuator_biastype[a]) == mujoco.mjtBias.mjBIAS_NONE)
-        force = None
+        bounds = []  # on the actuator's force, before the gear
         if bool(m.actuator_forcelimited[a]):
-            force = float(np.max(np.abs(m.actuator_forcerange[a])))
-        elif motor and bool(m.actuator_ctrllimited[a]):
-            force = float(np.max(np.abs(m.actuator_ctrlrange[a]))) * abs(float(m.actuator_gainprm[a][0]))
+            bounds.append(float(np.max(np.abs(m.actuator_forcerange[a]))))
+        if motor and bool(m.actuator_ctrllimited[a]):
+            bounds.append(float(np.max(np.abs(m.actuator_ctrlrange[a]))) * abs(float(m.actuator_gainprm[a][0])))
+        force = min(bounds) if bounds else None
         if force is not None and gear > 0:
             by_joint[j] = by_joint.get(j, 0.0) + force * gear
     for j, tau in by_joint.items():
