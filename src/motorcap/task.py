@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from motorcap.arrays import frozen_array
-from motorcap.constraint.conditioning import SINGULAR_CONDITION, position_condition_number
+from motorcap.constraint.conditioning import SINGULAR_CONDITION, generic_position_rank, position_condition_number
 from motorcap.dynamics.kinematics import solve_ik
 from motorcap.exceptions import (
     InvalidParameterError,
@@ -257,7 +257,7 @@ def choose_task(robot: Robot, q_goal: ArrayLike | None = None, direction: ArrayL
             "task distances (in)", [float(x / INCH) for x in D],
             f"no target and direction of {robot.name} that motorcap tried fit "
             f"{'these distances' if need_all else 'even the smallest'} within its joint limits and workspace; "
-            "give smaller --distances-in, or --q and --direction")
+            + (_why_no_line(robot, targets[0]) or "give smaller --distances-in, or --q and --direction"))
     fit, i, d = -best[0], best[2], best[3]
     task = reaching_task(robot, targets[i], D[:fit], dirs[d], margin=margin)
     idle = [robot.joint_names[j] for j in still_joints(robot, task.q_goal)]
@@ -280,6 +280,35 @@ def choose_task(robot: Robot, q_goal: ArrayLike | None = None, direction: ArrayL
         notes.append(f"distances {', '.join(f'{x / INCH:g}' for x in D[:fit])} in; "
                      f"{', '.join(f'{x / INCH:g}' for x in D[fit:])} in do not fit the limits or workspace there")
     return TaskChoice(task, tuple(chosen), tuple(notes), tuple(warnings))
+
+
+def _why_no_line(robot: Robot, q: FloatArray) -> str:
+    """Why the end-effector cannot move along a straight line at all, with what would make it, or
+    "" when it can (the reaching task needs two joints that move its position independently)."""
+    still = [robot.joint_names[j] for j in still_joints(robot, q)]
+    ee = robot.end_effector.name if robot.end_effector else "the end-effector"
+    rank = generic_position_rank(robot)
+    if rank == 2 and robot.dof == 2 and not _moves_in_a_plane(robot):
+        return (f"{ee!r} of this 2-joint arm moves on a curved surface (a sphere for a pan-tilt), on which no straight "
+                "line lies: the reaching task needs a third joint (or a prismatic one) that moves it")
+    if rank >= 2:
+        return ""
+    if still:
+        axes = "its axis" if len(still) == 1 else "their axes"
+        return (f"{', '.join(still)} cannot move {ee!r} (it lies on {axes}), so the end-effector moves on a circle, "
+                "not along a line: give it an offset from the last joint (tool_xyz_m under [end_effector] in the "
+                "sidecar NAME.motorcap.toml) or choose another --ee")
+    return (f"{ee!r} moves along a curve only (one independent direction), not along a line: the task needs an arm "
+            "with at least two joints that move the end-effector; choose another --ee")
+
+
+def _moves_in_a_plane(robot: Robot) -> bool:
+    """Whether the end-effector's reachable positions lie in one plane (at random configurations)."""
+    lo = np.where(np.isfinite(robot.lower_limits), robot.lower_limits, -np.pi)
+    hi = np.where(np.isfinite(robot.upper_limits), robot.upper_limits, np.pi)
+    p = robot.forward_kinematics(np.random.default_rng(7).uniform(lo, hi, (32, robot.dof))).position
+    s = np.linalg.svd(p - p.mean(axis=0), compute_uv=False)
+    return bool(s[2] <= 1e-9 * max(float(s[0]), 1e-300))
 
 
 def format_joints(robot: Robot, q: ArrayLike) -> str:
