@@ -162,7 +162,8 @@ class TaskChoice(NamedTuple):
 def candidate_targets(robot: Robot, count: int = 256, band: float = 0.35, seed: int = 0) -> FloatArray:
     """Reproducible candidate targets (count, n): the middle of the joint ranges first, then
     uniform draws within ``band`` of each range's half-width around its middle (±band·π for
-    unlimited joints), ordered by position-Jacobian condition number (best first)."""
+    unlimited joints), ordered: those the arm can hold against gravity within its torque limits
+    first, then those above the base, then by position-Jacobian condition number (best first)."""
     lo, hi = robot.lower_limits, robot.upper_limits
     finite = np.isfinite(lo) & np.isfinite(hi)
     mid = np.where(finite, 0.5 * (np.where(finite, lo, 0.0) + np.where(finite, hi, 0.0)), 0.0)
@@ -174,8 +175,13 @@ def candidate_targets(robot: Robot, count: int = 256, band: float = 0.35, seed: 
     cond = np.where(np.isfinite(cond), cond, np.inf)
     up = -robot.gravity / max(float(np.linalg.norm(robot.gravity)), 1e-300)
     below = robot.forward_kinematics(q).position @ up <= robot.base[:3, 3] @ up  # under the base: into the table
-    order = np.lexsort((cond, below))
+    order = np.lexsort((cond, below, ~holds_at_rest(robot, q)))
     return np.asarray(q[order], dtype=np.float64)
+
+
+def holds_at_rest(robot: Robot, q: ArrayLike) -> NDArray[np.bool_]:
+    """Whether the arm can hold ``q`` (..., n) against gravity within its torque limits (...)."""
+    return np.asarray(np.all(np.abs(robot.gravity_torques(q)) <= robot.torque_limits, axis=-1))
 
 
 def _fitting_prefix(robot: Robot, q: FloatArray, u: FloatArray, D: FloatArray, keep: bool,
@@ -266,6 +272,12 @@ def choose_task(robot: Robot, q_goal: ArrayLike | None = None, direction: ArrayL
         warnings.append(f"warning: {', '.join(idle)} cannot move the end-effector's position (it lies on {axes}), so "
                         "takes no part in pI_p; to include it, offset the end-effector (tool_xyz_m under "
                         "[end_effector] in the sidecar NAME.motorcap.toml)")
+    if "target" in chosen and not bool(holds_at_rest(robot, task.q_goal)):
+        tau = np.abs(robot.gravity_torques(task.q_goal)) / robot.torque_limits
+        j = int(np.argmax(tau))
+        warnings.append(f"warning: no target motorcap tried both fits the task and holds against gravity: at G, "
+                        f"{robot.joint_names[j]} needs {tau[j]:.3g}× its torque limit at rest, so trials will "
+                        "saturate; give --q (a target within the limits) or the actual torque limits in the sidecar")
     if "target" in chosen:
         p_goal = _short_vec(robot.forward_kinematics(task.q_goal).position)
         cond = float(position_condition_number(robot, task.q_goal))

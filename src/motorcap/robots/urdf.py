@@ -125,9 +125,30 @@ def _parse(path: Path) -> ET.Element:
         raise RobotFileError(path, f"refused XML entities or external references ({type(exc).__name__}); "
                                    "URDF files must not declare entities") from None
     except ET.ParseError as exc:
+        if "unbound prefix" in str(exc):  # vendor extension attributes (drake:..., xacro:...) never declared
+            return _parse_declaring_prefixes(path)
         raise RobotFileError(path, f"malformed XML: {exc}") from None
     except OSError as exc:
         raise RobotFileError(path, f"cannot read: {exc.strerror}") from None
+
+
+def _parse_declaring_prefixes(path: Path) -> ET.Element:
+    """Parse a URDF whose vendor extensions use namespace prefixes it never declares (as Pinocchio
+    and pybullet accept): each undeclared prefix is declared on the root element, then ignored."""
+    text = path.read_text(encoding="utf-8", errors="replace")
+    used = set(re.findall(r"[<\s/]([A-Za-z_][\w.-]*):[A-Za-z_]", text)) - {"xmlns", "xml", "http", "https"}
+    declared = set(re.findall(r"xmlns:([A-Za-z_][\w.-]*)\s*=", text))
+    missing = sorted(used - declared)
+    m = re.search(r"<robot\b", text)
+    if not missing or m is None:
+        raise RobotFileError(path, "malformed XML: an undeclared namespace prefix")
+    decl = "".join(f' xmlns:{p}="urn:motorcap:undeclared:{p}"' for p in missing)
+    text = text[:m.end()] + decl + text[m.end():]
+    try:
+        root: ET.Element = SafeET.fromstring(text, forbid_dtd=False, forbid_entities=True, forbid_external=True)
+        return root
+    except (ET.ParseError, defusedxml.DefusedXmlException) as exc:
+        raise RobotFileError(path, f"malformed XML: {exc}") from None
 
 
 def _links(path: Path, root: ET.Element) -> tuple[dict[str, Link], dict[str, str]]:
