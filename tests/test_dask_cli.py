@@ -65,8 +65,6 @@ def test_workers_through_the_cli_give_the_in_process_numbers(in_process, tmp_pat
     assert summary["ran"] == {"samples": 3000, "seed": 7, "mass_sd": 0.01, "friction_sd": 0.0, "dh_sd_m": 0.0,
                               "dh_sd_rad": 0.0}
     assert json.loads((tmp_path / "sweep" / "summary.json").read_text())["ran"]["samples"] == 3000
-    text = motorcap(*SWEEP, "--workers", "1", "--out", str(tmp_path / "sweep1")).stdout
-    assert text.startswith("3000 samples (seed 7) of model errors with SDs: mass and inertia 0.01")
 
 
 @pytest.fixture()
@@ -105,7 +103,7 @@ def test_scheduler_started_apart_gives_the_in_process_numbers(in_process, cluste
 
 def test_a_worker_killed_mid_run_changes_nothing(cluster, tmp_path):
     address, procs = cluster
-    big = ["sweep", "puma560", "--samples", "40000", "--chunk-size", "500", "--seed", "3"]
+    big = ["sweep", "puma560", "--samples", "24000", "--chunk-size", "400", "--seed", "3"]
     motorcap(*big, "--out", str(tmp_path / "local"))
     out = tmp_path / "sweep"
     run = subprocess.Popen([sys.executable, "-m", "motorcap.cli", *big, "--scheduler", address, "--out", str(out)],

@@ -131,6 +131,14 @@ def test_identify_holds_the_true_mass_error_and_friction_in_its_interval(recorde
         c = p[f"coulomb_{name}_nm"]
         assert abs(c["estimate"] - true) <= c["ci95"] and c["ci95"] < 0.1 * true, (name, c)
     assert fit["explained"] > 0.999
+    # with viscous coefficients too: the stand-in's damping is the model's, so they come out at 0
+    assert main(["experiment", "identify", str(tmp_path / "trials.csv"), "--plan", str(plan), "--json",
+                 "--friction", "viscous"]) == 0
+    p = json.loads(capsys.readouterr().out)["parameters"]
+    assert abs(p["mass_error"]["estimate"] - sc["mass_error"]) <= p["mass_error"]["ci95"]
+    for name in ("shoulder_pitch", "elbow"):
+        v = p[f"viscous_{name}_nms"]
+        assert abs(v["estimate"]) <= v["ci95"] < 0.05, (name, v)
 
 
 def test_the_sqlite_bag_folder_and_csv_log_give_the_same_errors(humble, tmp_path):

@@ -36,7 +36,7 @@ LAYERS = (
 LAYER = {name: i for i, names in enumerate(LAYERS) for name in names}
 # imported inside the functions that use them: optional extras, or heavy (>= 0.1 s) at import
 LAZY = {"matplotlib", "xarray", "distributed", "dask", "scipy", "pandas", "tqdm", "pinocchio", "tomllib",
-        "example_robot_data", "pybullet_data", "importlib", "signal", "resource", "rosbags"}
+        "example_robot_data", "pybullet_data", "importlib", "signal", "resource", "rosbags", "mujoco"}
 
 
 def _modules() -> dict[str, Path]:

@@ -158,6 +158,9 @@ def test_cli_map_and_sweep(tmp_path, capsys):
     assert main(["sweep", "puma560", "--samples", "10", "--chunk-size", "5", "--out", str(tmp_path / "sw"),
                  "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["samples"] == 10
+    assert main(["sweep", "puma560", "--samples", "10", "--chunk-size", "5", "--seed", "4", "--out",
+                 str(tmp_path / "sw2")]) == 0
+    assert capsys.readouterr().out.startswith("10 samples (seed 4) of model errors with SDs: mass and inertia 0.01")
 
 
 BAD = {

@@ -133,11 +133,13 @@ def inches_default(distances_m: ArrayLike | None) -> FloatArray:
 
 def tmt_sweep(start: float, stop: float, step: float) -> FloatArray:
     """Movement times ``start, start + step, ..., stop`` (inclusive, s); all must be > 0."""
-    for name, v in (("T_mt start", start), ("T_mt stop", stop), ("T_mt step", step)):
+    for name, v in (("--tmt START", start), ("--tmt STOP", stop), ("--tmt STEP", step)):
         if not np.isfinite(v) or v <= 0:
-            raise InvalidParameterError(name, v, "must be finite and > 0 s")
+            raise InvalidParameterError(name, v, "must be finite and > 0 s (--tmt START:STOP:STEP, or tmt_s in a "
+                                                 "study)")
     if stop < start:
-        raise InvalidParameterError("T_mt range", (start, stop), "stop must be >= start")
+        raise InvalidParameterError("--tmt START:STOP", (start, stop), "STOP must be >= START (or in a study's tmt_s, "
+                                                                       "stop >= start)")
     steps = np.floor((stop - start) / step + 1e-9)
     if steps + 1 > MAX_SPEEDS:
         raise ResourceLimitError("the T_mt sweep", f"{steps + 1:.3g} movement times", f"{MAX_SPEEDS:,}",

@@ -6,7 +6,9 @@ command's handler lives in :mod:`.commands`, imported only when that command run
 ``motorcap --help`` never loads the numerical code.
 """
 
+import signal
 import sys
+import threading
 from types import TracebackType
 
 
@@ -20,6 +22,16 @@ def _one_line_interrupt(kind: type[BaseException], exc: BaseException, tb: Trace
 
 
 sys.excepthook = _one_line_interrupt  # set before anything heavy is imported
+INTERRUPTED: list[int] = []  # the signals received (an import interrupted by one may fail as ImportError)
+
+
+def _remember(signum: int, frame: object) -> None:
+    INTERRUPTED.append(signum)
+    raise KeyboardInterrupt
+
+
+if threading.current_thread() is threading.main_thread():
+    signal.signal(signal.SIGINT, _remember)
 
 from motorcap.cli.run import console_main, main  # noqa: E402
 

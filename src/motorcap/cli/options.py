@@ -19,7 +19,7 @@ import numpy as np
 
 from motorcap import __version__
 from motorcap.arrays import relative_errors
-from motorcap.cli.output import EXIT_USAGE
+from motorcap.cli.output import EXIT_USAGE, one_line
 from motorcap.exceptions import InvalidParameterError
 from motorcap.geometry import unit_direction
 
@@ -32,7 +32,7 @@ class Parser(argparse.ArgumentParser):
     """An ArgumentParser whose errors are one line and exit status 2."""
 
     def error(self, message: str) -> NoReturn:
-        self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+        self.exit(EXIT_USAGE, one_line(f"{self.prog}: error: {message} (see {self.prog} --help)") + "\n")
 
 
 def parse_floats(text: str, name: str, count: int | None = None) -> np.ndarray:
@@ -331,9 +331,10 @@ def _experiment_commands(sub: Any) -> None:
     s.add_argument("file", metavar="TRIALS.csv", help="the measured trials `motorcap experiment ingest` wrote")
     s.add_argument("--plan", required=True, metavar="DIR", help="the plan folder")
     s.add_argument("--per-link", action="store_true", help="fit each link's mass scale instead of one for all")
-    s.add_argument("--friction", choices=["coulomb", "constant", "none"], default="coulomb",
+    s.add_argument("--friction", choices=["coulomb", "viscous", "constant", "none"], default="coulomb",
                    help="how the arm's friction beyond the model's is fitted: a Coulomb coefficient per moving joint "
-                        "(default), a constant error per axis, or none (the model's friction is right)")
+                        "(default), and a viscous one too (viscous), a constant error per axis, or none (the model's "
+                        "friction is right)")
     s.add_argument("--robot", metavar="ROBOT", help="the robot, if not where the plan says (name or file)")
     s.add_argument("--json", action="store_true", help="machine-readable output")
     s.set_defaults(handler="experiment:cmd_identify", early="servo_loop")

@@ -6,6 +6,7 @@ import contextlib
 import json
 import math
 import os
+import re
 import sys
 from collections.abc import Callable, Iterator
 from typing import Any
@@ -37,6 +38,12 @@ def json_text(obj: Any) -> str:
 
 def print_json(obj: Any) -> None:
     print(json_text(obj))
+
+
+def one_line(text: str) -> str:
+    """``text`` with control characters (a newline in a link name or a path) escaped, so that a
+    message that quotes user text stays one line."""
+    return re.sub(r"[\x00-\x1f\x7f]", lambda m: f"\\x{ord(m.group()):02x}", text)
 
 
 def say(text: str) -> None:

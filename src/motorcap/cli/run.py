@@ -17,7 +17,7 @@ from typing import Any
 
 from motorcap.cli.caches import clear_caches, from_numba_cache
 from motorcap.cli.options import get_argument_parser, join_negative_values
-from motorcap.cli.output import EXIT_USAGE, SAID, say
+from motorcap.cli.output import EXIT_USAGE, SAID, one_line, say
 from motorcap.exceptions import MotorcapError
 
 Handler = Callable[[argparse.Namespace], None]
@@ -55,6 +55,11 @@ def run_rebuilding_caches(func: Handler, args: argparse.Namespace) -> None:
         func(args)
 
 
+def interrupted_imports() -> bool:
+    """Whether Ctrl-C arrived (:data:`motorcap.cli.INTERRUPTED`)."""
+    return bool(importlib.import_module("motorcap.cli").INTERRUPTED)
+
+
 def _say_warning(message: Warning | str, category: type[Warning], filename: str, lineno: int,
                  file: Any = None, line: str | None = None) -> None:
     say(f"warning: {' '.join(str(message).split())}")
@@ -88,16 +93,16 @@ def _run(func: Handler, args: argparse.Namespace) -> int:
         run_rebuilding_caches(func, args)
         sys.stdout.flush()
         for line in dict.fromkeys(SAID):
-            print(line, file=sys.stderr)
+            print(one_line(line), file=sys.stderr)
     except MotorcapError as exc:
-        print(f"motorcap: error: {exc}", file=sys.stderr)
+        print(f"motorcap: error: {one_line(str(exc))}", file=sys.stderr)
         return EXIT_USAGE
     except BrokenPipeError:  # the reader went away (| head): not an error
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
     except OSError as exc:
         where = f" {exc.filename}" if exc.filename else ""
-        print(f"motorcap: error: cannot write or read{where}: {exc.strerror or exc}", file=sys.stderr)
+        print(one_line(f"motorcap: error: cannot write or read{where}: {exc.strerror or exc}"), file=sys.stderr)
         return EXIT_USAGE
     except MemoryError:
         print("motorcap: error: out of memory; make the work smaller (fewer points, samples or trials)",
@@ -110,6 +115,9 @@ def _run(func: Handler, args: argparse.Namespace) -> int:
         print("motorcap: interrupted; nothing half-written was left", file=sys.stderr)
         return 130
     except Exception as exc:
+        if interrupted_imports():  # Ctrl-C inside a lazily imported compiled module's initialisation
+            print("motorcap: interrupted; nothing half-written was left", file=sys.stderr)
+            return 130
         return _unexpected(exc)
     return 0
 
@@ -137,7 +145,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         except KeyboardInterrupt:  # while the command's modules load
             print("motorcap: interrupted; nothing half-written was left", file=sys.stderr)
             return 130
-        except Exception as exc:  # importing the handler's code failed: a broken install
+        except Exception as exc:  # importing the handler's code failed: a broken install, or Ctrl-C inside
+            if interrupted_imports():  # a compiled module's initialisation (it then fails as ImportError)
+                print("motorcap: interrupted; nothing half-written was left", file=sys.stderr)
+                return 130
             return _unexpected(exc)
         return _run(func, args)
     finally:

@@ -16,6 +16,8 @@ Real arms have friction no model holds exactly.  ``friction`` says how it enters
 * ``coulomb`` (default): one Coulomb coefficient per moving joint beyond the model's (N·m),
   its sensitivity from the closed loop too, so the transient after each joint starts moving is
   in it (a friction error is *not* quite constant across trials of different speeds);
+* ``viscous``: a viscous coefficient per moving joint too (N·m·s/rad), for an arm whose damping
+  the model does not hold (a viscous error grows with speed, as the servo's lag does);
 * ``constant``: a constant error per Cartesian axis, the cruder reading that friction shows as
   an error that does not change with speed (as gravity's share of δ does not: with it, δ comes
   from how the error grows with speed alone);
@@ -50,8 +52,8 @@ from motorcap.trials.servo import ServoSettings
 
 FloatArray = NDArray[np.float64]
 EPSILON = 0.01
-FrictionModel = Literal["coulomb", "constant", "none"]
-FRICTION_MODELS: tuple[FrictionModel, ...] = ("coulomb", "constant", "none")
+FrictionModel = Literal["coulomb", "viscous", "constant", "none"]
+FRICTION_MODELS: tuple[FrictionModel, ...] = ("coulomb", "viscous", "constant", "none")
 
 
 @dataclass(frozen=True)
@@ -93,11 +95,13 @@ class Identification:
             links = [(p[len("mass_error_"):], *self.value(p)) for p in self.parameters if p.startswith("mass_error_")]
             parts.append("its links' masses as if off by " + ", ".join(f"{n} {100 * v:+.3g} % ± {100 * h:.2g} %"
                                                                          for n, v, h in links))
-        coulomb = [(*p[len("coulomb_"):].rsplit("_", 1), *self.value(p)) for p in self.parameters
-                   if p.startswith("coulomb_")]
-        if coulomb:
-            parts.append("with Coulomb friction beyond the model's of " + ", ".join(
-                f"{v:.3g} ± {h:.2g} {'N·m' if u == 'nm' else 'N'} on {n}" for n, u, v, h in coulomb))
+        units = {"nm": "N·m", "n": "N", "nms": "N·m·s/rad", "ns": "N·s/m"}
+        for kind, words in (("coulomb", "Coulomb friction"), ("viscous", "viscous friction")):
+            found = [p for p in self.parameters if p.startswith(f"{kind}_")]
+            if found:
+                parts.append(f"with {words} beyond the model's of " + ", ".join(
+                    f"{self.value(p)[0]:.3g} ± {self.value(p)[1]:.2g} {units[p.rsplit('_', 1)[1]]} on "
+                    f"{p[len(kind) + 1:].rsplit('_', 1)[0]}" for p in found))
         if "constant_x_m" in self.parameters:
             c = [self.value(f"constant_{a}_m")[0] * 1e6 for a in "xyz"]
             parts.append(f"with a constant error of [{', '.join(f'{x:.3g}' for x in c)}] µm (friction or stiction "
@@ -140,15 +144,15 @@ def identify(robot: Robot, plan: Plan, measured: pd.DataFrame, *, per_link: bool
     n_mass = len(names)
     if friction not in FRICTION_MODELS:
         raise InvalidParameterError("friction model", friction, f"must be one of {', '.join(FRICTION_MODELS)}")
-    if friction == "coulomb":
-        more, friction_robots, steps = _friction_robots(robot, plan)
+    if friction in ("coulomb", "viscous"):
+        more, friction_robots, steps = _friction_robots(robot, plan, viscous=friction == "viscous")
         names += more
         actuals += friction_robots
     settings = ServoSettings(rate_hz=plan.servo_rate_hz, substeps=plan.substeps, encoder_velocity=True)
     D = errors_at_goal(robot, actuals, plan.controller, plan.task, speeds, settings)  # (1 + 2p, Nc, 3)
     own = D[0][rows]  # (R, 3)
     sens = [(D[1 + 2 * k] - D[2 + 2 * k])[rows] / (2 * epsilon) for k in range(n_mass)]  # each (R, 3)
-    if friction == "coulomb":  # one-sided: the response is linear in a friction torque of fixed sign
+    if friction in ("coulomb", "viscous"):  # one-sided: the response is linear in a friction torque of fixed sign
         base = 1 + 2 * n_mass
         sens += [(D[base + k] - D[0])[rows] / steps[k] for k in range(len(names) - n_mass)]
     cols = [s.reshape(-1) for s in sens]
@@ -195,21 +199,28 @@ def identify(robot: Robot, plan: Plan, measured: pd.DataFrame, *, per_link: bool
                           1.0 - float(np.sum(res**2)) / total if total > 0 else float("nan"), table)
 
 
-def _friction_robots(robot: Robot, plan: Plan) -> tuple[list[str], list[Robot], list[float]]:
-    """For each joint that moves in the trials: the parameter's name (``coulomb_<joint>_nm``, or
-    ``_n`` for a prismatic joint), the robot with that joint's Coulomb friction raised by a small
-    step (N·m or N: the torque of 1e-4 rad or m of servo error), the step."""
+def _friction_robots(robot: Robot, plan: Plan, viscous: bool) -> tuple[list[str], list[Robot], list[float]]:
+    """For each joint that moves in the trials: the parameters' names (``coulomb_<joint>_nm``, or
+    ``_n`` for a prismatic joint; with ``viscous`` also ``viscous_<joint>_nms`` / ``_ns``), the
+    robot with that friction raised by a small step (the torque of 1e-4 rad or m of servo error;
+    for viscous friction, that at the joint's fastest cruise speed), the steps."""
     moving = np.flatnonzero(np.any(plan.task.theta_diff != 0, axis=0))
+    fastest = np.max(np.abs(plan.task.theta_diff), axis=0) / min(tr.t_mt_s for tr in plan.trials)
     names, robots, steps = [], [], []
     for j in moving:
-        step = float(plan.controller.kp[j]) * 1e-4
         k = next(i for i, jt in enumerate(robot.joints) if jt.name == robot.joint_names[j])
-        joints = list(robot.joints)
-        jt = joints[k]
-        joints[k] = dataclasses.replace(jt, coulomb_pos=jt.coulomb_pos + step, coulomb_neg=jt.coulomb_neg - step)
-        names.append(f"coulomb_{robot.joint_names[j]}_{'nm' if robot.actuated[j].kind == 'revolute' else 'n'}")
-        robots.append(robot.replace(joints=tuple(joints)))
-        steps.append(step)
+        revolute = robot.actuated[j].kind == "revolute"
+        step = float(plan.controller.kp[j]) * 1e-4
+        kinds = [("coulomb", step)] + ([("viscous", step / max(float(fastest[j]), 1e-9))] if viscous else [])
+        for kind, size in kinds:
+            joints = list(robot.joints)
+            jt = joints[k]
+            joints[k] = (dataclasses.replace(jt, coulomb_pos=jt.coulomb_pos + size, coulomb_neg=jt.coulomb_neg - size)
+                         if kind == "coulomb" else dataclasses.replace(jt, viscous=jt.viscous + size))
+            unit = ("nm" if revolute else "n") + ("s" if kind == "viscous" else "")
+            names.append(f"{kind}_{robot.joint_names[j]}_{unit}")
+            robots.append(robot.replace(joints=tuple(joints)))
+            steps.append(size)
     return names, robots, steps
 
 

@@ -52,7 +52,7 @@ def robot_info(robot: Robot) -> dict[str, Any]:
 
 
 def _fmt(x: float, scale: float = 1.0, digits: int = 4) -> str:
-    return "-" if not math.isfinite(x) else f"{x * scale:.{digits}g}"
+    return "-" if not math.isfinite(x) else f"{x * scale + 0.0:.{digits}g}"  # + 0.0: no "-0"
 
 
 def format_info(info: dict[str, Any]) -> str:

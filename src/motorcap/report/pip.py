@@ -53,7 +53,7 @@ def pip_summary(robot: str, q: np.ndarray, qdot0: np.ndarray, mass_error: float,
 
 def format_pip(s: dict[str, Any]) -> str:
     def num(x: float) -> str:
-        return "inf" if not np.isfinite(x) else f"{x:.6g}"
+        return "inf" if not np.isfinite(x) else f"{x + 0.0:.6g}"  # + 0.0: no "-0"
 
     lines = [f"{s['robot']}  controller {s['controller']}  mass error {s['mass_error']:+g}",
              f"q = {np.round(s['q'], 6).tolist()} rad   qdot0 = {np.round(s['qdot0'], 6).tolist()} rad/s",

@@ -33,7 +33,7 @@ Schema (every key optional unless marked; unknown keys are errors naming the key
     log = "run.mcap"                  # the robot's rosbag2 (or joint-log CSV), ingested against the plan;
     trials = "measured.csv"           # or the measured trials `motorcap experiment ingest` wrote
     topic = ["/joint_states"]         # which topics to read, when the bag has several
-    friction = "coulomb"              # the identification's friction model: coulomb, constant or none
+    friction = "coulomb"              # the identification's friction model: coulomb, viscous, constant, none
 """
 
 from __future__ import annotations
@@ -226,8 +226,8 @@ def load_study(path: str | Path) -> Study:
         me.fail(me.key("topic"), "must be a topic name or a list of them")
     kw["measured_topics"] = tuple(topics)
     friction = me.string("friction", "coulomb")
-    if friction not in ("coulomb", "constant", "none"):
-        me.fail(me.key("friction"), f"must be coulomb, constant or none, got {friction!r}")
+    if friction not in ("coulomb", "viscous", "constant", "none"):
+        me.fail(me.key("friction"), f"must be coulomb, viscous, constant or none, got {friction!r}")
     kw["measured_friction"] = friction
     me.done()
     top.done()

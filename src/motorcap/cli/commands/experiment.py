@@ -188,8 +188,9 @@ def cmd_identify(args: argparse.Namespace) -> None:
     print(result.sentence())
     print(f"{'parameter':<28}{'estimate':>14}{'std. error':>14}{'95 % ±':>14}")
     for p, e, s, c in zip(result.parameters, result.estimate, result.se, result.ci95, strict=True):
+        unit = {"nm": " N·m", "n": " N", "nms": " N·m·s/rad", "ns": " N·s/m"}.get(p.rsplit("_", 1)[-1], "")
         scale, unit = ((100.0, " %") if p.startswith("mass_error") else (1e6, " µm") if p.startswith("constant")
-                       else (1.0, " N·m") if p.endswith("_nm") else (1.0, " N"))
+                       else (1.0, unit))
         print(f"{p:<28}{e * scale:>12.4g}{unit}{s * scale:>12.4g}{unit}{c * scale:>12.4g}{unit}")
     print(f"{result.trials} trials, {result.dof} residual degrees of freedom; RMS of the measured errors "
           f"{result.rms_measured_m * 1e6:.3g} µm, of the servo's own part {result.rms_servo_own_m * 1e6:.3g} µm, "
