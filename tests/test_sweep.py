@@ -216,3 +216,22 @@ def test_batched_sweep_equals_a_robot_per_sample(name):
     a2, c2 = _linear_samples(robot, task, ctrl, draws)
     assert np.abs(a1 - a2).max() <= 1e-12 * np.abs(a1).max()
     assert np.abs(c1 - c2).max() <= 1e-12 * np.abs(c1).max()
+
+
+def test_force_replaces_another_runs_folder_whole_and_a_killed_runs_parts_go(tmp_path, capsys):
+    """`--force` into a folder of another run (another grid, or a sweep's) leaves nothing of it;
+    a rerun removes the half-written files a killed run left."""
+    out = tmp_path / "m"
+    grid = ["map", "puma560", "--task", "4,0.25,0.484", "--chunk-size", "6", "--out", str(out)]
+    assert main([*grid, "--joints=j2=0.8:1.6:3,j3=-2.8:-2.0:3", "--csv"]) == 0
+    assert (out / "map.csv").exists()
+    assert main([*grid, "--joints=j2=0.8:1.6:4,j3=-2.8:-2.0:3"]) == 2  # another grid: refused without --force
+    assert main([*grid, "--joints=j2=0.8:1.6:4,j3=-2.8:-2.0:3", "--force"]) == 0
+    assert not (out / "map.csv").exists()  # the earlier run's CSV did not survive into this one
+    (out / ".map.nc.abc123.part").write_bytes(b"half")
+    (out / "chunks" / ".chunk_00001.npz.x.part").write_bytes(b"half")
+    assert main([*grid, "--joints=j2=0.8:1.6:4,j3=-2.8:-2.0:3"]) == 0
+    assert not list(out.rglob("*.part"))
+    assert main(["sweep", "puma560", "--samples", "10", "--chunk-size", "5", "--out", str(out), "--force"]) == 0
+    assert not (out / "map.nc").exists() and (out / "sweep.nc").exists()
+    capsys.readouterr()

@@ -55,7 +55,11 @@ def spec_digest(spec: ChunkedSpec) -> str:
 
 # --- chunk store and execution -----------------------------------------------------------------
 class ChunkStore:
-    """Finished chunks of one spec in ``folder/chunks``: ``chunk_00000.npz`` and ``spec.json``."""
+    """Finished chunks of one spec in ``folder/chunks``: ``chunk_00000.npz`` and ``spec.json``.
+
+    A folder of another spec (another run, or another command) is refused, or with ``force``
+    removed whole; half-written files a killed run left are removed (the caller holds the
+    folder's claim, so no live run is writing them)."""
 
     def __init__(self, folder: Path, spec: ChunkedSpec, force: bool = False) -> None:
         self.folder = folder / "chunks"
@@ -74,7 +78,10 @@ class ChunkStore:
                 if not force:
                     raise MotorcapError(f"{folder} holds chunks of a different run (spec {old}); choose another "
                                         "--out or pass --force to start over")
-                shutil.rmtree(self.folder)
+                shutil.rmtree(folder)  # the whole earlier run: its results never mix with this one's
+        for part in [*folder.glob(".*.part"), *self.folder.glob(".*.part")] if folder.exists() else []:
+            with contextlib.suppress(OSError):  # a killed run's half-written file (the caller holds the claim)
+                part.unlink()
         self.folder.mkdir(parents=True, exist_ok=True)
         mark_folder(folder)
         atomic_write_text(manifest, json.dumps({"digest": self.digest, "spec": _fields(spec)}, indent=2, default=list))

@@ -64,6 +64,11 @@ def _map_spec(args: argparse.Namespace) -> MapSpec:
 def cmd_map(args: argparse.Namespace) -> None:
     spec = _map_spec(args)
     out = Path(args.out)
+    with claim(out):  # held until every file is written: a concurrent run to the folder is refused
+        _write_map(args, spec, out)
+
+
+def _write_map(args: argparse.Namespace, spec: MapSpec, out: Path) -> None:
     store, computed = chunked(args, compute_map_chunk, spec, out)
     grid = assemble_map(spec, store)
     write_netcdf(grid, out / "map.nc")

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from motorcap._io import atomic_write_text
+from motorcap._io import atomic_write_text, claim
 from motorcap.cli.commands.chunked import chunked
 from motorcap.cli.common import gains, load, robot_spec_name, task_choice
 from motorcap.cli.output import json_text, print_json
@@ -40,6 +40,11 @@ def _sweep_spec(args: argparse.Namespace) -> SweepSpec:
 def cmd_sweep(args: argparse.Namespace) -> None:
     spec = _sweep_spec(args)
     out = Path(args.out)
+    with claim(out):  # held until every file is written: a concurrent run to the folder is refused
+        _write_sweep(args, spec, out)
+
+
+def _write_sweep(args: argparse.Namespace, spec: SweepSpec, out: Path) -> None:
     store, computed = chunked(args, compute_sweep_chunk, spec, out)
     samples, summary = summarize_sweep(spec, store)
     write_netcdf(samples, out / "sweep.nc")
