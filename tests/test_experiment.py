@@ -323,6 +323,18 @@ def test_hostile_and_wrong_logs_are_one_line_and_exit_2(jazzy, tmp_path, capsys)
     cli_error(capsys, ["experiment", "ingest", str(standin.write_bag(tmp_path / "nan", nan,
                                                                      clock_offset_ns=OFFSET_NS)), *args],
               "non-finite value")
+    # the right topic name with the wrong message type
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    wrong = tmp_path / "wrong"
+    with Writer(wrong, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        c = w.add_connection("/joint_states", "std_msgs/msg/String", typestore=store)
+        for k in range(10):
+            w.write(c, k * 1_000_000, store.serialize_cdr(store.types["std_msgs/msg/String"](data="q"),
+                                                          "std_msgs/msg/String"))
+    cli_error(capsys, ["experiment", "ingest", str(wrong), *args], "has no sensor_msgs/msg/JointState")
     # another robot: its joints have other names
     other = standin.write_bag(tmp_path / "other", run, clock_offset_ns=OFFSET_NS, names=("a1", "a2", "a3"))
     cli_error(capsys, ["experiment", "ingest", str(other), *args], "has no joint shoulder_yaw")
