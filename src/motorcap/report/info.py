@@ -23,9 +23,9 @@ def robot_info(robot: Robot) -> dict[str, Any]:
             ("torque_limit_nm" if angular else "force_limit_n"): j.torque_limit,
             "gear_ratio": j.gear_ratio,
             "motor_inertia_kgm2": j.motor_inertia,
-            "armature_kgm2": j.armature,
-            "viscous_nms": j.viscous,
-            "coulomb_nm": [j.coulomb_pos, j.coulomb_neg],
+            ("armature_kgm2" if angular else "armature_kg"): j.armature,
+            ("viscous_nms" if angular else "viscous_ns_per_m"): j.viscous,
+            ("coulomb_nm" if angular else "coulomb_n"): [j.coulomb_pos, j.coulomb_neg],
             "link": link.name,
             "link_mass_kg": link.mass,
             "link_com_m": link.com.tolist(),
@@ -71,12 +71,14 @@ def format_info(info: dict[str, Any]) -> str:
         lim = f"[{_fmt(lo, k)}, {_fmt(hi, k)}]{'deg' if rev else 'm'}"
         vel = j["velocity_limit_rad_s" if rev else "velocity_limit_m_s"]
         tq = j["torque_limit_nm" if rev else "force_limit_n"]
-        cp, cn = j["coulomb_nm"]
+        cp, cn = j["coulomb_nm" if rev else "coulomb_n"]
         kind = "mimic" if "mimic" in j else j["kind"]
         lines.append(f"{j['name']:{w}s} {kind:9s} {lim:>18s} {_fmt(vel, k):>9s} {_fmt(tq):>8s} "
-                     f"{_fmt(j['gear_ratio'], 1, 6):>9s} {_fmt(j['armature_kgm2']):>9s} {_fmt(j['viscous_nms']):>9s} "
+                     f"{_fmt(j['gear_ratio'], 1, 6):>9s} {_fmt(j['armature_kgm2' if rev else 'armature_kg']):>9s} "
+                     f"{_fmt(j['viscous_nms' if rev else 'viscous_ns_per_m']):>9s} "
                      f"{_fmt(cp) + '/' + _fmt(cn):>16s} {_fmt(j['link_mass_kg']):>8s}")
-    lines.append("(vel lim deg/s or m/s; torque N·m or N; armature kg·m²; viscous N·m·s/rad; coulomb N·m; joint side)")
+    lines.append("(vel lim deg/s or m/s; torque N·m or N; armature kg·m² or kg; viscous N·m·s/rad or N·s/m; coulomb "
+                 "N·m or N; joint side)")
     for j in info["joints"]:
         if "mimic" in j:
             m = j["mimic"]
