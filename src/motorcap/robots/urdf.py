@@ -11,7 +11,9 @@ above it) reached without crossing a *tool joint*, preferring a link named like 
 tool frame or flange (``tcp``, ``tool``, ``flange``, ``ee``, ``eef``, ``end_effector``)
 among the links rigidly attached there.  A tool joint is a gripper or hand joint:
 one that is or has a ``<mimic>`` joint, or whose name has the word finger, gripper,
-jaw, knuckle, thumb, claw or hand.  Pass an end-effector link to choose
+jaw, knuckle, thumb, claw or hand (unless it reads as a wrist: yaw, pitch, roll or wrist in
+its name).  ``planar`` and ``floating`` joints (mobile
+bases) are held fixed.  Pass an end-effector link to choose
 another chain (a finger included).
 
 Links on that chain's fixed joints are merged into the moving body they ride on;
@@ -55,6 +57,7 @@ from motorcap.robots.model import FloatArray, Frame, Joint, Link, Robot
 _MAX_BYTES = 32 * 1024 * 1024
 _MOVING = ("revolute", "continuous", "prismatic")
 _TOOL_WORDS = {"finger", "fingers", "gripper", "jaw", "knuckle", "thumb", "claw", "hand", "fingertip"}
+_WRIST_WORDS = {"yaw", "pitch", "roll", "wrist"}
 _EE_WORDS = {"tcp", "tool", "tool0", "flange", "ee", "eef", "end", "effector", "endeffector", "attachment", "pinch",
              "grasp"}
 
@@ -194,6 +197,10 @@ def _joints(path: Path, root: ET.Element, links: dict[str, Link],
             raise RobotFileError(path, "<joint> without a name")
         if name in joints:
             raise RobotFileError(path, f"joint {name!r} defined twice")
+        if jtype in ("planar", "floating"):  # a mobile base: the arm above it is what moves the end-effector
+            warnings.append(f"{jtype} joint {name!r} (a mobile base) is held fixed; motorcap models hinge and "
+                            "slide joints")
+            jtype = "fixed"
         if jtype not in (*_MOVING, "fixed"):
             raise RobotFileError(path, f"joint {name!r}: type {jtype!r} not supported "
                                        "(revolute, continuous, prismatic, fixed)")
@@ -282,10 +289,13 @@ def _motion(j: _UJoint, q: float) -> FloatArray:
 
 
 def _is_tool_joint(j: _UJoint, joints: dict[str, _UJoint]) -> bool:
-    """A gripper or hand joint (see the module docstring)."""
+    """A gripper or hand joint (see the module docstring).  A name alone does not make one of a
+    joint that reads as a wrist (yaw, pitch, roll, wrist in its name): ``LeftGripperYaw``,
+    revolute ±150°, turns the hand, it does not close it."""
     if "mimic" in j.attrs or any(o.attrs.get("mimic", ("",))[0] == j.name for o in joints.values()):
         return True
-    return bool(_words(j.name) & _TOOL_WORDS)
+    words = _words(j.name)
+    return bool(words & _TOOL_WORDS) and not words & _WRIST_WORDS
 
 
 def _default_end_effector(links: dict[str, Link], joints: dict[str, _UJoint],
