@@ -76,7 +76,7 @@ def reaching_task(robot: Robot, q_goal: ArrayLike, distances_m: ArrayLike | None
         raise InvalidParameterError("distances", distances_m, "must be one or more finite distances > 0")
     if not (np.isfinite(margin) and margin >= 0):
         raise InvalidParameterError("margin", margin, "must be >= 0")
-    u = unit_direction(direction)
+    u = task_direction(robot, direction)
     J = robot.jacobian(q_goal)[:3]
     if float(np.linalg.norm(u @ J)) <= 1e-9 * max(float(np.abs(J).max()), 1e-300):
         raise InvalidParameterError(
@@ -247,27 +247,35 @@ def choose_task(robot: Robot, q_goal: ArrayLike | None = None, direction: ArrayL
     keep = robot.dof >= 6
     if not chosen:  # nothing to choose: build it as asked
         return TaskChoice(reaching_task(robot, targets[0], distances_m, dirs[0], margin=margin), (), ())
-    best: tuple[int, float, int, int] | None = None
+    keys: list[tuple[int, float, int, int]] = []
     for i, q in enumerate(targets[:16]):
         if not float(position_condition_number(robot, q)) <= SINGULAR_CONDITION:
             continue
         for d, dname in enumerate(dirs):
-            fit, worst = _fitting_prefix(robot, q, unit_direction(dname), D, keep, margin)
+            fit, worst = _fitting_prefix(robot, q, task_direction(robot, dname), D, keep, margin)
             if fit == 0 or (need_all and fit < D.size):
                 continue
-            key = (-fit, worst, i, d)
-            if best is None or key < (best[0], best[1], best[2], best[3]):
-                best = key
-        if best is not None and -best[0] == D.size:
+            keys.append((-fit, worst, i, d))
+        if keys and -min(keys)[0] == D.size:
             break
+    # the best candidate that the task itself builds: the chooser solves each start from G, the task
+    # steps out from the previous start, and on a redundant arm the two can reach different starts
+    best, task = None, None
+    for key in sorted(keys):
+        try:
+            task = reaching_task(robot, targets[key[2]], D[:-key[0]], dirs[key[3]], margin=margin)
+        except (InvalidParameterError, UnreachableTargetError, SingularConfigurationError):
+            continue
+        best = key
+        break
     if best is None:
         raise InvalidParameterError(
             "task distances (in)", [float(x / INCH) for x in D],
             f"no target and direction of {robot.name} that motorcap tried fit "
             f"{'these distances' if need_all else 'even the smallest'} within its joint limits and workspace; "
             + (_why_no_line(robot, targets[0]) or "give smaller --distances-in, or --q and --direction"))
+    assert task is not None
     fit, i, d = -best[0], best[2], best[3]
-    task = reaching_task(robot, targets[i], D[:fit], dirs[d], margin=margin)
     idle = [robot.joint_names[j] for j in still_joints(robot, task.q_goal)]
     if idle:
         axes = "its axis" if len(idle) == 1 else "their axes"
@@ -318,11 +326,40 @@ def _why_no_line(robot: Robot, q: FloatArray) -> str:
 
 def _moves_in_a_plane(robot: Robot) -> bool:
     """Whether the end-effector's reachable positions lie in one plane (at random configurations)."""
+    return plane_normal(robot) is not None
+
+
+_PLANES: dict[int, tuple[object, FloatArray | None]] = {}  # by chain identity
+
+
+def plane_normal(robot: Robot) -> FloatArray | None:
+    """The unit normal (3,) of the plane the end-effector moves in, or None when it moves in 3-D
+    (from the positions at 32 random configurations; to 1e-5 of their spread, as a URDF's rounded
+    angles leave it: 1.5708 for π/2 tilts a plane by 7e-6 rad)."""
+    hit = _PLANES.get(id(robot.chain))
+    if hit is not None and hit[0] is robot.chain:
+        return hit[1]
+    if len(_PLANES) > 256:
+        _PLANES.clear()
     lo = np.where(np.isfinite(robot.lower_limits), robot.lower_limits, -np.pi)
     hi = np.where(np.isfinite(robot.upper_limits), robot.upper_limits, np.pi)
     p = robot.forward_kinematics(np.random.default_rng(7).uniform(lo, hi, (32, robot.dof))).position
-    s = np.linalg.svd(p - p.mean(axis=0), compute_uv=False)
-    return bool(s[2] <= 1e-9 * max(float(s[0]), 1e-300))
+    _, s, vt = np.linalg.svd(p - p.mean(axis=0))
+    normal = np.asarray(vt[2], dtype=np.float64) if s[2] <= 1e-9 * max(float(s[0]), 1e-300) else None
+    _PLANES[id(robot.chain)] = (robot.chain, normal)
+    return normal
+
+
+def task_direction(robot: Robot, direction: ArrayLike | str) -> FloatArray:
+    """The unit direction (3,) of the task: ``direction``, or for an arm that moves in a plane its
+    projection on that plane when it lies within 1e-3 rad of it (so ``x`` means the plane's x
+    however a file's rounded angles tilt it)."""
+    u = unit_direction(direction)
+    n = plane_normal(robot)
+    if n is None or abs(float(u @ n)) > 1e-3:
+        return u
+    v = u - float(u @ n) * n
+    return np.asarray(v / np.linalg.norm(v), dtype=np.float64)
 
 
 def format_joints(robot: Robot, q: ArrayLike) -> str:
