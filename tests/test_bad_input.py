@@ -41,7 +41,8 @@ BAD_URDFS = {
     "not_psd": (urdf(LINK.format(n="a", m=1, i=0.1) + LINK.format(n="b", m=1, i=-0.5)
                      + JOINT.format(n="j", p="a", c="b")), "positive semi-definite"),
     "bad_number": (urdf(GOOD.replace('xyz="0 0 1"', 'xyz="0 zero 1"')), "expected 3 finite numbers"),
-    "floating": (urdf(GOOD.replace('type="revolute"', 'type="floating"')), "not supported"),
+    # a floating base (a mobile one) is held fixed: then nothing moves
+    "floating": (urdf(GOOD.replace('type="revolute"', 'type="floating"')), "no moving joint"),
     "no_limit": (urdf(GOOD.replace('<limit lower="-1" upper="1" effort="1" velocity="1"/>', "")), "<limit"),
 }
 

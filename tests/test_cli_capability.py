@@ -68,7 +68,7 @@ BAD = {
     "unknown_config": (["pip", "puma560", "--q", "qx", QD0], "unknown configuration 'qx'; valid: qg, qn"),
     "singular": (["pip", "puma560", "--q", "qs", QD0], "singular"),
     "negative_kp": (["pip", "puma560", "--q", "qg", QD0, "--kp=-1,1,1,1,1,1"], "positive"),
-    "tmt_zero": (["trials", "puma560", "--tmt", "0:1:0.1", "--out", "{out}"], "T_mt start"),
+    "tmt_zero": (["trials", "puma560", "--tmt", "0:1:0.1", "--out", "{out}"], "--tmt START"),
     "tmt_nan": (["trials", "puma560", "--tmt", "nan:1:0.1", "--out", "{out}"], "finite"),
     "tmt_form": (["trials", "puma560", "--tmt", "0.2-1", "--out", "{out}"], "START:STOP:STEP"),
     "mass_errors": (["trials", "puma560", "--mass-errors=-0.01,-1.5", "--out", "{out}"], "-1"),
