@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -194,13 +193,6 @@ class Plan:
         for j, name in enumerate(self.joint_names):
             cols[f"qdd_{name}_rad_s2"] = qdd[:, j]
         return pd.DataFrame(cols)
-
-    def trial_segments(self, trial: int) -> list[Segment]:
-        """The segments of one trial (its move-in first)."""
-        ids = [s.trial for s in self.segments]
-        k = ids.index(trial)
-        first = k - 1 if k > 0 and self.segments[k - 1].kind == "move" and ids[k - 1] == -1 else k
-        return [s for i, s in enumerate(self.segments) if i >= first and (s.trial == trial or i == first)]
 
     def speeds(self) -> pd.DataFrame:
         """The trials' conditions as the speeds table of :mod:`motorcap.trials` (one row per
@@ -516,8 +508,3 @@ def _trial_from_json(tr: dict[str, Any], fields: list[str]) -> PlannedTrial:
 def with_predictions(plan: Plan, mass_error: float, predicted: dict[str, FloatArray]) -> Plan:
     """The plan with its predicted errors at G (``{mode: (N, 3) m}``) at ``mass_error``."""
     return dataclasses.replace(plan, predicted_mass_error=float(mass_error), predicted=dict(predicted))
-
-
-def speeds_for(plan: Plan, trial_ids: Sequence[int]) -> pd.DataFrame:
-    """The speeds table of some trials of the plan (rows in the given order)."""
-    return plan.speeds().iloc[list(trial_ids)].reset_index(drop=True)
