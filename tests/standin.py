@@ -217,10 +217,11 @@ def run_plan(plan_dir: Path, *, mass_error: float, frictionloss: tuple[float, ..
 
 def write_bag(path: Path, run: Run, *, storage: str = "mcap", distro: str = "jazzy", clock_offset_ns: int,
               joint_state_every: int = 1, controller_every: int = 10, drop: float = 0.01, duplicate: float = 0.005,
-              seed: int = 1, controller: bool = True, extra_joint: bool = True,
+              seed: int = 1, controller: bool = True, extra_joint: bool = True, jitter_s: float = 0.0,
               names: tuple[str, ...] = tuple(j[0] for j in ARM["joints"])) -> Path:
     """Record the run as ros2 bag would: ``/joint_states`` every ``joint_state_every`` ticks and
-    the controller's state every ``controller_every`` ticks, stamped ``t + clock_offset``."""
+    the controller's state every ``controller_every`` ticks, stamped ``t + clock_offset`` (the
+    joint states' stamps off by a normal ``jitter_s``, as a driver's stamps are)."""
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
@@ -235,8 +236,8 @@ def write_bag(path: Path, run: Run, *, storage: str = "mcap", distro: str = "jaz
     order = [2, 0, 1]  # another order than the plan's
     js_names = [names[i] for i in order] + (["gripper_finger_joint"] if extra_joint else [])
 
-    def stamp(t: float) -> object:
-        ns = clock_offset_ns + round(t * 1e9)
+    def stamp(t: float, jitter: float = 0.0) -> object:
+        ns = clock_offset_ns + round((t + jitter) * 1e9)
         return T["builtin_interfaces/msg/Time"](sec=ns // 10**9, nanosec=ns % 10**9)
 
     def point(q: np.ndarray) -> object:
@@ -254,7 +255,8 @@ def write_bag(path: Path, run: Run, *, storage: str = "mcap", distro: str = "jaz
             if k % joint_state_every == 0 and rng.random() >= drop:
                 pos = np.r_[run.measured[k][order], [0.01] if extra_joint else []]
                 msg = T["sensor_msgs/msg/JointState"](
-                    header=T["std_msgs/msg/Header"](stamp=stamp(t), frame_id=""), name=js_names, position=pos,
+                    header=T["std_msgs/msg/Header"](stamp=stamp(t, rng.normal(0.0, jitter_s) if jitter_s else 0.0),
+                                                    frame_id=""), name=js_names, position=pos,
                     velocity=np.zeros(0), effort=np.zeros(0))
                 raw = store.serialize_cdr(msg, "sensor_msgs/msg/JointState")
                 w.write(cj, log_ns, raw)

@@ -176,6 +176,34 @@ def test_a_log_of_some_trials_gives_those_and_names_the_missing(jazzy, tmp_path,
                   <= table[["bound_dx_m", "bound_dy_m", "bound_dz_m"]].to_numpy())
 
 
+def test_goals_sent_apart_are_aligned_trial_by_trial(jazzy, tmp_path, capsys):
+    """The plan run as one goal per trial, each sent 0.7 s after the last ended: the log has a gap
+    before every trial and the clock drifts by 10.5 s over the run; every trial is still found."""
+    sc, plan, _, run = jazzy
+    p = read_plan(plan)
+    ends = np.array([tr.t_end_s for tr in p.trials])
+    shifted = standin.Run(run.t + 0.7 * np.searchsorted(ends, run.t, side="left"), run.measured, run.reference,
+                          run.true_d, run.trial_ids)
+    bag = standin.write_bag(tmp_path / "apart", shifted, clock_offset_ns=sc["offset_ns"])
+    table = _ingest(bag, plan, tmp_path / "t.csv", "--json")
+    out = json.loads(capsys.readouterr().out)
+    assert len(table) == 16 and abs(out["time_offset_spread_s"] - 10.5) < 1e-6
+    assert np.all(np.abs(table[["dx_m", "dy_m", "dz_m"]].to_numpy() - run.true_d)
+                  <= table[["bound_dx_m", "bound_dy_m", "bound_dz_m"]].to_numpy())
+
+
+def test_stamp_jitter_widens_the_bound_to_cover_it(jazzy, tmp_path):
+    """Joint-state stamps off by 30 µs (σ) from the instant the encoders were read: the bound takes
+    the jitter estimated from the stamps, and the errors stay inside it."""
+    sc, plan, _, run = jazzy
+    bag = standin.write_bag(tmp_path / "jitter", run, clock_offset_ns=sc["offset_ns"], jitter_s=30e-6, seed=5)
+    table = _ingest(bag, plan, tmp_path / "t.csv")
+    err = np.abs(table[["dx_m", "dy_m", "dz_m"]].to_numpy() - run.true_d)
+    bound = table[["bound_dx_m", "bound_dy_m", "bound_dz_m"]].to_numpy()
+    assert np.all(err <= bound), (err / bound).max()
+    assert err.max() > 4e-6  # the jitter does move the measurement: beyond the bound without it (~3 µm)
+
+
 def test_joint_states_alone_are_aligned_by_the_motion_with_a_warning(jazzy, tmp_path, capsys):
     sc, plan, _, run = jazzy
     bare = standin.write_bag(tmp_path / "bare", run, clock_offset_ns=sc["offset_ns"], controller=False)

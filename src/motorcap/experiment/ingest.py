@@ -16,7 +16,8 @@
 3. *Uncertainty.*  Per joint, the encoder noise (the spread of the measured positions at rest,
    in the second half of each rest and dwell, from second differences) and quantization (the step of the measured
    values' lattice, ``step/√12``); the interpolation error ``|ë| (t_G - t_i)(t_{i+1} - t_G) / 2``
-   from the second differences of ``e``; and the clock's ``σ_τ`` times the speed at G.
+   from the second differences of ``e``; and the clock's ``σ_τ`` with the stamps' own jitter
+   (the spread of the intervals about whole multiples of the usual one), times the speed at G.
    Mapped to the end-effector by the position Jacobian at G.  The stated bound per axis is
    ``3σ`` of the random parts plus the interpolation and ``3σ_τ`` parts, added in magnitude.
 """
@@ -39,6 +40,7 @@ from motorcap.robots.model import Robot
 FloatArray = NDArray[np.float64]
 COARSE_STEP_S = 0.01
 LOCAL_SEARCH_S = 2.0
+WIDE_SEARCH_S = 20.0  # a trial not found beside its neighbours' offsets is searched this far from the coarse one
 MAX_SPAN_S = 48 * 3600.0
 MAX_GAP_FACTOR = 5.0  # samples bracketing G further apart than this many median intervals: not measured
 REFERENCE_RMS_RAD = 2e-3  # the recorded reference may differ from the plan by this much (controller's splines)
@@ -97,7 +99,7 @@ def _trial_window(plan: Plan, k: int, measured_anchor: bool) -> tuple[float, flo
 
 
 def _local_offset(plan: Plan, t: FloatArray, q: FloatArray, lo: float, hi: float, guess: float,
-                  demean: bool) -> tuple[float, float, float, bool]:
+                  demean: bool, search_s: float = LOCAL_SEARCH_S) -> tuple[float, float, float, bool]:
     """Offset, its σ and the RMS residual of the plan's window [lo, hi] against the log (``q``
     at ``t``): a grid search of ±:data:`LOCAL_SEARCH_S` around ``guess``, then Gauss–Newton on
     the log's own samples.  Returns covered = False when the log lacks most of the window."""
@@ -105,7 +107,8 @@ def _local_offset(plan: Plan, t: FloatArray, q: FloatArray, lo: float, hi: float
     if tw.size < 3:
         tw = np.linspace(lo, hi, 5)
     q_plan, _, _ = plan.reference(tw)
-    shifts = guess + np.arange(-LOCAL_SEARCH_S, LOCAL_SEARCH_S + 1e-12, COARSE_STEP_S)
+    step = COARSE_STEP_S if search_s <= LOCAL_SEARCH_S else 2 * COARSE_STEP_S
+    shifts = guess + np.arange(-search_s, search_s + 1e-12, step)
     x = tw[None, :] + shifts[:, None]
     inside = (x >= t[0]) & (x <= t[-1])
     cover = inside.mean(axis=1)
@@ -157,13 +160,30 @@ def align(plan: Plan, log: JointLog) -> Alignment:
     N = len(plan.trials)
     off, sig, rms = np.full(N, coarse), np.full(N, np.inf), np.full(N, np.inf)
     covered = np.zeros(N, dtype=bool)
+    demean = anchor != "reference"
+    limit = MEASURED_RMS_RAD if demean else REFERENCE_RMS_RAD
     guess = coarse
-    for k in range(N):
-        lo, hi = _trial_window(plan, k, anchor != "reference")
-        tau, s, r, ok = _local_offset(plan, t, q, lo, hi, guess, demean=anchor != "reference")
-        if ok:
+    for k in range(N):  # each trial from where the one before it was found (goals sent apart drift)
+        lo, hi = _trial_window(plan, k, demean)
+        tau, s, r, ok = _local_offset(plan, t, q, lo, hi, guess, demean)
+        if ok and r <= limit:
             off[k], sig[k], rms[k], covered[k] = tau, s, r, True
             guess = tau
+        elif ok:  # the log has this stretch, but it does not match here: kept for the check below
+            off[k], sig[k], rms[k] = tau, s, r
+    for missed in np.flatnonzero(~covered)[::-1]:  # the ones missed, last first: from the next trial found,
+        k = int(missed)  # else a wider search
+        lo, hi = _trial_window(plan, k, demean)
+        later = np.flatnonzero(covered[k:])
+        guesses = [(float(off[k + later[0]]), LOCAL_SEARCH_S)] if later.size else []
+        for g, width in [*guesses, (coarse, WIDE_SEARCH_S)]:
+            tau, s, r, ok = _local_offset(plan, t, q, lo, hi, g, demean, width)
+            tg = plan.trials[k].t_g_s + tau  # found only if it follows the plan, between its neighbours
+            before = [plan.trials[i].t_g_s + off[i] for i in range(k) if covered[i]]
+            after = [plan.trials[i].t_g_s + off[i] for i in range(k + 1, N) if covered[i]]
+            if ok and r <= limit and (not before or tg > before[-1]) and (not after or tg < after[0]):
+                off[k], sig[k], rms[k], covered[k] = tau, s, r, True
+                break
     return Alignment(anchor, coarse, off, sig, rms, covered)
 
 
@@ -207,6 +227,19 @@ def encoder_noise(plan: Plan, log: JointLog, al: Alignment) -> tuple[FloatArray,
     return sigma, steps, count
 
 
+def stamp_jitter(t: FloatArray) -> float:
+    """The timing noise σ (s) of stamps ``t`` (k,) meant to be periodic: the spread of each
+    interval about the nearest whole number of the median interval (dropped messages do not
+    count), over √2 (an interval differences two stamps)."""
+    dt = np.diff(t)
+    med = float(np.median(dt))
+    if not med > 0:
+        return 0.0
+    r = dt - np.maximum(np.round(dt / med), 1.0) * med
+    r = r[np.abs(r) < 0.5 * med]
+    return float(np.std(r) / np.sqrt(2.0)) if r.size > 2 else 0.0
+
+
 def _bracket(t: FloatArray, tg: float) -> int:
     """Index i with t[i] <= tg < t[i + 1] (or -1 when the log does not bracket tg)."""
     i = int(np.searchsorted(t, tg, side="right")) - 1
@@ -220,6 +253,7 @@ def measure(robot: Robot, plan: Plan, log: JointLog, al: Alignment | None = None
     sigma_q, steps, rest_samples = encoder_noise(plan, log, al)
     sigma_j = np.sqrt(sigma_q**2 + steps**2 / 12.0)
     dt_med = float(np.median(np.diff(log.t)))
+    jitter = stamp_jitter(log.t)
     rows, missing = [], []
     p_goal = robot.forward_kinematics(plan.task.q_goal).position
     J = robot.jacobian(plan.task.q_goal)[:3]
@@ -254,7 +288,8 @@ def measure(robot: Robot, plan: Plan, log: JointLog, al: Alignment | None = None
             curv = np.maximum(curv, np.abs(2 * (d2 - d1) / (ts[c + 1] - ts[c - 1])))
         interp = curv * (tg - ts[a]) * (log.t[i + 1] - tg) / 2.0
         _, qd_g, _ = plan.reference(np.array([tr.t_g_s]))
-        timing = 3.0 * np.abs(qd_g[0]) * (al.sigma_s[k] if np.isfinite(al.sigma_s[k]) else 0.0)
+        clock = al.sigma_s[k] if np.isfinite(al.sigma_s[k]) else 0.0
+        timing = 3.0 * np.abs(qd_g[0]) * np.hypot(clock, jitter)
         w = (1 - s) ** 2 + s**2
         sigma_d = np.sqrt((J**2) @ (sigma_j**2 * w))
         bound = 3.0 * sigma_d + np.abs(J) @ (interp + timing)
@@ -312,10 +347,10 @@ def check_alignment(plan: Plan, log: JointLog, al: Alignment) -> None:
     interpolation (reference) or tracking (measured motion) explains, or trials out of order."""
     limit = REFERENCE_RMS_RAD if al.anchor == "reference" else MEASURED_RMS_RAD
     ok = np.flatnonzero(al.covered)
-    if ok.size == 0:
+    bad = np.flatnonzero((al.rms_rad > limit) & np.isfinite(al.rms_rad))  # the log has them, unlike the plan
+    if ok.size == 0 and bad.size == 0:
         raise LogFileError(log.source, f"covers none of the plan's {len(plan.trials)} trials: a log of another "
                                        "plan, or of another run (check --plan)")
-    bad = ok[al.rms_rad[ok] > limit]
     if bad.size:
         k = int(bad[0])
         what = "recorded reference" if al.anchor == "reference" else "measured motion"

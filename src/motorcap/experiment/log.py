@@ -88,6 +88,13 @@ def _from_bag(path: Path, joint_names: tuple[str, ...], chosen: list[str]) -> Jo
         if len(names) > 1:
             raise LogFileError(source, f"has several {kind} topics ({', '.join(names)}); pick one with --topic")
     read = ros.read_joint_topics(path, joint_names, states + controllers)
+    notes: list[str] = []
+    if states:  # a controller state without usable positions: the joint states alone
+        empty = [s for s in read if s.msgtype == ros.CONTROLLER_STATE and s.t_ns.size == 0]
+        for s in empty:
+            notes.append(f"{s.topic}: no message with the reference of all the plan's joints; not used")
+        read = [s for s in read if s not in empty]
+        controllers = [c for c in controllers if c not in {s.topic for s in empty}]
     by = {s.topic: s for s in read}
     for s in read:
         if s.missing_joints:
@@ -96,7 +103,6 @@ def _from_bag(path: Path, joint_names: tuple[str, ...], chosen: list[str]) -> Jo
         if s.t_ns.size == 0:
             raise LogFileError(source, f"topic {s.topic} has no message with all the plan's joints "
                                        f"({', '.join(joint_names)})")
-    notes: list[str] = []
     ctrl = by[controllers[0]] if controllers else None
     meas = by[states[0]] if states else ctrl
     assert meas is not None
