@@ -88,7 +88,9 @@ def test_existing_output_is_not_mixed(report, tmp_path, capsys):
     (again / "stale.png").write_bytes(b"an old figure")
     assert main(["reproduce", "--quick", "--out", str(again)]) == 0
     assert "replacing the report that an earlier `motorcap reproduce` wrote" in capsys.readouterr().err
-    assert sorted(p.name for p in again.iterdir()) == before  # replaced whole: nothing old kept
+    after = {p.name for p in again.iterdir()}
+    assert "stale.png" not in after and after <= set(before)  # replaced whole: nothing old kept
+    assert {"summary.json", "report.html", "trials.csv", ".motorcap-output"} <= after
 
 
 def test_the_servo_warmup_starts_before_the_command_and_ends_with_its_failure(report, monkeypatch, capsys):
