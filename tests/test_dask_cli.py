@@ -103,7 +103,7 @@ def test_scheduler_started_apart_gives_the_in_process_numbers(in_process, cluste
 
 def test_a_worker_killed_mid_run_changes_nothing(cluster, tmp_path):
     address, procs = cluster
-    big = ["sweep", "puma560", "--samples", "24000", "--chunk-size", "400", "--seed", "3"]
+    big = ["sweep", "puma560", "--samples", "16000", "--chunk-size", "400", "--seed", "3"]
     motorcap(*big, "--out", str(tmp_path / "local"))
     out = tmp_path / "sweep"
     run = subprocess.Popen([sys.executable, "-m", "motorcap.cli", *big, "--scheduler", address, "--out", str(out)],

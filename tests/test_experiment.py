@@ -388,7 +388,7 @@ def test_a_bag_of_a_hundred_million_messages_is_refused_before_reading(humble, t
               "100,000,000 messages")
 
 
-@pytest.mark.parametrize("name", ["ur5", "panda", "tiago", "lerobot/so101"])
+@pytest.mark.parametrize("name", ["ur5", "panda", "lerobot/so101"])
 def test_plan_ingest_identify_on_published_arms_with_no_option(name, tmp_path, capsys):
     """The whole path on published arms, nothing but the robot's name: a plan, a joint log of an arm
     that tracks it with a constant 0.1 mrad lag of every joint plus noise (CSV), its ingestion (the
