@@ -125,3 +125,27 @@ def test_fit_bad_csv(case, capsys, tmp_path):
 def test_fit_missing_file(capsys, tmp_path):
     assert main(["fit", str(tmp_path / "none.csv")]) == 2
     assert "file not found" in capsys.readouterr().err
+
+
+def test_fit_leaves_out_saturated_trials_and_says_when_no_residual_is_left(tmp_path, capsys):
+    """A closed-loop table whose fastest trials saturated: they are left out by default (said),
+    kept with --keep-saturated; a group of two trials for two parameters has no R²."""
+    rho = np.linspace(1.0, 5.0, 9)
+    table = pd.DataFrame({"robot": "r", "mode": "closed-loop", "mass_error": -0.01, "distance_m": 0.05,
+                          "rho_per_s": rho, "dx_m": 1e-5 + 2e-7 * rho**2, "dy_m": 0.0, "dz_m": 0.0,
+                          "saturated": rho > 4.0})
+    table.loc[table["saturated"], "dx_m"] += 1e-3  # what saturation does to the error
+    path = tmp_path / "t.csv"
+    table.to_csv(path, index=False)
+    assert main(["fit", str(path), "--json"]) == 0
+    out = capsys.readouterr()
+    rows = [g for g in json.loads(out.out)["groups"] if g["axis"] == "x"]
+    assert rows[0]["n"] == 7 and abs(rows[0]["c_m_s2"] - 2e-7) < 1e-15
+    assert "left out 2 trials that saturated" in out.err
+    assert main(["fit", str(path), "--json", "--keep-saturated"]) == 0
+    assert next(g for g in json.loads(capsys.readouterr().out)["groups"] if g["axis"] == "x")["n"] == 9
+    table.iloc[:2].to_csv(path, index=False)
+    assert main(["fit", str(path)]) == 0
+    out = capsys.readouterr()
+    assert "no more trials than the fit's 2 parameters" in out.err
+    assert out.out.splitlines()[-1].split()[-1] == "-"  # no R² without a residual

@@ -73,7 +73,7 @@ def ols(X: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarra
     else:
         se = np.full(X.shape[1], np.nan)
     ss_tot = float(((y - y.mean()) ** 2).sum())
-    r2 = 1.0 - float(resid @ resid) / ss_tot if ss_tot > 0 else np.nan
+    r2 = 1.0 - float(resid @ resid) / ss_tot if ss_tot > 0 and dof > 0 else np.nan  # no residual: no R²
     return beta, se, resid, r2
 
 

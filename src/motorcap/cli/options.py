@@ -231,6 +231,8 @@ def _trial_commands(sub: Any) -> None:
     s = sub.add_parser("fit", help="fit d = a + c rho^2 per group and axis; pI_p next to the analytic one")
     s.add_argument("file", metavar="FILE.csv", help="a trials table (motorcap trials, or measured)")
     s.add_argument("--linear-term", action="store_true", help="fit d = a + b rho + c rho^2")
+    s.add_argument("--keep-saturated", action="store_true",
+                   help="fit closed-loop trials that saturated their torques too (left out by default)")
     s.add_argument("--json", action="store_true", help="machine-readable output")
     s.set_defaults(handler="trials:cmd_fit")
 

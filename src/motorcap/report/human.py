@@ -27,6 +27,7 @@ def fitts_summary(analysis: FittsAnalysis, source: str) -> dict[str, Any]:
 
 
 def format_fitts(analysis: FittsAnalysis) -> str:
+    """The regressions of each form, then every condition's ID and I_p (Fitts' form)."""
     lines = [f"{'form':10s} {'a ms':>8s} {'b ms/bit':>9s} {'r²':>7s} {'mean Ip bit/s':>14s} {'1/b bit/s':>10s}"]
     for form, f in analysis.fits.items():
         lines.append(f"{form:10s} {f.a_s * 1e3:8.1f} {f.b_s_per_bit * 1e3:9.1f} {f.r2:7.4f} "
@@ -34,6 +35,13 @@ def format_fitts(analysis: FittsAnalysis) -> str:
     if analysis.speed_accuracy is not None:
         s = analysis.speed_accuracy
         lines.append(f"Eq. 7: We = {s.a_m / INCH:.4f} in + {s.b_s:.4f} s · D/MT   (r² {s.r2:.3f})")
+    fitts = analysis.fits.get("fitts")
+    if fitts is not None:
+        c = analysis.conditions
+        lines += ["", f"{'W in':>6s} {'D in':>6s} {'MT s':>7s} {'ID bits':>8s} {'Ip bit/s':>9s}"]
+        for (_, r), idb, ip in zip(c.iterrows(), fitts.ids_bits, fitts.ip_bits_per_s, strict=True):
+            lines.append(f"{r['width_m'] / INCH:6.3g} {r['distance_m'] / INCH:6.3g} {r['mt_s']:7.3f} {idb:8.3f} "
+                         f"{ip:9.2f}")
     return "\n".join(lines)
 
 
@@ -45,9 +53,11 @@ def feasibility_summary(table: pd.DataFrame, robot: str, mass_error: float, mode
             "conditions": table.replace({np.inf: None}).to_dict(orient="records")}
 
 
-def format_feasibility(table: pd.DataFrame) -> str:
-    lines = [f"{'W in':>5s} {'D in':>5s} {'MT s':>6s} {'D/MT in/s':>9s} {'robot |d| in':>12s} "
-             f"{'Ip human':>9s} {'Ip robot':>9s}  {'paper':8s} {'strict':8s} limit"]
+def format_feasibility(table: pd.DataFrame, header: str = "") -> str:
+    """One line per human condition; ``header`` (what was used: robot, mass error, controller) first."""
+    columns = (f"{'W in':>5s} {'D in':>5s} {'MT s':>6s} {'D/MT in/s':>9s} {'robot |d| in':>12s} "
+               f"{'Ip human':>9s} {'Ip robot':>9s}  {'paper':8s} {'strict':8s} limit")
+    lines = [*([header] if header else []), columns]
     for _, r in table.iterrows():
         lines.append(f"{r['width_m'] / INCH:5.2f} {r['distance_m'] / INCH:5.3g} {r['mt_s']:6.3f} "
                      f"{r['speed_m_per_s'] / INCH:9.2f} {r['robot_error_m'] / INCH:12.3e} "

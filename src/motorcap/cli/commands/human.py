@@ -31,12 +31,15 @@ def cmd_feasibility(args: argparse.Namespace) -> None:
     task, kept = human_task(args, robot, conditions)
     if args.mode == "closed-loop":
         warmup.finish(args.started, robot)  # the servo loop compiled meanwhile (cli/early.py)
-    table = feasibility(robot, kept, mass_error=args.mass_error, task=task,
-                        controller=controller(args, robot, task.q_goal), mode=args.mode)
+    ctrl = controller(args, robot, task.q_goal)
+    table = feasibility(robot, kept, mass_error=args.mass_error, task=task, controller=ctrl, mode=args.mode)
     if args.json:
-        print_json(feasibility_summary(table, robot.name, args.mass_error, args.mode))
+        s = feasibility_summary(table, robot.name, args.mass_error, args.mode)
+        s["controller"] = {"kind": ctrl.kind, "kp": ctrl.kp.tolist(), "kv": ctrl.kv.tolist()}
+        print_json(s)
     else:
-        print(format_feasibility(table))
+        print(format_feasibility(table, f"{robot.name}, {args.mode}, mass error {args.mass_error:+g}, controller "
+                                        f"{ctrl.kind} (kp = [{', '.join(f'{k:.4g}' for k in ctrl.kp)}])"))
 
 
 def cmd_compare(args: argparse.Namespace) -> None:
