@@ -36,6 +36,10 @@ def test_report_files(report):
     html = (report / "report.html").read_text()
     assert html.count("data:image/png;base64,") == len(FIGURES)
     assert "http://" not in html and "https://" not in html  # self-contained
+    # headings a reader understands, not file names; table columns with units, not raw keys
+    assert "<h3>Fig. 9: the robot" in html and "<h3>fig9_" not in html
+    assert "<h3>Fig. 5: the velocity-dependent error against speed, mass error −1 %</h3>" in html
+    assert "pIp_per_m_s2</th>" not in html and "pI_p 1/(m·s²)</th>" in html
     assert not list(report.parent.glob(".*part"))  # no temporary folders left
 
 

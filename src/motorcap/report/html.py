@@ -16,6 +16,27 @@ th{background:#f3f3f3}img{max-width:100%;border:1px solid #eee;margin:.5em 0}.ve
 padding:.8em 1em;border-left:4px solid #2a2}code{background:#f5f5f5;padding:0 3px}"""
 
 
+TITLES = {
+    "fig2_quadratic": "Fig. 2: the quadratic speed-accuracy curve",
+    "fig3_ranking": "Fig. 3: controllers and mass errors ranked by pI_p",
+    "fig8_quadratic_coefficients": "Fig. 8: the quadratic coefficients against ρ for each mass error",
+    "fig9_robot_vs_human": "Fig. 9: the robot's errors at the human's speeds against the human's target widths",
+    "robot_fitts_law": "The robot's own Fitts' law beside the human's",
+    "closed_loop_vs_quasi_static": "Closed loop against quasi-static: where the theory stops holding",
+}
+
+
+def figure_title(stem: str) -> str:
+    """A reader's title for the figure file ``stem`` (Figs. 5–7 name their mass error)."""
+    if stem in TITLES:
+        return TITLES[stem]
+    if "_dx_vs_speed_" in stem:
+        number, _, pct = stem.partition("_dx_vs_speed_")
+        return (f"Fig. {number.removeprefix('fig')}: the velocity-dependent error against speed, mass error "
+                f"−{pct.removesuffix('pct')} %")
+    return stem.replace("_", " ")
+
+
 def _table(df: pd.DataFrame, floatfmt: str = "{:.4g}") -> str:
     head = "".join(f"<th>{html.escape(str(c))}</th>" for c in df.columns)
     rows = []
@@ -63,8 +84,9 @@ def render(summary: dict[str, Any], pngs: dict[str, bytes], tables: dict[str, pd
     s = summary
     par = s["parameters"]
     figs = "".join(
-        f'<h3>{html.escape(stem)}</h3><img alt="{html.escape(stem)}" src="data:image/png;base64,'
-        f'{base64.b64encode(data).decode()}">' for stem, data in pngs.items())
+        f'<h3>{html.escape(figure_title(stem))}</h3><img alt="{html.escape(stem)}" src="data:image/png;base64,'
+        f'{base64.b64encode(data).decode()}"><p class="file">{html.escape(stem)}.png, .svg</p>'
+        for stem, data in pngs.items())
     cl = s["closed_loop"]
     cl_text = f"<p>Closed loop: {html.escape(cl['verdict'])}</p>" if cl else ""
     return f"""<!DOCTYPE html>

@@ -52,7 +52,9 @@ def _tables(r: StudyResult) -> dict[str, pd.DataFrame]:
                                          "r²": v.r2, "mean I_p bit/s": v.mean_ip_bits_per_s,
                                          "1/b bit/s": v.inverse_b_bits_per_s} for k, v in r.human.fits.items()])
     tables["ranking"] = r.ranking[["rank_by_pIp", "label", "pIp_per_m_s2", "c_m_s2", "a_m",
-                                   "rank_with_intercept"]]
+                                   "rank_with_intercept"]].rename(columns={
+        "rank_by_pIp": "rank by pI_p", "label": "controller, mass error", "pIp_per_m_s2": "pI_p 1/(m·s²)",
+        "c_m_s2": "c m·s²", "a_m": "a' m", "rank_with_intercept": "rank with a'"})
     return tables
 
 
