@@ -197,3 +197,12 @@ def test_a_file_named_like_mjcf_but_urdf_still_loads(tmp_path):
     xml = Path(tmp_path / "arm.xml")
     xml.write_text(urdf.read_text())
     assert motorcap.load_robot(xml).joint_names == ("shoulder_yaw", "shoulder_pitch", "elbow")
+
+
+def test_what_is_not_read_is_said(tmp_path):
+    path = tmp_path / "gc.xml"
+    path.write_text('<mujoco><worldbody><body name="a" gravcomp="1"><joint name="j" axis="0 0 1" stiffness="3"/>'
+                    '<inertial pos="0.1 0 0" mass="1" diaginertia="0.01 0.01 0.01"/><site name="tool0" '
+                    'pos="0.2 0 0"/></body></worldbody></mujoco>')
+    notes = " ".join(motorcap.load_robot(path).notes)
+    assert "gravity compensation (gravcomp) of a not read" in notes and "joint springs" in notes

@@ -299,5 +299,10 @@ def _not_read(mujoco: Any, m: Any) -> list[str]:
                    "(give --kp/--kv to use them); their force ranges are read as torque limits")
     if np.any(np.asarray(m.jnt_stiffness) != 0):
         out.append("joint springs (stiffness) not read")
+    grav = [_name(mujoco, m, mujoco.mjtObj.mjOBJ_BODY, b, f"body{b}") for b in range(m.nbody)
+            if hasattr(m, "body_gravcomp") and float(m.body_gravcomp[b]) != 0.0]
+    if grav:
+        out.append(f"gravity compensation (gravcomp) of {', '.join(grav[:4])}{'...' if len(grav) > 4 else ''} not "
+                   "read: motorcap's arm feels all of gravity, and its controller's model compensates it")
     out.append("contacts and joint-limit constraints not simulated")
     return out
