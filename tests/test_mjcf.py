@@ -112,6 +112,7 @@ FEATURES = """
     </body>
   </worldbody>
   <equality><joint joint1="j3c" joint2="j3" polycoef="0.1 0.5 0 0 0"/></equality>
+  <keyframe><key name="home" qpos="0 0 0 1 0 0 0  0.1 0.2 0.3  1 0 0 0  0.4 0.3"/></keyframe>
   <actuator>
     <motor joint="j2a" gear="50" ctrlrange="-2 2"/>
     <position joint="j2b" kp="100" forcerange="-30 30"/>
@@ -138,6 +139,7 @@ def test_mjcf_features_agree_with_mujoco(tmp_path):
     assert robot.chain.viscous.tolist() == [0.4] * 5 and robot.armature.tolist() == [0.02] * 4
     assert any("free joint 'base_free'" in n for n in robot.notes)
     assert any("ball joint 'ball' is locked" in n for n in robot.notes)
+    np.testing.assert_allclose(robot.configuration("home"), [0.1, 0.2, 0.3, 0.4])  # the keyframe, chain joints
     m = mujoco.MjModel.from_xml_path(str(path))
     d = mujoco.MjData(m)
     names = ["slide", "j2a", "j2b", "j3", "j3c"]

@@ -20,9 +20,10 @@ it as a constraint, a force of at most that size that stops the joint in the ban
 law is the same force once the joint moves, smoothed by tanh over ``1e-4`` rad/s in the closed
 loop); the torque limit from the joint's ``actuatorfrcrange`` and its actuators: the gear times
 the smaller of the ``forcerange`` and, for a motor (fixed gain, no bias), ``ctrlrange`` times the
-gain; joint ``range`` → limits.  What is not read is said in the robot's notes: tendons,
-position and velocity actuators' own gains (motorcap's controller is its own; give ``--kp``),
-springs (``stiffness``), contacts.
+gain; joint ``range`` → limits; named keyframes → named configurations (``--q home``).  What is
+not read is said in the robot's notes: tendons, position and velocity actuators' own gains
+(motorcap's controller is its own; give ``--kp``), springs (``stiffness``), gravity compensation
+(``gravcomp``), contacts.
 """
 
 from __future__ import annotations
@@ -117,7 +118,29 @@ def compile_mjcf(path: Path) -> Any:
 def load_mjcf(path: str | Path, *, end_effector: str | None = None, sidecar: str | Path | None = None) -> Robot:
     """Load an MJCF robot (see the module docstring); ``end_effector`` names a body or site."""
     path = Path(path)
-    return assemble(path, mjcf_tree(path, compile_mjcf(path)), end_effector=end_effector, sidecar=sidecar)
+    m = compile_mjcf(path)
+    robot = assemble(path, mjcf_tree(path, m), end_effector=end_effector, sidecar=sidecar)
+    keys = _keyframes(m, robot)
+    return robot.replace(configurations={**keys, **robot.configurations}) if keys else robot
+
+
+def _keyframes(m: Any, robot: Robot) -> dict[str, FloatArray]:
+    """The model's named keyframes (``<key name="home" qpos=...>``) as configurations of the chain
+    (rad or m, in its joint order): ``--q home`` then works."""
+    mujoco = _mujoco()
+    out: dict[str, FloatArray] = {}
+    adr = []
+    for name in robot.joint_names:
+        j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, name)
+        if j < 0:
+            return {}
+        adr.append(int(m.jnt_qposadr[j]))
+    for k in range(m.nkey):
+        name = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_KEY, k)
+        q = np.asarray(m.key_qpos[k], dtype=np.float64)[adr]
+        if name and np.all(np.isfinite(q)):
+            out[name] = q
+    return out
 
 
 def _name(mujoco: Any, m: Any, kind: Any, i: int, fallback: str) -> str:
