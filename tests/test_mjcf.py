@@ -185,6 +185,8 @@ def test_the_stand_in_arm_as_mjcf_equals_its_urdf(tmp_path):
     ("<mujoco><worldbody><body><joint/></body></mujoco>", "MuJoCo cannot compile it"),
     ('<mujoco><worldbody><body name="b"><geom size="0.1"/></body></worldbody></mujoco>', "no moving joint"),
     ('<mujoco><include file="missing.xml"/></mujoco>', "MuJoCo cannot compile it"),
+    (FEATURES[: len(FEATURES) // 2], "MuJoCo cannot compile it"),  # truncated
+    ("", "malformed XML"),  # empty: not even a root element
 ])
 def test_bad_mjcf_is_one_line(text, expected, tmp_path, capsys):
     path = tmp_path / "bad.xml"

@@ -230,3 +230,23 @@ def publish_folder(tmp: Path, out: Path, force: bool, by: str = "") -> None:
         shutil.rmtree(old, ignore_errors=True)
     else:
         os.replace(tmp, out)
+
+
+@contextlib.contextmanager
+def staged_folder(out: str | Path, force: bool, by: str = "") -> Iterator[Path]:
+    """Build the folder ``out`` whole: refused up front if it cannot be (re)written
+    (:func:`check_output_folder`), claimed for the run, built in a hidden staging folder beside it
+    (yielded) and swapped in when the block ends (:func:`publish_folder`, marked as written by
+    ``by``); a block that fails leaves nothing.  Staging folders of dead runs are removed."""
+    out = Path(out)
+    check_output_folder(out, force)
+    with claim(out):
+        remove_dead_staging(out)
+        tmp = staging_folder(out)
+        try:
+            yield tmp
+            publish_folder(tmp, out, force, by)
+        except BaseException:
+            with contextlib.suppress(OSError):
+                shutil.rmtree(tmp)
+            raise

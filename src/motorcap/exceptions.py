@@ -123,6 +123,13 @@ class TableError(MotorcapError):
         super().__init__(f"{source}: {reason}")
 
 
+def brief(exc: BaseException, limit: int = 300) -> str:
+    """Another library's exception as one line of at most ``limit`` characters (its type when it
+    says nothing), for a message that quotes it."""
+    text = " ".join(str(exc).split())
+    return (text[:limit] + "...") if len(text) > limit else (text or type(exc).__name__)
+
+
 def _short(value: object) -> str:
     """A compact, one-line rendering of a value for messages."""
     if isinstance(value, np.generic):

@@ -18,7 +18,7 @@ from typing import Any
 from motorcap.cli.caches import clear_caches, from_numba_cache
 from motorcap.cli.options import get_argument_parser, join_negative_values
 from motorcap.cli.output import EXIT_USAGE, SAID, one_line, say
-from motorcap.exceptions import MotorcapError
+from motorcap.exceptions import MotorcapError, brief
 
 Handler = Callable[[argparse.Namespace], None]
 
@@ -81,7 +81,7 @@ def _unexpected(exc: Exception) -> int:
         print(f"motorcap: error: a compiled-kernel cache file is unreadable ({type(exc).__name__}); run "
               "`motorcap cache clear` and try again", file=sys.stderr)
         return EXIT_USAGE
-    text = " ".join(str(exc).split())[:300]
+    text = brief(exc)
     print(f"motorcap: error: unexpected {type(exc).__name__}: {text} (a motorcap bug: please report it with "
           "the command; MOTORCAP_DEBUG=1 shows the traceback)", file=sys.stderr)
     return EXIT_USAGE

@@ -17,22 +17,12 @@ same bytes.
 
 from __future__ import annotations
 
-import contextlib
 import json
-import shutil
 from pathlib import Path
 
 import numpy as np
 
-from motorcap._io import (
-    atomic_write_text,
-    check_output_folder,
-    claim,
-    input_problem,
-    publish_folder,
-    remove_dead_staging,
-    staging_folder,
-)
+from motorcap._io import atomic_write_text, input_problem, staged_folder
 from motorcap.exceptions import TableError
 from motorcap.experiment import ros
 from motorcap.experiment.plan import Plan, plan_from_json, plan_to_json
@@ -54,26 +44,17 @@ def write_plan(plan: Plan, out: str | Path, *, force: bool = False) -> Path:
     """Write the plan folder ``out`` (see the module docstring); ``force`` replaces one that an
     earlier ``motorcap experiment plan`` wrote."""
     out = Path(out)
-    check_output_folder(out, force)
-    with claim(out):
-        remove_dead_staging(out)
-        tmp = staging_folder(out)
-        try:
-            atomic_write_text(tmp / "trajectories.csv", plan.samples().to_csv(index=False, float_format="%.17g"))
-            atomic_write_text(tmp / "plan.json", json.dumps(plan_to_json(plan), indent=1) + "\n")
-            (tmp / "goals").mkdir()
-            trajectories = []
-            for k in range(len(plan.trials)):
-                stamp, t, q, qd, qdd = trial_points(plan, k)
-                trajectories.append((stamp, t, q, qd, qdd))
-                atomic_write_text(tmp / "goals" / f"trial_{k:03d}.json",
-                                  json.dumps(ros.goal_json(plan.joint_names, t, q, qd, qdd)) + "\n")
-            ros.write_plan_bag(tmp / "plan.mcap", plan.joint_names, trajectories)
-            publish_folder(tmp, out, force)
-        except BaseException:
-            with contextlib.suppress(OSError):
-                shutil.rmtree(tmp)
-            raise
+    with staged_folder(out, force) as tmp:
+        atomic_write_text(tmp / "trajectories.csv", plan.samples().to_csv(index=False, float_format="%.17g"))
+        atomic_write_text(tmp / "plan.json", json.dumps(plan_to_json(plan), indent=1) + "\n")
+        (tmp / "goals").mkdir()
+        trajectories = []
+        for k in range(len(plan.trials)):
+            stamp, t, q, qd, qdd = trial_points(plan, k)
+            trajectories.append((stamp, t, q, qd, qdd))
+            atomic_write_text(tmp / "goals" / f"trial_{k:03d}.json",
+                              json.dumps(ros.goal_json(plan.joint_names, t, q, qd, qdd)) + "\n")
+        ros.write_plan_bag(tmp / "plan.mcap", plan.joint_names, trajectories)
     return out
 
 

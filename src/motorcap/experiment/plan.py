@@ -386,18 +386,19 @@ def check_limits(robot: Robot, plan: Plan, accel_limits: FloatArray | None = Non
     f = plan.limit_margin
     unit = ["rad" if j.kind == "revolute" else "m" for j in robot.actuated]
     torque = ["N·m" if j.kind == "revolute" else "N" for j in robot.actuated]
-    checks: list[tuple[str, FloatArray, FloatArray, float, list[str]]] = [
-        ("position", q, np.maximum(robot.lower_limits - q, q - robot.upper_limits), 1.0, unit),
-        ("velocity", qd, np.abs(qd) - f * robot.velocity_limits, f, [f"{u}/s" for u in unit]),
-    ]
+    # (what, value, how far beyond the limit, units and the limit's words per joint)
+    checks: list[tuple[str, FloatArray, FloatArray, list[str], list[str]]] = [
+        ("position", q, np.maximum(robot.lower_limits - q, q - robot.upper_limits), unit,
+         [f"outside its limits [{lo:.6g}, {hi:.6g}] {u}" for lo, hi, u in
+          zip(robot.lower_limits, robot.upper_limits, unit, strict=True)])]
+    magnitudes = [("velocity", qd, robot.velocity_limits, [f"{u}/s" for u in unit])]
     if accel_limits is not None:
-        checks.append(("acceleration", qdd, np.abs(qdd) - f * accel_limits, f, [f"{u}/s²" for u in unit]))
-    tau = np.concatenate([robot.inverse_dynamics(q[i:i + 20000], qd[i:i + 20000], qdd[i:i + 20000])
-                          for i in range(0, len(t), 20000)]) if len(t) else np.zeros((0, robot.dof))
-    checks.append(("torque", tau, np.abs(tau) - f * robot.torque_limits, f, torque))
-    limits = {"position": None, "velocity": robot.velocity_limits, "acceleration": accel_limits,
-              "torque": robot.torque_limits}
-    for what, value, excess, frac, units in checks:
+        magnitudes.append(("acceleration", qdd, accel_limits, [f"{u}/s²" for u in unit]))
+    magnitudes.append(("torque", robot.inverse_dynamics(q, qd, qdd), robot.torque_limits, torque))
+    for what, value, lim, units in magnitudes:
+        checks.append((what, value, np.abs(value) - f * lim, units,
+                       [f"beyond {f:.0%} of its limit {x:.4g} {u}" for x, u in zip(lim, units, strict=True)]))
+    for what, value, excess, units, limit_text in checks:
         over = excess > 1e-9 * np.maximum(1.0, np.abs(value))
         if not over.any():
             continue
@@ -406,18 +407,10 @@ def check_limits(robot: Robot, plan: Plan, accel_limits: FloatArray | None = Non
         piece = np.flatnonzero(plan.trial_at(t) == trial)
         ii, jj = np.unravel_index(int(np.argmax(np.where(over[piece], excess[piece], -np.inf))), over[piece].shape)
         i, j = int(piece[ii]), int(jj)
-        lim = limits[what]
-        where = _trial_words(plan, trial)
-        if what == "position":
-            limit_text = (f"outside its limits [{robot.lower_limits[j]:.6g}, {robot.upper_limits[j]:.6g}] "
-                          f"{units[j]}")
-        else:
-            assert lim is not None
-            limit_text = f"beyond {frac:.0%} of its limit {lim[j]:.4g} {units[j]}"
         raise InvalidParameterError(
             f"plan {what}", float(value[i, j]),
-            f"{where}: joint {robot.joint_names[j]} {'is at' if what == 'position' else 'needs'} "
-            f"{value[i, j]:.4g} {units[j]} at t = {t[i]:.4f} s, {limit_text}; {_fix(what, trial)}")
+            f"{_trial_words(plan, trial)}: joint {robot.joint_names[j]} {'is at' if what == 'position' else 'needs'} "
+            f"{value[i, j]:.4g} {units[j]} at t = {t[i]:.4f} s, {limit_text[j]}; {_fix(what, trial)}")
 
 
 def _trial_words(plan: Plan, trial: int) -> str:

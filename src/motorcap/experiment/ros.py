@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from motorcap.exceptions import LogFileError, ResourceLimitError
+from motorcap.exceptions import LogFileError, ResourceLimitError, brief
 
 FloatArray = NDArray[np.float64]
 
@@ -154,17 +154,12 @@ def _open(path: Path) -> Iterator[Any]:
         raise LogFileError(source, f"not a rosbag2: {exc}") from None
     except Exception as exc:  # rosbags' ReaderError, YAML and storage errors: a bag it cannot open
         raise LogFileError(source, f"cannot be read as a rosbag2 (MCAP file, .db3, or a folder with "
-                                   f"metadata.yaml): {_one_line(exc)}") from None
+                                   f"metadata.yaml): {brief(exc)}") from None
     try:
         yield reader
     finally:
         with contextlib.suppress(Exception):
             reader.close()
-
-
-def _one_line(exc: BaseException) -> str:
-    text = " ".join(str(exc).split())
-    return (text[:200] + "...") if len(text) > 200 else (text or type(exc).__name__)
 
 
 def _bag_typestore(connections: list[Any]) -> tuple[Any, Any]:
@@ -221,7 +216,7 @@ def read_joint_topics(path: Path, joint_names: tuple[str, ...], topics: list[str
             except (LogFileError, ResourceLimitError):
                 raise
             except Exception as exc:  # a truncated or corrupt storage file
-                raise LogFileError(source, f"topic {topic} cannot be read to its end ({_one_line(exc)}): the bag "
+                raise LogFileError(source, f"topic {topic} cannot be read to its end ({brief(exc)}): the bag "
                                            "is truncated or corrupt; `ros2 bag reindex` may recover it") from None
     return out
 
@@ -245,7 +240,7 @@ def _deserializer(store_list: list[Any], msgtype: str, source: str, topic: str) 
             chosen.append(store)
             return msg
         raise LogFileError(source, f"topic {topic}: messages are not {msgtype} as Humble or Jazzy define it "
-                                   f"({_one_line(last) if last else 'no definition'})")
+                                   f"({brief(last) if last else 'no definition'})")
     return deserialize
 
 

@@ -7,9 +7,7 @@ when asked (``force``), never mixed with new files.
 
 from __future__ import annotations
 
-import contextlib
 import json
-import shutil
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -17,15 +15,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from motorcap._io import (
-    atomic_write_bytes,
-    atomic_write_text,
-    check_output_folder,
-    claim,
-    publish_folder,
-    remove_dead_staging,
-    staging_folder,
-)
+from motorcap._io import atomic_write_bytes, atomic_write_text, staged_folder
 from motorcap.report import figures as F
 from motorcap.report.html import render
 from motorcap.report.summary import summary
@@ -67,17 +57,7 @@ def write_report(result: StudyResult, out: str | Path, *, force: bool = False,
     and only if motorcap wrote it.  Staging folders of dead runs beside it are removed.  ``by``
     names the command in the folder's marker.
     """
-    out = Path(out)
-    check_output_folder(out, force)
-    with claim(out):
-        remove_dead_staging(out)
-        return _write_claimed(result, out, force, progress, by)
-
-
-def _write_claimed(result: StudyResult, out: Path, force: bool, progress: Callable[[str], Any],
-                   by: str) -> dict[str, Any]:
-    tmp = staging_folder(out)
-    try:
+    with staged_folder(out, force, by) as tmp:
         pngs: dict[str, bytes] = {}
         names = []
         for stem, files in F.render_figures(F.all_figures(result)):
@@ -92,11 +72,6 @@ def _write_claimed(result: StudyResult, out: Path, force: bool, progress: Callab
                                                            default=_json_default) + "\n")
         atomic_write_text(tmp / "report.html", render(s, pngs, _tables(result)))
         progress("report")
-        publish_folder(tmp, out, force, by)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            shutil.rmtree(tmp)
-        raise
     return s
 
 

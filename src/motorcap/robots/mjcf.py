@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 
 from motorcap._io import input_problem
-from motorcap.exceptions import RobotFileError
+from motorcap.exceptions import RobotFileError, brief
 from motorcap.robots.model import FloatArray, Link, Robot
 from motorcap.robots.urdf import Tree, _UJoint, assemble
 
@@ -111,8 +111,7 @@ def compile_mjcf(path: Path) -> Any:
     try:
         return mujoco.MjModel.from_xml_path(str(path))
     except (ValueError, RuntimeError) as exc:
-        text = " ".join(str(exc).split())
-        raise RobotFileError(path, f"MuJoCo cannot compile it: {text[:300]}") from None
+        raise RobotFileError(path, f"MuJoCo cannot compile it: {brief(exc)}") from None
 
 
 def load_mjcf(path: str | Path, *, end_effector: str | None = None, sidecar: str | Path | None = None) -> Robot:
