@@ -13,12 +13,12 @@ import motorcap
 from motorcap.cli import main
 from motorcap.control.controller import default_controller
 from motorcap.dynamics.energy import kinetic_energy, potential_energy
-from motorcap.task import reaching_task
+from motorcap.task import choose_task, reaching_task, tmt_sweep
 from motorcap.trials.agreement import agreement
 from motorcap.trials.closed_loop import closed_loop_trials, simulate
 from motorcap.trials.measured import errors_from_joint_log, normalize_measured
 from motorcap.trials.quasi_static import speeds_grid
-from motorcap.trials.servo import ServoSettings
+from motorcap.trials.servo import ServoSettings, choose_servo
 from motorcap.units import INCH
 from tests.conftest import file_error
 
@@ -315,3 +315,31 @@ def test_the_servo_loop_warmup_compiles_a_pendulum_trial(tmp_path, monkeypatch):
     monkeypatch.setattr(warmup, "servo_loop_cached", lambda: False)
     monkeypatch.setattr(warmup, "threads_deserved", lambda items, seconds_each=0.0: 1)
     assert warmup.start() is None  # no second CPU free: no child
+
+
+def test_the_work_estimate_measures_the_friction_band_before_the_run():
+    """TIAGo (example-robot-data): joints stuck in their Coulomb friction spend whole trials in the
+    band, which the reference alone does not show; the pilot measures it, the estimate is within
+    a factor of 2 of the evaluations the run then takes, and it is announced when long."""
+    if motorcap.robots._package_data_root("example-robot-data") is None:
+        pytest.skip("example-robot-data is not installed")
+    from motorcap.trials.closed_loop import NOTICE_S, _check_size, _paths, closed_loop_work
+
+    tiago = motorcap.load_robot("tiago")
+    task = choose_task(tiago).task
+    speeds = speeds_grid(task, tmt_sweep(0.2, 0.5, 0.02))
+    ctrl = default_controller(tiago, task.q_goal)
+    settings = choose_servo(tiago, ctrl, task.q_goal, ServoSettings(), [tiago]).settings
+    paths = _paths(task, speeds, settings)
+    table = closed_loop_trials(tiago, task, [0.0], speeds, controller=ctrl, settings=settings)
+    actual = 2 * table["plant_evaluations"].sum()  # the trials and their δ = 0 twins
+    analytic = closed_loop_work(tiago, paths, 2, settings)
+    heard: list[str] = []
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr("motorcap.trials.closed_loop.NOTICE_S", 1e-3)
+        work = _check_size(tiago, tiago, ctrl, paths, 2, settings, heard.append)
+    assert analytic.evaluations < 0.5 * actual  # the reference alone underestimates it ...
+    assert 0.5 < work.evaluations / actual < 2.0  # ... the pilot does not
+    assert work.band > 0.5 * work.evaluations
+    assert len(heard) == 1 and "Coulomb friction band" in heard[0] and "plant evaluations" in heard[0]
+    assert NOTICE_S == 10.0

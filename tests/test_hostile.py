@@ -21,6 +21,8 @@ CASES = {  # name: (files to write, argv with {d} for the folder, expected text 
     "overflowing_integer": ({"x.toml": f"[robot]\nname='x'\n[[joints]]\nd_m = {10**400}\n"}, ["info", "{d}/x.toml"],
                             "must be finite"),
     "tiny_tmt_step": ({}, ["trials", "puma560", "--tmt", "0.18:1.0:1e-9", "--out", "{d}/t.csv"], "too large"),
+    "closed_loop_of_hours": ({}, ["trials", "puma560", "--mode", "closed-loop", "--tmt", "0.2:3000:1", "--out",
+                                  "{d}/t.csv"], "too large"),
     "huge_substeps": ({}, ["trials", "puma560", "--mode", "closed-loop", "--substeps", "99999999999999999999",
                            "--out", "{d}/t.csv"], "substeps"),
     "one_row_log": ({"log.csv": ONE_ROW_LOG}, ["convert-log", "{d}/log.csv", "puma560", "--q", "qg", "--out",

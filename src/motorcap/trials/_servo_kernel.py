@@ -10,7 +10,8 @@ digital controller that only knows the *model*:
   torque, clips it to the torque limits and holds it (zero-order hold);
 * the actual robot integrates ``M(q) qdd = τ - h - g - F(qd)`` with ``substeps`` RK4
   steps per tick (ABA); Coulomb friction is ``tanh(qd / v_eps)``-smoothed through zero,
-  its stiff slope near rest taken implicitly (see ``_friction``).
+  its stiff slope near rest taken implicitly, by an L-stable Rosenbrock step in the band
+  (see ``_friction`` and ``_integrate``).
 
 Trials run in groups of ``LANES`` (``L``) in lock step: the dynamics of a group's states are
 one call of the robot's generated lane kernels (:mod:`motorcap.dynamics.lanes`), passed
@@ -116,8 +117,8 @@ class Model(NamedTuple):
 class Servo(NamedTuple):
     """The digital servo: ``kind`` (0 PD + feedforward, 1 computed torque, 2 passive), gains
     ``kp, kv`` (n,), friction smoothing ``v_eps``, quantisation and noise (n,, rad), the noise
-    ``seed``, the tick ``period`` (s), RK4 ``substeps`` per tick (at least), ``stiff_ratio`` and
-    ``max_substeps`` of the adaptive substep rule; ``exact`` when there is neither noise nor
+    ``seed``, the tick ``period`` (s), RK4 ``substeps`` per tick, ``band_substeps`` Rosenbrock
+    steps per tick in the friction band; ``exact`` when there is neither noise nor
     quantisation (the controller reads the true velocity)."""
 
     kind: int
@@ -129,8 +130,7 @@ class Servo(NamedTuple):
     seed: int
     period: float
     substeps: int
-    stiff_ratio: float
-    max_substeps: int
+    band_substeps: int
     exact: bool  # no noise, no quantisation: the controller reads the true state
 
 
@@ -154,7 +154,7 @@ class Results(NamedTuple):
     """Outputs, per trial: (B, n) actual ``q, qd`` and reference ``qref, qdref`` at ``t_read``,
     the joint error rate ``edot``; (B,) ``saturated`` ticks, ``ticks`` run, ``velocity`` limit
     breach (0/1), ``failed`` (1: non-positive articulated inertia or non-finite state; the trial
-    stops there); ``tau_ratio`` (B, 2) peak |τ|/limit commanded and applied; ``traj`` (B, k, 2n)
+    stops there), ``evaluations`` the plant's ABA evaluations (the work); ``tau_ratio`` (B, 2) peak |τ|/limit commanded and applied; ``traj`` (B, k, 2n)
     ``q, qd`` after every ``traj_every``-th tick when k > 0."""
 
     q: np.ndarray
@@ -167,6 +167,7 @@ class Results(NamedTuple):
     velocity: np.ndarray
     tau_ratio: np.ndarray
     failed: np.ndarray
+    evaluations: np.ndarray
     traj: np.ndarray
     traj_every: int
 
@@ -200,6 +201,9 @@ class Lanes(NamedTuple):
     fail: np.ndarray
     peak: np.ndarray
     applied: np.ndarray
+    band: np.ndarray  # (L,) the lane is in the friction band this tick
+    wd: np.ndarray  # (n, L) γ h ∂F/∂v, the band's implicit inertia
+    evals: np.ndarray  # (L,) ABA evaluations so far
 
 
 @njit(fastmath=_FAST, error_model="numpy", cache=True, inline="always")
@@ -210,7 +214,8 @@ def _lanes(n, L):
                  np.zeros((n, L)), np.empty(L), np.empty(L, dtype=np.int64), np.empty(L),
                  np.empty(L, dtype=np.int64), np.ones(L, dtype=np.bool_), np.zeros(L, dtype=np.bool_),
                  np.zeros(L, dtype=np.int64), np.zeros(L, dtype=np.int64), np.zeros(L, dtype=np.int64),
-                 np.zeros(L), np.zeros(L))
+                 np.zeros(L), np.zeros(L), np.zeros(L, dtype=np.bool_), np.zeros((n, L)),
+                 np.zeros(L, dtype=np.int64))
 
 
 @njit(fastmath=_FAST, error_model="numpy", cache=True, inline="always")
@@ -311,14 +316,14 @@ def _torques(s, plant, model, servo, rob, L):
 
 @njit(fastmath=_FAST, error_model="numpy", cache=True, inline="always")
 def _substeps(s, plant, tr, servo, rob, g0, L):
-    """Each lane's RK4 steps this tick (returns the most): at least ``substeps``; more while a
-    moving joint is in (or crosses, at its last acceleration) the stiff band of its Coulomb
-    friction, so that the implicit friction inertia h ∂F/∂v stays below ``stiff_ratio`` of the
-    joint's inertia."""
+    """Each lane's steps this tick (returns the most): ``substeps`` RK4 steps, or, while a moving
+    joint is in (or crosses, at its last acceleration) the stiff band of its Coulomb friction,
+    ``band_substeps`` steps of the L-stable Rosenbrock method (see :func:`_integrate`)."""
     n = s.q.shape[0]
     nmax = servo.substeps
     for l in range(L):
         s.nsub[l] = servo.substeps
+        s.band[l] = False
         if not s.live[l]:
             continue
         b = g0 + l
@@ -328,23 +333,39 @@ def _substeps(s, plant, tr, servo, rob, g0, L):
             fc = max(plant.coulomb_pos[rob, i], -plant.coulomb_neg[rob, i])
             if fc == 0.0:
                 continue
-            slow = abs(s.qd[i, l]) - abs(s.acc_last[i, l]) * servo.period
-            if slow < 20.0 * servo.v_eps[i]:
-                need = int(np.ceil(servo.period * fc / (servo.v_eps[i] * plant.inertia_diag[rob, i]
-                                                       * servo.stiff_ratio)))
-                s.nsub[l] = max(s.nsub[l], min(need, servo.max_substeps))
+            # the friction slope at the slowest the joint may get this tick (at its last acceleration)
+            x = max(abs(s.qd[i, l]) - abs(s.acc_last[i, l]) * servo.period, 0.0) / servo.v_eps[i]
+            if x < 20.0:
+                slope = fc * (1.0 - np.tanh(x) ** 2) / servo.v_eps[i]
+                if servo.period * slope > servo.substeps * plant.inertia_diag[rob, i]:
+                    s.band[l] = True  # RK4 with the implicit friction inertia would be inaccurate here
+        if s.band[l]:
+            s.nsub[l] = max(s.nsub[l], servo.band_substeps)
+        s.evals[l] += s.nsub[l] * (2 if s.band[l] else 4)
         s.hl[l] = servo.period / s.nsub[l]
         nmax = max(nmax, s.nsub[l])
     return nmax
 
 
+_GAMMA = 1.0 + 1.0 / np.sqrt(2.0)  # ROS2's γ: L-stable
+
+
 @njit(fastmath=_FAST, error_model="numpy", cache=True, inline="always")
 def _integrate(aba, s, plant, servo, rob, nmax, L):
-    """The actual robot over one tick, torque held: each lane takes its own ``nsub[l]`` RK4 steps
-    (so a trial never depends on its lane neighbours); a lane done early is held meanwhile."""
+    """The actual robot over one tick, torque held: each lane takes its own ``nsub[l]`` steps
+    (so a trial never depends on its lane neighbours); a lane done early is held meanwhile.
+
+    Out of the friction band a step is classical RK4, the Coulomb slope ``h ∂F/∂v`` added to the
+    joint inertia (implicit damping; it vanishes once ``|v| >> v_eps``).  In the band (``band[l]``)
+    a step is the two-stage Rosenbrock method ROS2 (Verwer et al. 1999; second order for any
+    matrix W, L-stable with the exact one) with ``W = M + γ h D``, ``D`` the friction slope
+    ``∂F/∂v`` at the step's start: both stages are one ABA call each with the armature raised by
+    ``γ h D``, so the stiff friction mode is damped exactly instead of resolved by tiny steps.
+    """
     Pa = plant.params[rob]
     q, qd, q0, v0, rk_q, rk_v, Wa, tau = s.q, s.qd, s.q0, s.v0, s.rk_q, s.rk_v, s.Wa, s.tau  # locals: no
     nsub, hl, live, fail, acc_last = s.nsub, s.hl, s.live, s.fail, s.acc_last  # reference counting in loops
+    band, wd = s.band, s.wd
     n = q.shape[0]
     visc, cpos, cneg, arm = plant.viscous, plant.coulomb_pos, plant.coulomb_neg, plant.armature
     v_eps = servo.v_eps
@@ -353,11 +374,30 @@ def _integrate(aba, s, plant, servo, rob, nmax, L):
             q0[i, l] = q[i, l]
             v0[i, l] = qd[i, l]
     for sstep in range(nmax):
-        for st in range(4):
+        rk_lanes = False
+        for l in range(L):
+            rk_lanes = rk_lanes or (sstep < nsub[l] and not band[l])
+        for st in range(4 if rk_lanes else 2):
             for i in range(n):
                 for l in range(L):
                     active = sstep < nsub[l]
-                    cst = 0.0 if (st == 0 or not active) else (0.5 * hl[l] if st < 3 else hl[l])
+                    h = hl[l]
+                    if band[l]:
+                        if st == 0 or not active:
+                            qt = q[i, l]
+                            vt = qd[i, l]
+                        else:  # the second stage at y + h k1 (q's own W is the identity)
+                            qt = q[i, l] + h * qd[i, l]
+                            vt = qd[i, l] + h * rk_v[0, i, l]
+                        f, slope = _friction(visc[rob, i], cpos[rob, i], cneg[rob, i], v_eps[i], vt, 1.0)
+                        if st == 0:
+                            wd[i, l] = _GAMMA * h * (visc[rob, i] + slope)
+                        Wa[i, l] = qt
+                        Wa[n + i, l] = vt
+                        Wa[2 * n + i, l] = tau[i, l] - f + (2.0 * wd[i, l] * rk_v[0, i, l] if st == 1 else 0.0)
+                        Wa[3 * n + i, l] = arm[rob, i] + wd[i, l]
+                        continue
+                    cst = 0.0 if (st == 0 or not active) else (0.5 * h if st < 3 else h)
                     if cst == 0.0:
                         qt = q[i, l]
                         vt = qd[i, l]
@@ -365,7 +405,7 @@ def _integrate(aba, s, plant, servo, rob, nmax, L):
                         qt = q[i, l] + cst * rk_q[st - 1, i, l]
                         vt = qd[i, l] + cst * rk_v[st - 1, i, l]
                     rk_q[st, i, l] = vt
-                    f, stiff = _friction(visc[rob, i], cpos[rob, i], cneg[rob, i], v_eps[i], vt, hl[l])
+                    f, stiff = _friction(visc[rob, i], cpos[rob, i], cneg[rob, i], v_eps[i], vt, h)
                     Wa[i, l] = qt
                     Wa[n + i, l] = vt
                     Wa[2 * n + i, l] = tau[i, l] - f
@@ -376,12 +416,17 @@ def _integrate(aba, s, plant, servo, rob, nmax, L):
                     fail[l] = 1
             for i in range(n):
                 for l in range(L):
-                    rk_v[st, i, l] = Wa[4 * n + i, l]
+                    # ROS2's second stage: W k2 = f(y + h k1) - 2 k1, W⁻¹ f from the ABA call
+                    rk_v[st, i, l] = Wa[4 * n + i, l] - (2.0 * rk_v[0, i, l] if band[l] and st == 1 else 0.0)
         for i in range(n):
             for l in range(L):
                 if sstep < nsub[l]:
                     h = hl[l]
                     acc_last[i, l] = rk_v[0, i, l]
+                    if band[l]:
+                        q[i, l] += h * qd[i, l] + 0.5 * h * h * rk_v[0, i, l]
+                        qd[i, l] += h * (1.5 * rk_v[0, i, l] + 0.5 * rk_v[1, i, l])
+                        continue
                     q[i, l] += h / 6.0 * (rk_q[0, i, l] + 2.0 * rk_q[1, i, l] + 2.0 * rk_q[2, i, l] + rk_q[3, i, l])
                     qd[i, l] += h / 6.0 * (rk_v[0, i, l] + 2.0 * rk_v[1, i, l] + 2.0 * rk_v[2, i, l] + rk_v[3, i, l])
 
@@ -448,6 +493,7 @@ def _results(s, out, g0, L):
         out.tau_ratio[b, 0] = s.peak[l]
         out.tau_ratio[b, 1] = s.applied[l]
         out.failed[b] = s.fail[l]
+        out.evaluations[b] = s.evals[l]
 
 
 @njit(fastmath=_FAST, error_model="numpy", cache=True, nogil=True)

@@ -10,6 +10,7 @@ passes G.  All trials run in one batched numba call.
 from __future__ import annotations
 
 import dataclasses
+import time
 from collections.abc import Callable, Sequence
 from typing import NamedTuple
 
@@ -33,8 +34,6 @@ from motorcap.trials.quasi_static import quasi_static_trials
 from motorcap.trials.servo import (
     CONTROLLER_CODE,
     DEFAULT_RATE_HZ,
-    MAX_SUBSTEPS,
-    MAX_TRIAL_STEPS,
     FloatArray,
     ServoSettings,
     choose_servo,
@@ -162,7 +161,8 @@ def _simulate_structure(model: Robot, robots: list[Robot], kernels: list[Kernel]
     order = np.concatenate(blocks) if blocks else np.zeros(0, dtype=np.int64)
     Bp = order.size
     out = {name: np.zeros((Bp, n)) for name in ("q", "qd", "qref", "qdref", "edot")}
-    ints = {name: np.zeros(Bp, dtype=np.int64) for name in ("saturated_ticks", "ticks", "velocity_exceeded", "failed")}
+    ints = {name: np.zeros(Bp, dtype=np.int64) for name in ("saturated_ticks", "ticks", "velocity_exceeded", "failed",
+                                                                 "evaluations")}
     peak = np.zeros((Bp, 2))
     traj = np.zeros((Bp, k, 2 * n))
     m = model.chain
@@ -180,11 +180,12 @@ def _simulate_structure(model: Robot, robots: list[Robot], kernels: list[Kernel]
     gains_and_sensing = ro(kp, kv, np.full(n, settings.friction_smoothing_rad_s),
                            np.full(n, settings.quantization_rad), np.full(n, settings.noise_rad))
     servo = K.Servo(CONTROLLER_CODE[kind], *gains_and_sensing, int(settings.seed),  # type: ignore[call-arg,arg-type]
-                    1.0 / rate, substeps, float(settings.stiff_ratio), MAX_SUBSTEPS,
+                    1.0 / rate, substeps, int(settings.band_substeps),
                     not (settings.noise_rad > 0 or settings.quantization_rad > 0 or settings.encoder_velocity))
     ordered = K.Trials(ro(ids[order].astype(np.int64))[0], *ro(*(np.ascontiguousarray(x[order]) for x in trials)))
     results = K.Results(out["q"], out["qd"], out["qref"], out["qdref"], out["edot"], ints["saturated_ticks"],
-                        ints["ticks"], ints["velocity_exceeded"], peak, ints["failed"], traj, record_every)
+                        ints["ticks"], ints["velocity_exceeded"], peak, ints["failed"], ints["evaluations"], traj,
+                        record_every)
     model_in = K.Model(*ro(km.zeroed(*FRICTION), *frm))  # the servo adds the model's friction itself
     groups = Bp // LANES
     workers = threads_deserved(groups, seconds_each=1e-3)  # a group: a millisecond or more
@@ -197,7 +198,8 @@ def _simulate_structure(model: Robot, robots: list[Robot], kernels: list[Kernel]
 def closed_loop_trials(model: Robot, task: ReachingTask, mass_errors: Sequence[float], speeds: pd.DataFrame, *,
                        controller: Controller | None = None, controller_kind: ControllerKind = "pd-feedforward",
                        settings: ServoSettings | None = None,
-                       progress: Callable[[int, int], object] | None = None) -> pd.DataFrame:
+                       progress: Callable[[int, int], object] | None = None,
+                       notice: Callable[[str], object] | None = None) -> pd.DataFrame:
     """The trials table of the closed-loop experiment, with the quasi-static prediction of
     each trial beside it (``qs_*`` columns) and the closed-loop diagnostics:
 
@@ -213,7 +215,8 @@ def closed_loop_trials(model: Robot, task: ReachingTask, mass_errors: Sequence[f
     same batched call, and ``model_part_d*_m`` / ``model_part_e{i}_rad`` the difference, the part
     that the model error causes and that quasi-static theory predicts.  Servo rate and
     substeps left ``None`` are chosen by :func:`choose_servo`.  ``progress(done, total)`` is
-    called as the trials run (then they run in parts, with identical results).
+    called as the trials run (then they run in parts, with identical results); ``notice(text)``
+    hears the estimated time before a long run starts (:func:`closed_loop_work`).
     """
     settings = settings or ServoSettings()
     ctrl = controller or default_controller(model, task.q_goal, controller_kind)
@@ -221,7 +224,8 @@ def closed_loop_trials(model: Robot, task: ReachingTask, mass_errors: Sequence[f
     settings = choose_servo(model, ctrl, task.q_goal, settings, actuals).settings
     qs = quasi_static_trials(model, task, mass_errors, speeds, controller=ctrl)
     paths = _paths(task, speeds, settings)
-    _check_size(paths, len(actuals), settings)
+    _check_size(model, actuals[0] if actuals else model, ctrl, paths,
+                len(actuals) * (2 if settings.noise_rad > 0 else 1) + (settings.noise_rad <= 0), settings, notice)
     res_all = _run_with_twins(model, actuals, ctrl, paths, settings, progress)
     N = len(speeds)
     per_trial = settings.noise_rad > 0  # then each trial has its own twin (its own noise)
@@ -266,13 +270,122 @@ def _paths(task: ReachingTask, speeds: pd.DataFrame, settings: ServoSettings) ->
     return _Paths(idx, T, rho, accel, t_read, t_stop, task.q_pre[idx], task.theta_diff[idx])
 
 
-def _check_size(paths: _Paths, actuals: int, settings: ServoSettings) -> None:
+SECONDS_PER_JOINT_EVALUATION = 5e-8  # one plant evaluation (ABA) of one joint of one trial, one thread
+# (measured on the project's 2-core x86_64 machine: benchmarks/bench_closed_loop.py)
+
+
+class ClosedLoopWork(NamedTuple):
+    """The work of a closed-loop run before it starts: ``evaluations`` of the plant's dynamics
+    (ABA, all trials and their δ = 0 twins), of which ``band`` fall in Coulomb friction bands
+    (joints moving slower than their friction's smoothing allows RK4 to follow), and
+    ``seconds`` the wall time that makes on the CPUs free now; ``band_joints`` (names) the joints
+    whose bands cost most."""
+
+    evaluations: float
+    band: float
+    seconds: float
+    band_joints: tuple[str, ...]
+
+    def describe(self) -> str:
+        why = ""
+        if self.band > 0.5 * self.evaluations:
+            why = (f"; {100 * self.band / self.evaluations:.0f} % of it integrates the Coulomb friction band of "
+                   f"{', '.join(self.band_joints)} (joints slow or stuck in their friction in this task)")
+        return f"about {self.seconds:.0f} s ({self.evaluations:.3g} plant evaluations){why}"
+
+
+def closed_loop_work(model: Robot, paths: _Paths, runs: int, settings: ServoSettings) -> ClosedLoopWork:
+    """Estimate :class:`ClosedLoopWork` of ``runs`` copies (mass errors and twins) of ``paths``.
+
+    Each tick costs ``4 × substeps`` evaluations (RK4), or ``2 × band_substeps`` (the Rosenbrock
+    steps of the friction band) while a moving joint's reference speed is below the speed ``v*``
+    at which its Coulomb slope ``Tc sech²(v/v_eps)/v_eps`` stops being stiff for one tick
+    (the kernel's own rule, at the model's joint inertia at G).
+    """
     assert settings.rate_hz is not None
-    steps = float(np.sum(np.ceil(paths.t_stop * settings.rate_hz))) * (actuals + 1) * float(settings.substeps or 1)
-    if steps > MAX_TRIAL_STEPS:
-        raise ResourceLimitError("the closed-loop run", f"{steps:.3g} integration steps (hours of work)",
-                                 f"{MAX_TRIAL_STEPS:.0e}", "use fewer movement times, mass errors or distances, a "
-                                 "lower --servo-rate or fewer --substeps")
+    sub = float(settings.substeps or 1)
+    period = 1.0 / settings.rate_hz
+    ticks = np.ceil(paths.t_stop * settings.rate_hz)  # (N,)
+    c = model.chain
+    fc = np.maximum(c.coulomb_pos, -c.coulomb_neg)
+    inertia = np.diagonal(model.mass_matrix(paths.q_pre.mean(axis=0) if len(paths.q_pre) else np.zeros(model.dof)))
+    v_eps = settings.friction_smoothing_rad_s
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = sub * inertia * v_eps / (period * fc)  # sech²(v*/v_eps) at the edge of the band
+        v_star = np.where(ratio < 1.0, v_eps * np.arccosh(1.0 / np.sqrt(np.minimum(ratio, 1.0))), 0.0)  # (n,)
+        theta = np.abs(paths.theta)  # (N, n)
+        joint_accel = paths.accel[:, None] * theta
+        t_band = np.where(paths.rho[:, None] * theta <= v_star, np.inf, v_star / joint_accel + period)
+    t_band = np.where((theta > 0) & (v_star > 0), t_band, 0.0)  # (N, n)
+    band_ticks = np.minimum(np.ceil(t_band.max(axis=1, initial=0.0) * settings.rate_hz), ticks)
+    per = 4.0 * sub * (ticks - band_ticks) + 2.0 * max(sub, settings.band_substeps) * band_ticks
+    evaluations = runs * float(per.sum())
+    band = runs * float((2.0 * max(sub, settings.band_substeps) * band_ticks).sum())
+    cost = np.sum(np.minimum(np.ceil(t_band * settings.rate_hz), ticks[:, None]), axis=0)  # per joint
+    names = tuple(model.joint_names[i] for i in np.argsort(-cost) if cost[i] > 0.2 * cost.max(initial=0.0) > 0)[:3]
+    threads = threads_deserved(max(1, len(paths.T) * runs // LANES), seconds_each=1e-3)
+    return ClosedLoopWork(evaluations, band, evaluations * model.dof * SECONDS_PER_JOINT_EVALUATION / threads, names)
+
+
+MAX_CLOSED_LOOP_S = 3600.0
+
+
+NOTICE_S = 10.0  # a closed loop estimated longer is announced before it starts
+
+
+def _pilot(model: Robot, actual: Robot, ctrl: Controller, paths: _Paths, settings: ServoSettings,
+           work: ClosedLoopWork, runs: int) -> ClosedLoopWork:
+    """The work measured on a pilot: one group of lanes (the shortest and the median trial of
+    each distance), run on one thread and timed; stick-slip of a joint its gains cannot free
+    puts a trial in its friction band throughout, which the reference alone does not show."""
+    assert settings.rate_hz is not None
+    rows = np.unique(np.concatenate([[g[np.argmin(paths.T[g])], g[np.argsort(paths.T[g])[len(g) // 2]]]
+                                     for g in (np.flatnonzero(paths.idx == i) for i in np.unique(paths.idx))]))
+    rows = rows[:LANES]
+    start = _static_start(model, actual, ctrl, paths.q_pre[rows])
+    t0 = time.perf_counter()
+    res = simulate(model, actual, ctrl, paths.q_pre[rows], paths.theta[rows], paths.rho[rows], paths.accel[rows],
+                   paths.t_read[rows], paths.t_stop[rows], settings, start=start)  # one group: one thread
+    wall = time.perf_counter() - t0
+    ticks = np.ceil(paths.t_stop * settings.rate_hz)
+    scale = runs * float(ticks.sum()) / float(ticks[rows].sum())
+    per_rk4 = 4.0 * float(settings.substeps or 1) * float(ticks[rows].sum())
+    evaluations = float(res["evaluations"].sum()) * scale
+    band = max(0.0, float(res["evaluations"].sum()) - per_rk4) * scale / (1 - 2 * float(settings.substeps or 1) /
+                                                                           max(settings.band_substeps, 2))
+    threads = threads_deserved(max(1, len(paths.T) * runs // LANES), seconds_each=1e-3)
+    seconds = wall * runs * float(ticks.sum()) / (LANES * float(ticks[rows].max())) / threads  # per group
+    if seconds <= work.seconds:
+        return work
+    return ClosedLoopWork(evaluations, min(band, evaluations), seconds, _slowest(model, res))
+
+
+def _slowest(model: Robot, res: dict[str, np.ndarray]) -> tuple[str, ...]:
+    """The joints slowest relative to their reference at G in a pilot (the stuck ones)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lag = np.nanmean(np.abs(res["qdref"] - res["qd"]) / np.abs(res["qdref"]), axis=0)
+    return tuple(model.joint_names[i] for i in np.argsort(-np.nan_to_num(lag))[:2])
+
+
+def _check_size(model: Robot, actual: Robot, ctrl: Controller, paths: _Paths, runs: int,
+                settings: ServoSettings, notice: Callable[[str], object] | None = None) -> ClosedLoopWork:
+    """The run's work (:func:`closed_loop_work`, measured on a pilot when the arm has Coulomb
+    friction and the run is more than a few groups); announced through ``notice`` when longer
+    than :data:`NOTICE_S`, refused past :data:`MAX_CLOSED_LOOP_S`."""
+    work = closed_loop_work(model, paths, runs, settings)
+    c = model.chain
+    band_factor = max(settings.band_substeps, 2) / (2.0 * float(settings.substeps or 1))  # band tick / RK4 tick
+    for pilot in (False, True):
+        if work.seconds > MAX_CLOSED_LOOP_S:
+            raise ResourceLimitError("the closed-loop run", work.describe(), f"{MAX_CLOSED_LOOP_S:.0f} s",
+                                     "use fewer movement times, mass errors or distances, a lower --servo-rate or "
+                                     "fewer --substeps")
+        if (not pilot and np.any(np.maximum(c.coulomb_pos, -c.coulomb_neg) > 0)
+                and work.seconds * band_factor > NOTICE_S and len(paths.T) * runs > 4 * LANES):
+            work = _pilot(model, actual, ctrl, paths, settings, work, runs)
+    if notice is not None and work.seconds > NOTICE_S:
+        notice(f"the closed loop will take {work.describe()}")
+    return work
 
 
 def _run_with_twins(model: Robot, actuals: list[Robot], ctrl: Controller, paths: _Paths, settings: ServoSettings,
@@ -341,6 +454,7 @@ def _diagnostics(block: pd.DataFrame, res: dict[str, np.ndarray], e: FloatArray,
     block["velocity_limit_exceeded"] = res["velocity_exceeded"] > 0
     block["servo_rate_hz"] = settings.rate_hz
     block["substeps"] = settings.substeps
+    block["plant_evaluations"] = res["evaluations"]
 
 
 def _simulate_in_parts(model: Robot, actuals: list[Robot], ctrl: Controller, tiled: list[FloatArray],
@@ -374,7 +488,7 @@ def errors_at_goal(model: Robot, actuals: Sequence[Robot], controller: Controlle
     differ in their inertial parameters (mass errors per link, for example)."""
     settings = choose_servo(model, controller, task.q_goal, settings, actuals).settings
     paths = _paths(task, speeds, settings)
-    _check_size(paths, len(actuals) - 1, settings)
+    _check_size(model, actuals[0] if actuals else model, controller, paths, len(actuals), settings)
     A, N = len(actuals), len(paths.T)
     which = np.repeat(np.arange(A), N)
     start = np.concatenate([_static_start(model, actual, controller, paths.q_pre) for actual in actuals])
@@ -401,11 +515,12 @@ class ClosedLoopRun(NamedTuple):
 
 def run_closed_loop(model: Robot, task: ReachingTask, mass_errors: Sequence[float], speeds: pd.DataFrame,
                     controller: Controller, settings: ServoSettings,
-                    progress: Callable[[int, int], object] | None = None) -> ClosedLoopRun:
+                    progress: Callable[[int, int], object] | None = None,
+                    notice: Callable[[str], object] | None = None) -> ClosedLoopRun:
     """The closed-loop experiment as the commands run it: the servo chosen for the model and its
     actual robots (:func:`~motorcap.trials.servo.choose_servo`), the trials, and their agreement
     with the quasi-static prediction (:func:`~motorcap.trials.agreement.with_agreement`)."""
     servo = choose_servo(model, controller, task.q_goal, settings, [model.with_mass_error(d) for d in mass_errors])
     table = closed_loop_trials(model, task, mass_errors, speeds, controller=controller, settings=servo.settings,
-                               progress=progress)
+                               progress=progress, notice=notice)
     return ClosedLoopRun(with_agreement(table), servo.settings, tuple(servo.notes))

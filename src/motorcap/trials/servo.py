@@ -37,9 +37,6 @@ MAX_RATE_HZ = 1e6
 MAX_SUBSTEPS = 4096
 
 
-MAX_TRIAL_STEPS = 2e10  # RK4 steps of one closed-loop run: about an hour on 2 cores
-
-
 RK4_REAL_STABILITY = 2.785  # RK4 is stable for real eigenvalues h·λ in [-2.785, 0]
 
 
@@ -63,6 +60,9 @@ class ServoSettings:
         friction_smoothing_rad_s: the velocity scale ``v_eps`` of the tanh-smoothed Coulomb
             friction of the actual robot (rad/s or m/s): friction is within 1e-8 of
             Coulomb's above ``10 v_eps``.
+        band_substeps: steps per servo tick of the L-stable Rosenbrock method (ROS2) that
+            integrates a tick while a moving joint is in its Coulomb friction's stiff band
+            (32: within 1.1e-4 of a DOP853 reference at the PUMA's most friction-sensitive trial).
         encoder_velocity: the controller takes the velocity as the backward difference of the
             measured positions over one tick, as a real servo does (always so with noise or
             quantization); False with neither: it reads the true velocity.
@@ -76,7 +76,7 @@ class ServoSettings:
     noise_rad: float = 0.0
     seed: int = 0
     friction_smoothing_rad_s: float = 1e-4
-    stiff_ratio: float = 1.0
+    band_substeps: int = 32
     encoder_velocity: bool = False
 
     def __post_init__(self) -> None:
@@ -91,8 +91,9 @@ class ServoSettings:
                 raise InvalidParameterError(name, v, "must be finite and >= 0")
         if int(self.seed) != self.seed or not 0 <= self.seed < 2**63:
             raise InvalidParameterError("seed", self.seed, "must be a whole number in [0, 2**63)")
-        if not (np.isfinite(self.stiff_ratio) and self.stiff_ratio > 0):
-            raise InvalidParameterError("stiff ratio", self.stiff_ratio, "must be > 0")
+        if int(self.band_substeps) != self.band_substeps or not 1 <= self.band_substeps <= MAX_SUBSTEPS:
+            raise InvalidParameterError("band substeps", self.band_substeps,
+                                        f"must be a whole number in [1, {MAX_SUBSTEPS}]")
         if not (np.isfinite(self.friction_smoothing_rad_s) and self.friction_smoothing_rad_s > 0):
             raise InvalidParameterError("friction smoothing", self.friction_smoothing_rad_s, "must be > 0 rad/s")
         if self.accel_per_s2 is not None and not (np.isfinite(self.accel_per_s2) and self.accel_per_s2 > 0):

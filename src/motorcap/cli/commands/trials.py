@@ -61,7 +61,8 @@ def cmd_trials(args: argparse.Namespace) -> None:
                                  quantization_rad=args.quantization, noise_rad=args.noise, seed=args.seed)
         warmup.finish(args.started, robot)  # the servo loop compiled meanwhile (cli/early.py)
         with progress_bar("closed loop", "trial") as bar:
-            run = run_closed_loop(robot, task, args.mass_errors, speeds, ctrl, settings, progress=bar)
+            run = run_closed_loop(robot, task, args.mass_errors, speeds, ctrl, settings, progress=bar,
+                                  notice=lambda text: say(f"{robot.name}: {text}"))
         for note in run.notes:
             say(f"{robot.name}: chose {note}")
         table = run.table
