@@ -251,6 +251,17 @@ def _human_commands(sub: Any) -> None:
     s.add_argument("--mode", choices=["quasi-static", "closed-loop"], default="quasi-static")
     s.set_defaults(handler="human:cmd_feasibility", early="servo_loop")
 
+    s = sub.add_parser("budget", help="the model accuracy a task needs: the largest mass, friction, kinematic and "
+                                      "gain error that keeps the robot within the width")
+    robot_args(s, "target configuration G", task=True)
+    human_args(s)
+    s.add_argument("--width-in", type=floats("--width-in", 1), default=None, metavar="W",
+                   help="one target width (in) for every distance of the task, with --tmt-s")
+    s.add_argument("--tmt-s", type=floats("--tmt-s", 1), default=None, metavar="T", help="its movement time (s)")
+    _mass_error(s, "the mass error the gain budget is taken at (default -0.01)")
+    s.add_argument("--csv", metavar="PATH", help="also write the whole table as CSV")
+    s.set_defaults(handler="human:cmd_budget")
+
     s = sub.add_parser("compare", help="rank robots, controllers and mass errors by pI_p (paper Fig. 3)")
     robot_args(s, "target configuration G, for every robot", task=True, many=True)
     _mass_errors(s, "mass errors to compare")

@@ -6,14 +6,19 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
+import pandas as pd
 
+from motorcap._io import atomic_write_text
+from motorcap.capability.budget import model_budget
 from motorcap.cli.common import controller, gains, human_task, load, task_choice
 from motorcap.cli.output import print_json
 from motorcap.compare.ranking import RankEntry, rank_robots
 from motorcap.compare.transfer import feasibility
 from motorcap.control.controller import controller_with_gains
+from motorcap.exceptions import InvalidParameterError
 from motorcap.human.datasets import human_conditions
 from motorcap.human.fitts import analyse_fitts
+from motorcap.report.budget import budget_summary, format_budget
 from motorcap.report.human import feasibility_summary, fitts_summary, format_feasibility, format_fitts, format_ranking
 from motorcap.trials import warmup
 from motorcap.units import INCH
@@ -40,6 +45,31 @@ def cmd_feasibility(args: argparse.Namespace) -> None:
     else:
         print(format_feasibility(table, f"{robot.name}, {args.mode}, mass error {args.mass_error:+g}, controller "
                                         f"{ctrl.kind} (kp = [{', '.join(f'{k:.4g}' for k in ctrl.kp)}])"))
+
+
+def cmd_budget(args: argparse.Namespace) -> None:
+    robot = load(args)
+    if (args.width_in is None) != (args.tmt_s is None):
+        raise InvalidParameterError("--width-in/--tmt-s", (args.width_in, args.tmt_s), "give both, or neither")
+    if args.width_in is not None:
+        if args.human or args.dataset:
+            raise InvalidParameterError("--width-in", args.width_in[0], "give it or --human/--dataset, not both")
+        W, T = float(args.width_in[0]), float(args.tmt_s[0])
+        if not (np.isfinite(W) and W > 0 and np.isfinite(T) and T > 0):
+            raise InvalidParameterError("--width-in/--tmt-s", (W, T), "must be finite and > 0 (in, s)")
+        task = task_choice(args, robot).task
+        conditions = pd.DataFrame({"distance_m": task.distances_m, "width_m": W * INCH, "mt_s": T})
+    else:
+        task, conditions = human_task(args, robot, human_conditions(args.human, args.dataset)[0])
+    ctrl = controller(args, robot, task.q_goal)
+    table = model_budget(robot, task, conditions, ctrl, mass_error=args.mass_error)
+    if args.csv:
+        atomic_write_text(args.csv, table.to_csv(index=False))
+    if args.json:
+        print_json(budget_summary(table, robot.name, args.mass_error))
+    else:
+        print(format_budget(table, f"{robot.name}: model-accuracy budget, quasi-static, along "
+                                   f"{np.round(task.direction, 3).tolist()}, controller {ctrl.kind}"))
 
 
 def cmd_compare(args: argparse.Namespace) -> None:
