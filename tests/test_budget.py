@@ -14,8 +14,8 @@ import pandas as pd
 import pytest
 
 import motorcap
-from motorcap.capability.budget import model_budget
 from motorcap.cli import main
+from motorcap.compare.budget import model_budget
 from motorcap.compare.transfer import feasibility
 from motorcap.constraint.error import quasi_static_error
 from motorcap.control.controller import default_controller

@@ -1,4 +1,4 @@
-"""Views of the model-accuracy budget (:func:`motorcap.capability.budget.model_budget`)."""
+"""Views of the model-accuracy budget (:func:`motorcap.compare.budget.model_budget`)."""
 
 from __future__ import annotations
 

@@ -9,9 +9,9 @@ import numpy as np
 import pandas as pd
 
 from motorcap._io import atomic_write_text
-from motorcap.capability.budget import model_budget
 from motorcap.cli.common import controller, gains, human_task, load, task_choice
 from motorcap.cli.output import print_json
+from motorcap.compare.budget import model_budget
 from motorcap.compare.ranking import RankEntry, rank_robots
 from motorcap.compare.transfer import feasibility
 from motorcap.control.controller import controller_with_gains
