@@ -102,9 +102,7 @@ def simulate(model: Robot, actual: Robot | Sequence[Robot], controller: Controll
                                    substeps=settings.substeps or 1)
     assert settings.rate_hz is not None and settings.substeps is not None
     robots = [actual] if isinstance(actual, Robot) else list(actual)
-    if any(r.coupling is not None for r in (model, *robots)):
-        raise InvalidParameterError("robot", model.name, "its chain has mimic joints; the closed-loop simulation "
-                                    "runs independent joints only: choose an end-effector before the gripper (--ee)")
+    _check_independent(model, robots)
     B, n = q_pre.shape
     if n != model.dof or any(r.dof != n for r in robots):
         raise InvalidParameterError("robots", [model.dof, *(r.dof for r in robots)],
@@ -128,6 +126,12 @@ def simulate(model: Robot, actual: Robot | Sequence[Robot], controller: Controll
                                    max(record_every, 1), friction)
         _merge_rows(merged, part, rows, B)
     return merged
+
+
+def _check_independent(model: Robot, robots: Sequence[Robot] = ()) -> None:
+    if any(r.coupling is not None for r in (model, *robots)):
+        raise InvalidParameterError("robot", model.name, "its chain has mimic joints; the closed-loop simulation "
+                                    "runs independent joints only: choose an end-effector before the gripper (--ee)")
 
 
 def _merge_rows(merged: dict[str, np.ndarray], part: dict[str, np.ndarray], rows: np.ndarray, B: int) -> None:
@@ -372,6 +376,7 @@ def _check_size(model: Robot, actual: Robot, ctrl: Controller, paths: _Paths, ru
     """The run's work (:func:`closed_loop_work`, measured on a pilot when the arm has Coulomb
     friction and the run is more than a few groups); announced through ``notice`` when longer
     than :data:`NOTICE_S`, refused past :data:`MAX_CLOSED_LOOP_S`."""
+    _check_independent(model)
     work = closed_loop_work(model, paths, runs, settings)
     c = model.chain
     band_factor = max(settings.band_substeps, 2) / (2.0 * float(settings.substeps or 1))  # band tick / RK4 tick
