@@ -6,6 +6,7 @@ import ctypes
 import math
 
 import numpy as np
+import pytest
 
 from motorcap.dynamics import emit, lanes, native
 from motorcap.dynamics.symbolic import Graph
@@ -113,3 +114,27 @@ def test_every_state_is_evaluated_whatever_the_batch_and_threads(puma):
     full = lanes.evaluate(k, [q, qd, np.zeros((1, 6))])
     for b in (1, 7, 9, 4097):
         np.testing.assert_array_equal(lanes.evaluate(k, [q[:b], qd[:b], np.zeros((b, 6))]), full[:b])
+
+
+def test_a_small_batch_gives_the_batched_numbers():
+    """Batches of up to one group of lanes run through ctypes without the dispatcher: the same
+    numbers (1e-13) as the same states inside a large batch, for every algorithm; thread
+    scratch is reused without leaking one call's state into the next."""
+    import motorcap
+
+    robot = motorcap.load_robot("puma560")
+    rng = np.random.default_rng(7)
+    q, qd, qdd = rng.normal(size=(3, 100, robot.dof))
+    big = {"id": robot.inverse_dynamics(q, qd, qdd), "fd": robot.forward_dynamics(q, qd, qdd),
+           "M": robot.mass_matrix(q), "g": robot.gravity_torques(q)}
+    for rows in (slice(0, 1), slice(3, 8), slice(10, 18)):
+        small = {"id": robot.inverse_dynamics(q[rows], qd[rows], qdd[rows]),
+                 "fd": robot.forward_dynamics(q[rows], qd[rows], qdd[rows]),
+                 "M": robot.mass_matrix(q[rows]), "g": robot.gravity_torques(q[rows])}
+        for name, value in small.items():
+            np.testing.assert_allclose(value, big[name][rows], rtol=1e-13, atol=1e-13, err_msg=name)
+    one = robot.inverse_dynamics(q[5], qd[5], qdd[5])
+    assert one.shape == (robot.dof,)
+    np.testing.assert_allclose(one, big["id"][5], rtol=1e-13, atol=1e-13)
+    with pytest.raises(motorcap.InvalidParameterError, match="qd"):
+        robot.inverse_dynamics(q[5], np.full(robot.dof, np.nan), qdd[5])

@@ -19,6 +19,7 @@ on the threads :func:`motorcap.dynamics.threads.threads_deserved` grants (the GI
 
 from __future__ import annotations
 
+import threading
 from collections import OrderedDict
 from dataclasses import dataclass, field
 from itertools import pairwise
@@ -113,11 +114,13 @@ def evaluate(kernel: Kernel, inputs: list[FloatArray], params: FloatArray | None
     for every state); returns ``(B, kernel.outputs)``.  ``params`` defaults to the kernel's own."""
     assert len(inputs) == kernel.inputs
     B = max(x.shape[0] for x in inputs)
+    P = kernel.params if params is None else params
+    if 0 < B <= LANES:
+        return _one_group(kernel, inputs, P, B)
     out = np.empty((B, kernel.outputs))
     if B:
         xs = ro(*(np.ascontiguousarray(x, dtype=np.float64) for x in inputs))  # one specialisation: read-only
         padded = tuple(xs) + (xs[0],) * (4 - len(xs))
-        P = kernel.params if params is None else params
         threads = threads_deserved(B)
         parts = [(0, B)]
         if threads > 1:  # parts of whole groups of lanes, the last one takes the rest
@@ -126,3 +129,44 @@ def evaluate(kernel: Kernel, inputs: list[FloatArray], params: FloatArray | None
             parts = [(int(a), int(b)) for a, b in pairwise(bounds) if b > a]
         on_threads(lambda ab: run_lanes(kernel.fn, P, padded, len(inputs), out, ab[0], ab[1]), parts)
     return out
+
+
+def _one_group(kernel: Kernel, inputs: list[FloatArray], P: FloatArray, B: int) -> FloatArray:
+    """A batch of at most :data:`LANES` states: one kernel call from Python through ctypes (no
+    dispatcher, no threads), lanes past ``B`` holding copies of the last state."""
+    k, n = len(inputs), inputs[0].shape[1]
+    W, w_address = _scratch(k * n + kernel.outputs)
+    if B == 1:
+        W[:k * n] = np.concatenate(inputs, axis=1).reshape(-1, 1)
+    else:
+        X = np.concatenate([np.broadcast_to(x, (B, n)) for x in inputs], axis=1).T  # (k n, B)
+        W[:k * n, :B] = X
+        W[:k * n, B:] = X[:, -1:]
+    kernel.fn.call(_address(P), w_address)
+    return np.ascontiguousarray(W[k * n:, :B].T)
+
+
+_LOCAL = threading.local()  # each thread's scratch of the small-batch path, by row count
+_ADDRESSES: OrderedDict[int, tuple[FloatArray, int]] = OrderedDict()  # parameter vectors held, by id
+
+
+def _scratch(rows: int) -> tuple[FloatArray, int]:
+    """This thread's (rows, LANES) scratch buffer and its address (a scratch, never a result)."""
+    buffers = _LOCAL.__dict__.setdefault("buffers", {})
+    if rows not in buffers:
+        W = np.empty((rows, LANES))
+        buffers[rows] = (W, W.ctypes.data)
+    return buffers[rows]  # type: ignore[no-any-return]
+
+
+def _address(P: FloatArray) -> int:
+    """The data address of a C-contiguous float64 parameter vector, remembered for the last
+    few (each held here, so its id is not reused while remembered)."""
+    hit = _ADDRESSES.get(id(P))
+    if hit is not None and hit[0] is P:
+        return hit[1]
+    C = np.ascontiguousarray(P, dtype=np.float64)
+    _ADDRESSES[id(P)] = (C, C.ctypes.data)
+    if len(_ADDRESSES) > _RECENT_SIZE:
+        _ADDRESSES.popitem(last=False)
+    return _ADDRESSES[id(P)][1]

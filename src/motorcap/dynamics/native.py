@@ -15,6 +15,7 @@ a home folder shared by machines with other CPUs never runs code built for anoth
 
 from __future__ import annotations
 
+import ctypes
 import hashlib
 import threading
 import warnings
@@ -42,6 +43,8 @@ class NativeKernel(WrapperAddressProtocol):
 
     def __init__(self, name: str, address: int) -> None:
         self.name, self.address = name, address
+        # the same function called from Python (a small batch: no dispatcher, ~0.6 µs)
+        self.call = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)(address)
 
     def __wrapper_address__(self) -> int:
         return self.address

@@ -39,6 +39,11 @@ def as_states(robot: HasChain, *arrays: ArrayLike, names: tuple[str, ...]) -> tu
     Raises :class:`InvalidParameterError` for a wrong last dimension or non-finite values.
     """
     n = robot.chain.dof
+    if all(type(a) is np.ndarray and a.shape == (n,) and a.dtype == np.float64 for a in arrays):  # one state
+        if not np.isfinite(np.concatenate(arrays)).all():  # type: ignore[arg-type]
+            bad = next(i for i, a in enumerate(arrays) if not np.isfinite(a).all())
+            raise InvalidParameterError(names[bad], arrays[bad], "must be finite (no NaN or inf)")
+        return (), [np.ascontiguousarray(a).reshape(1, n) for a in arrays]  # type: ignore[union-attr]
     arrs = []
     for name, a in zip(names, arrays, strict=True):
         arr = np.asarray(a, dtype=np.float64)
