@@ -122,8 +122,36 @@ def lanes_report(robot: motorcap.Robot, pin_rnea: float) -> None:
               f"{rate / peer:.1f}x pinocchio per state ({peer:,.0f}/s)")
 
 
+def one_state_report(robot: motorcap.Robot) -> None:
+    """One state per call, the way a controller or an optimiser calls: motorcap's public calls
+    against Pinocchio's rnea, aba, crba and computeGeneralizedGravity (median of 5 x 2000 calls)."""
+    import timeit
+
+    import pinocchio as pin
+    from tests.conftest import pin_puma
+
+    model, _ = pin_puma()
+    data = model.createData()
+    q, qd, qdd = (x[0] for x in states(robot, 1))
+
+    def us(fn: object) -> float:
+        fn()  # type: ignore[operator]
+        return float(np.median([timeit.timeit(fn, number=2000) / 2000 for _ in range(5)])) * 1e6  # type: ignore[arg-type]
+
+    pairs = (("inverse dynamics", lambda: robot.inverse_dynamics(q, qd, qdd),
+              lambda: pin.rnea(model, data, q, qd, qdd)),
+             ("forward dynamics", lambda: robot.forward_dynamics(q, qd, qdd), lambda: pin.aba(model, data, q, qd, qdd)),
+             ("mass matrix", lambda: robot.mass_matrix(q), lambda: pin.crba(model, data, q)),
+             ("gravity", lambda: robot.gravity_torques(q), lambda: pin.computeGeneralizedGravity(model, data, q)))
+    print("one state per call (µs):")
+    for name, ours, theirs in pairs:
+        a, b = us(ours), us(theirs)
+        print(f"  {name:17s} motorcap {a:6.1f}  pinocchio {b:5.2f}  ratio {a / b:5.1f}x slower")
+
+
 if __name__ == "__main__":
     if len(sys.argv) == 3 and sys.argv[1] == "--memory":
         peak_memory_child(int(sys.argv[2]))
     else:
         main()
+        one_state_report(motorcap.load_robot("puma560"))

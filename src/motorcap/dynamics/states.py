@@ -39,11 +39,16 @@ def as_states(robot: HasChain, *arrays: ArrayLike, names: tuple[str, ...]) -> tu
     Raises :class:`InvalidParameterError` for a wrong last dimension or non-finite values.
     """
     n = robot.chain.dof
-    if all(type(a) is np.ndarray and a.shape == (n,) and a.dtype == np.float64 for a in arrays):  # one state
-        if not np.isfinite(np.concatenate(arrays)).all():  # type: ignore[arg-type]
-            bad = next(i for i, a in enumerate(arrays) if not np.isfinite(a).all())
+    first = arrays[0]
+    if (type(first) is np.ndarray and first.ndim and first.shape[-1] == n
+            and all(type(a) is np.ndarray and a.dtype == np.float64 and a.shape == first.shape for a in arrays)):
+        flat = [a.reshape(-1, n) for a in arrays]  # type: ignore[union-attr]  # same shapes: no broadcast
+        small = first.size <= 64 * n  # one pass over a few states, per array over many
+        if not (np.isfinite(np.concatenate(flat, axis=1)).all() if small else
+                all(np.isfinite(f).all() for f in flat)):
+            bad = next(i for i, f in enumerate(flat) if not np.isfinite(f).all())
             raise InvalidParameterError(names[bad], arrays[bad], "must be finite (no NaN or inf)")
-        return (), [np.ascontiguousarray(a).reshape(1, n) for a in arrays]  # type: ignore[union-attr]
+        return first.shape[:-1], [np.ascontiguousarray(f) for f in flat]
     arrs = []
     for name, a in zip(names, arrays, strict=True):
         arr = np.asarray(a, dtype=np.float64)
