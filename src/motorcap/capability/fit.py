@@ -14,10 +14,10 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from scipy import stats
 
 from motorcap.constraint.error import inverse_abs
 from motorcap.exceptions import TableError
+from motorcap.statistics import t_quantile
 from motorcap.trials.schema import ERROR_COLUMNS, FIT_AXES, GROUP_COLUMNS, analytic_columns, validate_trials
 
 
@@ -95,7 +95,7 @@ def fit_speed_accuracy(table: pd.DataFrame, *, linear_term: bool = False,
             raise TableError(source, f"group {dict(zip(keys, key, strict=True))} has {np.unique(rho).size} distinct "
                                      f"speeds; the fit needs at least {p}")
         X = model.design(rho)
-        tcrit = float(stats.t.ppf(0.975, len(rho) - p)) if len(rho) > p else np.nan
+        tcrit = t_quantile(0.975, len(rho) - p) if len(rho) > p else np.nan
         for axis in axes:
             y = g[ERROR_COLUMNS[axis]].to_numpy(dtype=float)
             beta, se, resid, r2 = ols(X, y)

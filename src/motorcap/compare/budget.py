@@ -23,7 +23,6 @@ from functools import partial
 
 import numpy as np
 import pandas as pd
-from scipy.optimize import brentq
 
 from motorcap.compare.transfer import CONVENTIONS
 from motorcap.constraint.conditioning import position_jacobian
@@ -151,6 +150,8 @@ def _budget(W: float, s: float) -> float:
 def _exact_budget(fn: Callable[[float], float], W: float, linear: float) -> float:
     """The x of smallest |x| with |fn(x)| = W, either sign, searched from the linear budget
     outwards (inf if neither sign reaches W within 64 times it)."""
+    from scipy.optimize import brentq  # 0.35 s to import: only when a budget is asked for
+
     best = np.inf
     for sign in (1.0, -1.0):
         hi = 0.5 * linear
@@ -184,6 +185,8 @@ def _gain_budget(along: Callable[..., float], controller: Controller, actual: Ro
     def err(factor: float) -> float:
         ctrl = dataclasses.replace(controller, **{gain: getattr(controller, gain) * factor})
         return abs(along(actual, ctrl))
+
+    from scipy.optimize import brentq
 
     at_one = err(1.0)
     row: dict[str, object] = {"parameter": f"{'Kp' if gain == 'kp' else 'Kv'} (all joints, factor)",

@@ -41,12 +41,12 @@ from typing import Any, Literal
 import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
-from scipy import stats
 
 from motorcap.capability.fit import ols
 from motorcap.exceptions import InvalidParameterError, TableError
 from motorcap.experiment.plan import Plan
 from motorcap.robots.model import Robot
+from motorcap.statistics import t_quantile
 from motorcap.trials.closed_loop import errors_at_goal
 from motorcap.trials.servo import ServoSettings
 
@@ -181,7 +181,7 @@ def identify(robot: Robot, plan: Plan, measured: pd.DataFrame, *, per_link: bool
     resid = y - X @ beta
     chi2 = float(np.sum((resid / sigma) ** 2)) / dof
     se = se * np.sqrt(max(1.0, chi2) / chi2) if chi2 > 0 else se  # σ from the data, never below the stated
-    tcrit = float(stats.t.ppf(0.975, dof))
+    tcrit = t_quantile(0.975, dof)
     # systematic: how far the estimates move when the servo's own error is half or 1.5 times the model's
     own_flat = own.reshape(-1)
     lo, *_ = ols(X / sigma[:, None], (y + 0.5 * own_flat) / sigma)

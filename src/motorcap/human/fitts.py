@@ -25,6 +25,7 @@ import pandas as pd
 
 from motorcap.constraint.indices import index_of_difficulty as fitts_index
 from motorcap.exceptions import TableError
+from motorcap.statistics import line_fit, normal_quantile
 from motorcap.tables import length_values as _length
 
 ID_FORMS = ("fitts", "shannon", "effective")
@@ -80,9 +81,7 @@ def read_human(table: pd.DataFrame, source: str = "human data") -> pd.DataFrame:
     raw["de_m"] = raw["distance_m"]
     if err is not None:
         p = np.maximum(err, MIN_ERROR_RATE)
-        from scipy import stats  # 0.5 s to import: only where it is needed
-
-        raw["we_m"] = raw["width_m"] * 2.066 / stats.norm.ppf(1 - p / 2)
+        raw["we_m"] = raw["width_m"] * 2.066 / normal_quantile(1 - p / 2)
     else:
         raw["we_m"] = np.nan
     return raw
@@ -136,10 +135,7 @@ class FittsAnalysis:
 
 
 def _line(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
-    from scipy import stats
-
-    res = stats.linregress(x, y)
-    return float(res.intercept), float(res.slope), float(res.rvalue**2)
+    return line_fit(x, y)
 
 
 def analyse_fitts(conditions: pd.DataFrame, source: str = "human data") -> FittsAnalysis:

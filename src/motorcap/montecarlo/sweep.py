@@ -31,6 +31,7 @@ from motorcap.labelled import Labelled
 from motorcap.robots import loaded_robot
 from motorcap.robots.errors import with_dh_error, with_friction_error, with_link_mass_scale
 from motorcap.robots.model import Link, Robot
+from motorcap.statistics import normal_quantile
 from motorcap.task import reaching_task
 
 MAX_SAMPLES = 10_000_000
@@ -171,7 +172,6 @@ def summarize_sweep(spec: SweepSpec, store: ChunkStore) -> tuple[Labelled, dict[
     """The samples (over ``sample`` and ``distance_m`` or ``condition``) and a summary with 95 %
     intervals: percentiles of pI_p and the intercept per distance, Wilson intervals of each
     feasibility probability."""
-    from scipy import stats
 
     parts = [store.load(i) for i in range(spec.chunks)]
     data = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
@@ -195,7 +195,7 @@ def summarize_sweep(spec: SweepSpec, store: ChunkStore) -> tuple[Labelled, dict[
             row[name] = {"mean": mean, "sd": sd, "p2_5": float(lo), "median": float(med), "p97_5": float(hi),
                          "mean_ci95": [mean - 1.96 * sem, mean + 1.96 * sem]}
         summary["per_distance"].append(row)
-    z = float(stats.norm.ppf(0.975))
+    z = float(normal_quantile(0.975))
 
     def wilson(k: int, n: int) -> list[float]:
         p = k / n
