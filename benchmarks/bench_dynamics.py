@@ -115,9 +115,10 @@ def lanes_report(robot: motorcap.Robot, pin_rnea: float) -> None:
         for x in xs:
             x.flags.writeable = False
         out = np.empty((len(q), k.outputs))
-        run_lanes(k.fn, k.params, xs, k.inputs, out, 0, len(q))
-        rate = len(q) / best_time(lambda k=k, xs=xs, out=out: run_lanes(k.fn, k.params, xs, k.inputs, out, 0, len(q)),
-                                  20)
+        run_lanes(k.fn.numba, k.params, xs, k.inputs, out, 0, len(q))
+        fn = k.fn.numba
+        rate = len(q) / best_time(lambda k=k, fn=fn, xs=xs, out=out: run_lanes(fn, k.params, xs, k.inputs, out, 0,
+                                                                               len(q)), 20)
         print(f"lane kernels, {name}, 1 thread, batch 10000: {rate:,.0f} states/s = "
               f"{rate / peer:.1f}x pinocchio per state ({peer:,.0f}/s)")
 

@@ -1,16 +1,14 @@
 """What a command starts before its own code loads: its ``early`` default names a function
 here, which :func:`motorcap.cli.run.start_early` calls with the parsed arguments.
 
-This module imports only :mod:`motorcap.trials.warmup` (a quarter of a second), so the work it
-starts runs while the command's own code (pandas, scipy, matplotlib, the study) loads.
+This module imports :mod:`motorcap.trials.warmup` (a quarter of a second) only for a closed loop,
+so the work it starts runs while the command's own code (pandas, scipy, matplotlib, the study) loads.
 """
 
 from __future__ import annotations
 
 import argparse
 import subprocess
-
-from motorcap.trials import warmup
 
 
 def servo_loop(args: argparse.Namespace) -> subprocess.Popen[bytes] | None:
@@ -19,4 +17,6 @@ def servo_loop(args: argparse.Namespace) -> subprocess.Popen[bytes] | None:
     ended), or ``--mode closed-loop``."""
     if getattr(args, "mode", "closed-loop") != "closed-loop":
         return None
+    from motorcap.trials import warmup  # numba: only when a closed loop may run
+
     return warmup.start()

@@ -27,7 +27,6 @@ from pathlib import Path
 
 import numpy as np
 
-from motorcap.dynamics._drive import run_lanes
 from motorcap.dynamics.algorithms import TRACERS
 from motorcap.dynamics.chain import Chain
 from motorcap.dynamics.emit import HEADER, LANES, FloatArray, Slot, function, sources, structure, values
@@ -36,6 +35,8 @@ from motorcap.dynamics.states import ro
 from motorcap.dynamics.threads import on_threads, threads_deserved
 
 __all__ = ["LANES", "Kernel", "evaluate", "forget_kernels", "lane_kernel"]
+
+SMALL_BATCH = 4096  # states; larger batches run on the compiled, threaded driver (run_lanes)
 
 INPUT_ROWS = {"aba": 4, "rnea": 3, "crba": 1, "frames": 1}  # inputs of n values each
 
@@ -115,8 +116,10 @@ def evaluate(kernel: Kernel, inputs: list[FloatArray], params: FloatArray | None
     assert len(inputs) == kernel.inputs
     B = max(x.shape[0] for x in inputs)
     P = kernel.params if params is None else params
-    if 0 < B <= LANES:
+    if B == 1:
         return _one_group(kernel, inputs, P, B)
+    if 0 < B <= SMALL_BATCH:
+        return _groups(kernel, inputs, P, B)
     out = np.empty((B, kernel.outputs))
     if B:
         xs = ro(*(np.ascontiguousarray(x, dtype=np.float64) for x in inputs))  # one specialisation: read-only
@@ -127,23 +130,39 @@ def evaluate(kernel: Kernel, inputs: list[FloatArray], params: FloatArray | None
             bounds = np.linspace(0, B, threads + 1).astype(np.int64) // LANES * LANES
             bounds[-1] = B
             parts = [(int(a), int(b)) for a, b in pairwise(bounds) if b > a]
-        on_threads(lambda ab: run_lanes(kernel.fn, P, padded, len(inputs), out, ab[0], ab[1]), parts)
+        from motorcap.dynamics._drive import run_lanes  # loading its compiled code takes 0.5 s
+
+        on_threads(lambda ab: run_lanes(kernel.fn.numba, P, padded, len(inputs), out, ab[0], ab[1]), parts)
     return out
 
 
 def _one_group(kernel: Kernel, inputs: list[FloatArray], P: FloatArray, B: int) -> FloatArray:
-    """A batch of at most :data:`LANES` states: one kernel call from Python through ctypes (no
-    dispatcher, no threads), lanes past ``B`` holding copies of the last state."""
+    """One state: one kernel call from Python through ctypes, into this thread's scratch."""
     k, n = len(inputs), inputs[0].shape[1]
     W, w_address = _scratch(k * n + kernel.outputs)
-    if B == 1:
-        W[:k * n] = np.concatenate(inputs, axis=1).reshape(-1, 1)
-    else:
-        X = np.concatenate([np.broadcast_to(x, (B, n)) for x in inputs], axis=1).T  # (k n, B)
-        W[:k * n, :B] = X
-        W[:k * n, B:] = X[:, -1:]
+    W[:k * n] = np.concatenate(inputs, axis=1).reshape(-1, 1)  # every lane the same state
     kernel.fn.call(_address(P), w_address)
     return np.ascontiguousarray(W[k * n:, :B].T)
+
+
+def _groups(kernel: Kernel, inputs: list[FloatArray], P: FloatArray, B: int) -> FloatArray:
+    """A moderate batch: the states laid out group by group with numpy, then one ctypes call
+    per group of :data:`LANES` (about a microsecond each).  No compiled driver is loaded, which
+    is what a command on one configuration would otherwise wait for (0.5 s); the last group is
+    padded with copies of the last state."""
+    n = inputs[0].shape[1]
+    G, kn = -(-B // LANES), len(inputs) * n
+    rows = kn + kernel.outputs
+    X = np.empty((G * LANES, kn))
+    for j, x in enumerate(inputs):
+        X[:B, j * n:(j + 1) * n] = x
+    X[B:] = X[B - 1]
+    W = np.empty((G, rows, LANES))
+    W[:, :kn, :] = X.reshape(G, LANES, kn).transpose(0, 2, 1)
+    base, stride, pa, call = W.ctypes.data, rows * LANES * W.itemsize, _address(P), kernel.fn.call
+    for g in range(G):
+        call(pa, base + g * stride)
+    return np.ascontiguousarray(W[:, kn:, :].transpose(0, 2, 1).reshape(G * LANES, kernel.outputs)[:B])
 
 
 _LOCAL = threading.local()  # each thread's scratch of the small-batch path, by row count

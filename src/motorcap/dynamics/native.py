@@ -17,43 +17,58 @@ from __future__ import annotations
 
 import ctypes
 import hashlib
+import os
 import threading
 import warnings
-from functools import cache
+from functools import cache, cached_property
 from pathlib import Path
 from typing import Any
 
 import llvmlite.binding as llvm
-import numba
-import numba.experimental.function_type  # registers numba's typing of WrapperAddressProtocol objects
-from numba import types
-from numba.core.types.function_type import WrapperAddressProtocol
 
 from motorcap.dynamics import kernel_cache
 from motorcap.exceptions import MotorcapError
 
-SIGNATURE = types.void(types.CPointer(types.float64), types.CPointer(types.float64))
 _LOCK = threading.Lock()
 
 
-class NativeKernel(WrapperAddressProtocol):
-    """A compiled kernel ``void name(double *P, double *W)`` at ``address`` in this process;
-    numba-compiled code takes it as a C function (``kernel(P.ctypes, W.ctypes)``, ``W`` of the
-    kernel's rows by LANES: :func:`motorcap.dynamics.lanes.evaluate` is the way to run one)."""
+class NativeKernel:
+    """A compiled kernel ``void name(double *P, double *W)`` at ``address`` in this process
+    (``W`` of the kernel's rows by LANES: :func:`motorcap.dynamics.lanes.evaluate` is the way
+    to run one).  ``call(P_address, W_address)`` calls it from Python (ctypes, about a
+    microsecond); numba-compiled code takes :attr:`numba`, a first-class C function
+    (``kernel(P.ctypes, W.ctypes)``), made when first asked for so that numba is imported only
+    by the code that needs it."""
 
     def __init__(self, name: str, address: int) -> None:
         self.name, self.address = name, address
-        # the same function called from Python (a small batch: no dispatcher, ~0.6 µs)
         self.call = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)(address)
 
-    def __wrapper_address__(self) -> int:
-        return self.address
-
-    def signature(self) -> Any:
-        return SIGNATURE
+    @cached_property
+    def numba(self) -> Any:
+        """This kernel as numba's first-class function (its wrapper-address protocol)."""
+        return _numba_function(self.name, self.address)
 
     def __repr__(self) -> str:
         return f"NativeKernel({self.name!r} at {self.address:#x})"
+
+
+def _numba_function(name: str, address: int) -> Any:
+    import numba.experimental.function_type  # noqa: F401  registers numba's typing of the protocol
+    from numba import types
+    from numba.core.types.function_type import WrapperAddressProtocol
+
+    class _Kernel(WrapperAddressProtocol):  # type: ignore[misc]
+        def __wrapper_address__(self) -> int:
+            return address
+
+        def signature(self) -> Any:
+            return types.void(types.CPointer(types.float64), types.CPointer(types.float64))
+
+        def __repr__(self) -> str:
+            return f"numba kernel {name!r} at {address:#x}"
+
+    return _Kernel()
 
 
 @cache
@@ -63,8 +78,8 @@ def _target() -> tuple[str, str, str]:
     for a cache shared by unlike machines)."""
     llvm.initialize_native_target()
     llvm.initialize_native_asmprinter()
-    if numba.config.CPU_NAME:
-        return llvm.get_process_triple(), numba.config.CPU_NAME, numba.config.CPU_FEATURES or ""
+    if os.environ.get("NUMBA_CPU_NAME"):
+        return llvm.get_process_triple(), os.environ["NUMBA_CPU_NAME"], os.environ.get("NUMBA_CPU_FEATURES", "")
     try:
         features = llvm.get_host_cpu_features().flatten()
     except RuntimeError:  # some virtual machines do not say: the CPU name alone then

@@ -27,7 +27,6 @@ from typing import Any
 
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
-import numba
 import numpy as np
 
 PARALLEL_MIN_WORK_S = 2e-3  # measured: below it, two threads are slower than one
@@ -42,7 +41,10 @@ def allowed_threads() -> int:
         cpus = len(os.sched_getaffinity(0))
     except (AttributeError, OSError):  # pragma: no cover - not Linux
         cpus = os.cpu_count() or 1
-    return max(1, min(int(numba.config.NUMBA_NUM_THREADS), cpus))
+    numba = sys.modules.get("numba")  # its setting once imported; the same environment variable before
+    wanted = int(numba.config.NUMBA_NUM_THREADS) if numba is not None else int(os.environ.get("NUMBA_NUM_THREADS",
+                                                                                             cpus))
+    return max(1, min(wanted, cpus))
 
 
 def _in_dask_worker() -> bool:

@@ -28,7 +28,6 @@ from motorcap.exceptions import InvalidParameterError, ResourceLimitError
 from motorcap.geometry import along
 from motorcap.robots.model import Robot
 from motorcap.task import ReachingTask
-from motorcap.trials import _servo_kernel as K
 from motorcap.trials.agreement import with_agreement
 from motorcap.trials.quasi_static import quasi_static_trials
 from motorcap.trials.servo import (
@@ -147,6 +146,8 @@ def _simulate_structure(model: Robot, robots: list[Robot], kernels: list[Kernel]
     the trials' indices in the whole batch (their noise keys)."""
     B, n = trials[0].shape
     zeros = np.zeros(n)
+    from motorcap.trials import _servo_kernel as K  # numba: imported by the commands that run a closed loop
+
     kind = "passive" if controller is None else controller.kind
     kp = zeros if controller is None else np.asarray(controller.kp)
     kv = zeros if controller is None else np.asarray(controller.kv)
@@ -193,8 +194,9 @@ def _simulate_structure(model: Robot, robots: list[Robot], kernels: list[Kernel]
     model_in = K.Model(*ro(km.zeroed(*FRICTION), *frm))  # the servo adds the model's friction itself
     groups = Bp // LANES
     workers = threads_deserved(groups, seconds_each=1e-3)  # a group: a millisecond or more
-    on_threads(lambda t: K.run_groups(kernels[0].fn, km.fn, plant, model_in, servo, ordered, results, t, workers,
-                                      LANES), list(range(workers)), interruptible=True)
+    aba, rnea = kernels[0].fn.numba, km.fn.numba
+    on_threads(lambda t: K.run_groups(aba, rnea, plant, model_in, servo, ordered, results, t, workers, LANES),
+               list(range(workers)), interruptible=True)
     return {**{name: v[back] for name, v in (out | ints).items()}, "peak_torque_ratio": peak[back, 0],
             "peak_applied_torque_ratio": peak[back, 1], "trajectory": traj[back]}
 

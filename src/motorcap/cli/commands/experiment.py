@@ -29,7 +29,6 @@ from motorcap.robots import load_robot
 from motorcap.robots.model import Robot
 from motorcap.tables import read_csv
 from motorcap.task import ReachingTask, tmt_sweep
-from motorcap.trials import warmup
 from motorcap.trials.closed_loop import run_closed_loop
 from motorcap.trials.quasi_static import fitts_grid, quasi_static_trials, speeds_grid
 from motorcap.trials.servo import ServoSettings, choose_servo
@@ -67,6 +66,8 @@ def cmd_plan(args: argparse.Namespace) -> None:
     predicted = {"quasi-static": quasi_static_trials(robot, task, [args.mass_error], trials, controller=ctrl)[
         ["dx_m", "dy_m", "dz_m"]].to_numpy()}
     if args.mode == "closed-loop":
+        from motorcap.trials import warmup  # numba: only for a closed loop
+
         warmup.finish(args.started, robot)
         run = run_closed_loop(robot, task, [args.mass_error], trials, ctrl, servo.settings)
         predicted["closed-loop"] = run.table[["dx_m", "dy_m", "dz_m"]].to_numpy()
@@ -180,6 +181,8 @@ def cmd_identify(args: argparse.Namespace) -> None:
     plan = read_plan(args.plan)
     robot = _plan_robot(args, plan)
     table = read_csv(args.file)
+    from motorcap.trials import warmup  # numba: only for a closed loop
+
     warmup.finish(args.started, robot)
     result = identify(robot, plan, table, per_link=args.per_link, friction=args.friction, source=str(args.file))
     if args.json:

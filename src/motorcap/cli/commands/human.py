@@ -20,7 +20,6 @@ from motorcap.human.datasets import human_conditions
 from motorcap.human.fitts import analyse_fitts
 from motorcap.report.budget import budget_summary, format_budget
 from motorcap.report.human import feasibility_summary, fitts_summary, format_feasibility, format_fitts, format_ranking
-from motorcap.trials import warmup
 from motorcap.units import INCH
 
 
@@ -35,6 +34,8 @@ def cmd_feasibility(args: argparse.Namespace) -> None:
     conditions, _ = human_conditions(args.human, args.dataset)
     task, kept = human_task(args, robot, conditions)
     if args.mode == "closed-loop":
+        from motorcap.trials import warmup  # numba: only for a closed loop
+
         warmup.finish(args.started, robot)  # the servo loop compiled meanwhile (cli/early.py)
     ctrl = controller(args, robot, task.q_goal)
     table = feasibility(robot, kept, mass_error=args.mass_error, task=task, controller=ctrl, mode=args.mode)

@@ -20,7 +20,6 @@ from motorcap.report.fit import fit_summary, format_fit
 from motorcap.report.pip import format_pip, pip_summary
 from motorcap.tables import read_csv
 from motorcap.task import tmt_sweep
-from motorcap.trials import warmup
 from motorcap.trials.agreement import agreement_counts, agreement_sentence
 from motorcap.trials.closed_loop import run_closed_loop
 from motorcap.trials.io import read_trials
@@ -59,6 +58,8 @@ def cmd_trials(args: argparse.Namespace) -> None:
     else:
         settings = ServoSettings(rate_hz=args.servo_rate, substeps=args.substeps, accel_per_s2=args.accel,
                                  quantization_rad=args.quantization, noise_rad=args.noise, seed=args.seed)
+        from motorcap.trials import warmup  # numba: only for a closed loop
+
         warmup.finish(args.started, robot)  # the servo loop compiled meanwhile (cli/early.py)
         with progress_bar("closed loop", "trial") as bar:
             run = run_closed_loop(robot, task, args.mass_errors, speeds, ctrl, settings, progress=bar,
