@@ -1,6 +1,7 @@
 """The package's imports follow the data flow: no cycles, no arrow against the flow, and no
-function-level import of motorcap's own modules (heavy third-party libraries may be imported
-where they are used, so that ``import motorcap`` and ``motorcap --help`` stay fast).
+function-level import of motorcap's own modules (heavy third-party libraries, and motorcap's own
+numba-compiled modules, may be imported where they are used, so that ``import motorcap``,
+``motorcap --help`` and the commands on one configuration stay fast).
 
 The flow, lowest first (a module may import from its own layer or the ones before it):
 """
@@ -17,7 +18,7 @@ import motorcap
 ROOT = Path(motorcap.__file__).parent
 LAYERS = (
     ("exceptions", "units"),
-    ("arrays", "geometry", "_io", "labelled", "tables", "distributed"),
+    ("arrays", "geometry", "_io", "labelled", "tables", "distributed", "statistics"),
     ("dynamics",),
     ("robots",),
     ("control",),
@@ -36,7 +37,11 @@ LAYERS = (
 LAYER = {name: i for i, names in enumerate(LAYERS) for name in names}
 # imported inside the functions that use them: optional extras, or heavy (>= 0.1 s) at import
 LAZY = {"matplotlib", "xarray", "distributed", "dask", "scipy", "pandas", "tqdm", "pinocchio", "tomllib",
-        "example_robot_data", "pybullet_data", "importlib", "signal", "resource", "rosbags", "mujoco"}
+        "example_robot_data", "pybullet_data", "importlib", "signal", "resource", "rosbags", "mujoco", "numba"}
+# motorcap's own numba-compiled modules: importing one imports numba (0.15 s) and loads its compiled
+# code (0.5 s), so the code that runs them imports them where it runs them, and the commands on one
+# configuration never do
+LAZY_OWN = {"motorcap.trials._servo_kernel", "motorcap.trials.warmup", "motorcap.dynamics._drive"}
 
 
 def _modules() -> dict[str, Path]:
@@ -114,7 +119,8 @@ def test_no_function_level_imports():
         if module == "motorcap":  # the lazy facade (PEP 562) is the one place that imports on demand
             continue
         for target, line, top, _ in _imports(module):
-            if not top and (target.startswith("motorcap") or target.split(".")[0] not in LAZY):
+            if not top and target not in LAZY_OWN and (target.startswith("motorcap")
+                                                       or target.split(".")[0] not in LAZY):
                 bad.append(f"{module}:{line} imports {target} inside a function")
     assert not bad, "\n".join(bad)
 
