@@ -1,6 +1,7 @@
 """The paper's closed-loop grid: motorcap's servo kernel against ``mujoco.rollout`` of the same trials.
 
-Run:  python benchmarks/bench_rollout.py [--threads N]
+Run:  python benchmarks/bench_rollout.py [--threads N] [--competitor]
+(``--competitor``: the same while another process spins on one core)
 The PUMA 560 without friction (MuJoCo's friction loss is a constraint, not motorcap's smoothed
 law, so both run the rigid-body part alone) is written as MJCF from motorcap's own model.  First
 the model agreement: mass matrix (``mj_fullM``, armature included), bias forces (``qfrc_bias``
@@ -42,9 +43,19 @@ DELTAS = (-0.01, -0.006, -0.002)
 
 
 def frictionless_puma() -> motorcap.Robot:
+    """The PUMA without friction, with the two published inertia tensors that are not physical (link 1's
+    is only Izz, link 3's breaks A + B >= C, which MuJoCo refuses) made physical for both simulators:
+    link 1's Ixx = Iyy = Izz / 2 (it only turns about z), link 3's Izz = Ixx + Iyy."""
     puma = motorcap.load_robot("puma560")
-    return puma.replace(joints=tuple(dataclasses.replace(j, viscous=0.0, coulomb_pos=0.0, coulomb_neg=0.0)
-                                     for j in puma.joints))
+    links = list(puma.links)
+    I1 = links[0].inertia.copy()
+    I1[0, 0] = I1[1, 1] = I1[2, 2] / 2
+    I3 = links[2].inertia.copy()
+    I3[2, 2] = I3[0, 0] + I3[1, 1]
+    links[0] = dataclasses.replace(links[0], inertia=I1)
+    links[2] = dataclasses.replace(links[2], inertia=I3)
+    return puma.replace(links=tuple(links), joints=tuple(dataclasses.replace(j, viscous=0.0, coulomb_pos=0.0,
+                                                                             coulomb_neg=0.0) for j in puma.joints))
 
 
 def _quat(R: np.ndarray) -> str:
@@ -70,13 +81,14 @@ def mjcf(robot: motorcap.Robot, ctrl, integrator: str) -> str:
         close += "</body>"
     ee = robot.end_effector.offset[:3, 3]
     body += f'<site name="ee" pos="{" ".join(f"{x:.17g}" for x in ee)}"/>' + close
-    acts = "".join(f'<general joint="{j.name}" gainprm="{kp:.17g}" biasprm="0 {-kp:.17g} {-kv:.17g}" '
+    acts = "".join(f'<general joint="{j.name}" gainprm="{kp:.17g}" biastype="affine" biasprm="0 {-kp:.17g} {-kv:.17g}" '
                    f'forcelimited="true" forcerange="{-lim:.17g} {lim:.17g}"/>'
                    for j, kp, kv, lim in zip(robot.joints, ctrl.kp, ctrl.kv, robot.torque_limits, strict=True))
     B = robot.base
     g = " ".join(f"{x:.17g}" for x in robot.gravity)
+    base = " ".join(f"{x:.17g}" for x in B[:3, 3])
     return (f'<mujoco><option timestep="0.001" integrator="{integrator}" gravity="{g}"><flag contact="disable" '
-            f'constraint="disable"/></option><worldbody><body name="base" pos="{" ".join(f"{x:.17g}" for x in B[:3, 3])}" '
+            f'constraint="disable"/></option><worldbody><body name="base" pos="{base}" '
             f'quat="{_quat(B[:3, :3])}">{body}</body></worldbody><actuator>{acts}</actuator></mujoco>')
 
 
@@ -93,7 +105,7 @@ def agreement(robot: motorcap.Robot, ctrl) -> tuple[float, float, float]:
         q, qd = rng.uniform(-2, 2, robot.dof), rng.uniform(-1, 1, robot.dof)
         d.qpos[:], d.qvel[:] = q, qd
         mujoco.mj_forward(m, d)
-        mujoco.mj_fullM(m, M, d.qM)
+        mujoco.mj_fullM(m, d, M)
         ours_M = robot.mass_matrix(q)
         ours_b = robot.inverse_dynamics(q, qd, np.zeros(robot.dof))
         ours_p = robot.forward_kinematics(q).position
@@ -113,7 +125,7 @@ def mujoco_grid(robot, task, speeds, ctrl, integrator: str, threads: int) -> tup
     actuals = [robot.with_mass_error(x) for x in (*DELTAS, 0.0)]
     models = [mujoco.MjModel.from_xml_string(mjcf(a, ctrl, integrator)) for a in actuals]
     datas = [mujoco.MjData(models[0]) for _ in range(threads)]
-    ticks = np.ceil(P.t_read * 1000.0 - 1e-9).astype(int) + 1
+    ticks = np.floor(P.t_read * 1000.0).astype(int) + 1  # state i is at (i + 1) ms: the last two bracket t_read
     # the reference and its feedforward at every tick of every trial, outside the timed part
     refs = []
     for b in range(len(speeds)):
@@ -138,7 +150,7 @@ def mujoco_grid(robot, task, speeds, ctrl, integrator: str, threads: int) -> tup
         control = np.concatenate([refs[b] for b in rows] * len(models))
         state, _ = rollout.rollout(batch_models, datas, init, control, persistent_pool=True)
         q_end = state[:, -2:, 1:1 + robot.dof]  # the ticks around the read time
-        frac = (P.t_read[rows] * 1000.0 - (length - 2)) % 1.0
+        frac = P.t_read[rows] * 1000.0 - (length - 1)
         q_read = q_end[:, 0] + np.tile(frac, len(models))[:, None] * (q_end[:, 1] - q_end[:, 0])
         for j, a in enumerate(actuals):
             qj = q_read[j * len(rows):(j + 1) * len(rows)]
@@ -152,30 +164,46 @@ def mujoco_grid(robot, task, speeds, ctrl, integrator: str, threads: int) -> tup
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--threads", type=int, default=min(2, os.cpu_count() or 1))
+    ap.add_argument("--competitor", action="store_true", help="run beside a process spinning on one core")
     args = ap.parse_args()
+    import subprocess
+
     import mujoco
 
+    spinner = subprocess.Popen([sys.executable, "-c", "while True: pass"]) if args.competitor else None
+    try:
+        compare(args.threads, mujoco.__version__, spinner is not None)
+    finally:
+        if spinner is not None:
+            spinner.kill()
+
+
+def compare(threads: int, version: str, competitor: bool) -> None:
     robot = frictionless_puma()
     task = reaching_task(robot, robot.configuration("qg"))
     speeds = speeds_grid(task, tmt_sweep(0.18, 1.0, 0.01))
     ctrl = default_controller(robot, task.q_goal)
-    print(f"machine: {platform.machine()}, {os.cpu_count()} CPUs, {args.threads} threads each; MuJoCo "
-          f"{mujoco.__version__}, motorcap {motorcap.__version__}")
+    print(f"machine: {platform.machine()}, {os.cpu_count()} CPUs, {threads} threads each; MuJoCo {version}, "
+          f"motorcap {motorcap.__version__}; {'beside a process spinning on one core' if competitor else 'idle'}")
     m, b, p = agreement(robot, ctrl)
     print(f"model agreement at 20 random states (worst relative): mass matrix {m:.1e}, bias forces {b:.1e}, "
           f"end-effector {p:.1e}")
-    os.environ["NUMBA_NUM_THREADS"] = str(args.threads)
+    os.environ["NUMBA_NUM_THREADS"] = str(threads)
     closed_loop_trials(robot, task, [-0.01], speeds.iloc[:2], controller=ctrl)  # compile / load caches
     t0 = time.perf_counter()
     table = closed_loop_trials(robot, task, DELTAS, speeds, controller=ctrl)
     ours = time.perf_counter() - t0
     ours_d = table["d_along_m"].to_numpy().reshape(len(DELTAS), -1)
+    ours_part = table["model_part_d_along_m"].to_numpy().reshape(len(DELTAS), -1)
     print(f"motorcap closed_loop_trials (RK4, zero-order hold, the whole table): {ours:.2f} s")
     for integrator in ("Euler", "RK4"):
-        wall, d = mujoco_grid(robot, task, speeds, ctrl, integrator, args.threads)
+        wall, d = mujoco_grid(robot, task, speeds, ctrl, integrator, threads)
         rel = np.abs(d[:len(DELTAS)] - ours_d) / np.abs(ours_d)
-        print(f"mujoco.rollout {integrator:5s}: {wall:.2f} s = {wall / ours:.1f}x motorcap's time; d along the "
-              f"task differs from motorcap's by median {np.median(rel):.1e}, worst {rel.max():.1e}")
+        part = d[:len(DELTAS)] - d[len(DELTAS)]  # each trial minus its δ = 0 twin: the model error's part
+        rel_part = np.abs(part - ours_part) / np.abs(ours_part)
+        print(f"mujoco.rollout {integrator:5s}: {wall:.2f} s = {wall / ours:.1f}x motorcap's time; against "
+              f"motorcap's, d along the task differs by median {np.median(rel):.1e} (worst {rel.max():.1e}), its "
+              f"model-error part by median {np.median(rel_part):.1e} (worst {rel_part.max():.1e})")
 
 
 if __name__ == "__main__":
