@@ -282,6 +282,24 @@ def _chunked_commands(sub: Any) -> None:
     chunk_args(s, 10_000)
     s.set_defaults(handler="chunked:cmd_map")
 
+    s = sub.add_parser("place", help="where in the workspace to put a task (target and direction) for the best pI_p")
+    robot_args(s, "base configuration (IK start, orientation, gains; default: the robot's own target)", task=True)
+    s.add_argument("--task", type=floats("--task", 3), required=True, metavar="D,W,MT",
+                   help="the task: distance D in, width W in, movement time MT s")
+    s.add_argument("--region", metavar="BOX", help="x=START:STOP,y=...,z=... (m; AXIS=VALUE holds it; default: "
+                   "a box around the robot's own target)")
+    s.add_argument("--directions", metavar="DIRS", default="any", help="any (±x, ±y, ±z) or e.g. x,-z")
+    s.add_argument("--top", type=int, default=3, metavar="K", help="placements to report (default 3)")
+    s.add_argument("--count", type=int, default=7, metavar="N", help="coarse grid points per axis (default 7)")
+    s.add_argument("--objective", choices=["pip", "margin"], default="pip",
+                   help="pip: 1/|c| of the whole error (default); margin: W - |u.d| at the task's speed")
+    _mass_error(s)
+    s.add_argument("--workers", type=int, default=None, metavar="N", help="coarse grid on a local Dask cluster")
+    s.add_argument("--scheduler", default=None, metavar="ADDRESS", help="coarse grid on an existing Dask cluster")
+    s.add_argument("--out", required=True, metavar="DIR", help="output folder (figure, summary.json)")
+    s.add_argument("--force", action="store_true", help="discard chunks of a different earlier run in DIR")
+    s.set_defaults(handler="chunked:cmd_place")
+
     s = sub.add_parser("sweep", help="Monte-Carlo model errors: distribution of pI_p and feasibility probability")
     robot_args(s, "target configuration G", task=True)
     s.add_argument("--mass-sd", type=float, default=0.01, help="per-link relative mass/inertia error SD")

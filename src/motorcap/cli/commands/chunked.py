@@ -4,17 +4,30 @@ from __future__ import annotations
 
 import argparse
 import shutil
+import time
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from motorcap._io import atomic_write_text, claim
 from motorcap.capability.maps import MapSpec, assemble_map, compute_map_chunk, map_summary, map_table, parse_axes
+from motorcap.capability.placement import (
+    PlaceSpec,
+    at_default,
+    compute_place_chunk,
+    parse_directions,
+    parse_region,
+    refine,
+    slice_through,
+)
 from motorcap.cli.common import configuration, direction3, gains, load, robot_spec_name, task_choice
 from motorcap.cli.output import json_text, print_json, progress_bar
 from motorcap.distributed.chunks import ChunkedSpec, ChunkStore, connect, run_chunks
 from motorcap.exceptions import InvalidParameterError
 from motorcap.labelled import write_netcdf
 from motorcap.report.maps import map_figures
+from motorcap.report.placement import format_place, place_figure, place_summary
 from motorcap.units import INCH
 
 
@@ -93,3 +106,37 @@ def _write_map(args: argparse.Namespace, spec: MapSpec, out: Path) -> None:
         print(f"map of {spec.points} points ({summary['reachable_points']} reachable, {summary['singular_points']} "
               f"singular) at mass error {spec.mass_error:+g} written to {out}/{', '.join(files)}; {len(computed)} of "
               f"{spec.chunks} chunks computed in this run")
+
+
+def cmd_place(args: argparse.Namespace) -> None:
+    started = time.perf_counter()
+    robot = load(args)
+    if args.distances_in is not None or args.direction is not None:
+        raise InvalidParameterError("--distances-in/--direction", (args.distances_in, args.direction),
+                                    "a placement search takes its distance from --task and its directions from "
+                                    "--directions")
+    own = task_choice(args, robot).task  # the robot's own target and direction: the base and the comparison
+    D, W, MT = float(args.task[0]) * INCH, float(args.task[1]) * INCH, float(args.task[2])
+    p_goal = robot.forward_kinematics(own.q_goal).position
+    half = 0.3 * max(float(np.linalg.norm(p_goal - robot.base[:3, 3])), D)
+    kp, kv = gains(args, robot)
+    spec = PlaceSpec(robot_spec_name(args.robot), tuple(float(x) for x in own.q_goal), (D, W, MT),
+                     parse_region(args.region, p_goal, half), parse_directions(args.directions), args.count,
+                     args.objective, args.ee, args.mass_error, args.controller, kp, kv)
+    if not (isinstance(args.top, int) and args.top >= 1):
+        raise InvalidParameterError("--top", args.top, "must be a whole number >= 1")
+    out = Path(args.out)
+    with claim(out):
+        store, _ = chunked(args, compute_place_chunk, spec, out)
+        top = refine(spec, [store.load(i) for i in range(spec.chunks)], args.top)
+        default = at_default(spec, own.q_goal, own.direction)
+        files = []
+        if top:
+            files.append(place_figure(slice_through(spec, top[0]), top, default, out))
+        summary = place_summary(robot.name, spec, top, default, time.perf_counter() - started)
+        summary["files"] = [*files, "summary.json"]
+        atomic_write_text(out / "summary.json", json_text(summary) + "\n")
+    if args.json:
+        print_json(summary)
+    else:
+        print(format_place(summary))
