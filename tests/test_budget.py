@@ -116,6 +116,29 @@ def test_offset_budgets_are_the_jacobian_and_close_to_the_exact_error():
                                          - robot.forward_kinematics(q).position)) < row.width_m
 
 
+@pytest.mark.parametrize("name", ["puma560", "ur5"])
+def test_length_budgets_are_exact(name):
+    """A length error's d is a cubic: at the budget a direct evaluation gives the width (1e-9), and
+    the linearised budget is beside it."""
+    robot = motorcap.load_robot(name)
+    task, _, ctrl, table = _setup(robot)
+    lengths = table[table["parameter"].str.startswith("length") & np.isfinite(table["budget_paper"])]
+    assert len(lengths) >= 2
+    names = [j.name for j in robot.joints]
+    for row in lengths.itertuples():
+        j = names.index(row.parameter.removeprefix("length before "))
+        offset = robot.joints[j].placement[:3, 3]
+        k = int(np.flatnonzero(np.isclose(task.distances_m, row.distance_m))[0])
+        errors = []
+        for sign in (1.0, -1.0):  # the budget is the smaller |x| of the two signs: |d| = W at one, <= W at the other
+            move = np.zeros((len(robot.joints), 3))
+            move[j] = sign * row.budget_paper * offset / np.linalg.norm(offset)
+            errors.append(abs(_along(robot, motorcap.with_joint_placement_error(robot, move), ctrl, task, k, row.mt_s)))
+        assert max(errors) == pytest.approx(row.width_m, rel=1e-9), row.parameter
+        assert row.exact_error_at_budget_m == pytest.approx(row.width_m, rel=1e-9)
+    assert np.all(lengths["budget_paper"] <= 0.5)
+
+
 def test_budget_through_the_cli(tmp_path, capsys):
     assert main(["budget", "puma560", "--width-in", "0.01", "--tmt-s", "0.5", "--csv", str(tmp_path / "b.csv"),
                  "--json"]) == 0

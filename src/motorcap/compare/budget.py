@@ -8,9 +8,11 @@ itself has ``d = 0``, so a relative error ``x`` of one of them gives ``d_u = x s
 ``s`` (m per unit error) is the difference of two direct evaluations and the budget
 ``|x|_max = W / (f |s|)`` holds with equality (f = 1 for the paper's convention ``|d| <= W``,
 2 for the strict ``2|d| <= W``).  Kinematic errors enter through the C term: a joint offset
-rotates the rest of the chain (sensitivity ``u · J_j``), a link-length error translates it
-(and changes the actual Jacobian): their budgets are solved exactly (the smallest |x| with
-``|d_u(x)| = W``), the linearised ``W / |s|`` beside them.
+rotates the rest of the chain (sensitivity ``u · J_j``): its budget is solved exactly (the
+smallest |x| with ``|d_u(x)| = W``), the linearised ``W / |s|`` beside it; a link-length error
+translates it and changes the actual Jacobian and the inertias about the joints, so d is a cubic
+in it: fitted through six direct evaluations, solved for |d_u| = W within ±0.5 m, and checked by
+one more direct evaluation at the budget.
 The gains scale ``K``: the budget of a gain is the lowest factor on it that keeps the error of
 the given mass error within W (found by direct evaluation).
 """
@@ -20,6 +22,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable
 from functools import partial
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -90,54 +93,90 @@ def model_budget(model: Robot, task: ReachingTask, conditions: pd.DataFrame, con
     parameter: its sensitivity ``s`` (m of error along the task's direction per unit of error:
     relative for masses and inertias, N·m·s/rad, N·m, m or rad otherwise), the budget under both
     conventions (the largest |error| that keeps the robot within the width; inf where the
-    parameter does not act), and the exact error at the paper-convention budget (equal to W
-    for the linear parameters; the joint offsets' nonlinearity shows here).  Gains (``Kp``,
+    parameter does not act), the linearised budget, and, where the budget is not exact by
+    linearity (lengths, offsets: solved exactly), the error a direct evaluation gives at it (W).  Gains (``Kp``,
     ``Kv``, all joints scaled together): the lowest factor that keeps the error of
     ``mass_error`` within W.  ``binding_limit`` names a joint limit the motion exceeds (then
     the robot cannot, whatever the model)."""
     u = task.direction
     q = task.q_goal
     J = position_jacobian(model, q)  # (3, n)
-    params = _parameters(model)
-    actuals = [make(1.0) for _, _, _, make in params]
-    rows = []
-    for D, W, MT in conditions[["distance_m", "width_m", "mt_s"]].to_numpy(dtype=float):
-        k = int(np.flatnonzero(np.isclose(task.distances_m, D))[0])
-        qd = task.theta_diff[k] / MT
-        _, names = limit_check(model, task, k, np.array([1.0 / MT]))
-        base = {"distance_m": D, "width_m": W, "mt_s": MT, "binding_limit": names[0]}
+    D, W, MT = (conditions[c].to_numpy(dtype=float) for c in ("distance_m", "width_m", "mt_s"))
+    ks = np.array([int(np.flatnonzero(np.isclose(task.distances_m, d))[0]) for d in D], dtype=int)
+    qd = task.theta_diff[ks] / MT[:, None]  # (C, n): the joint velocity at G of each condition
+    bases = [{"distance_m": D[c], "width_m": W[c], "mt_s": MT[c],
+              "binding_limit": limit_check(model, task, int(ks[c]), np.array([1.0 / MT[c]]))[1][0]}
+             for c in range(len(D))]
 
-        def along(actual: Robot, ctrl: Controller = controller, qd: np.ndarray = qd) -> float:
-            return float(u @ quasi_static_error(model, actual, ctrl, q, qd)[0])
+    def along(actual: Robot, ctrl: Controller = controller, rows: slice | int = slice(None)) -> np.ndarray:
+        """d along u (C,) of every condition (or those of ``rows``) with ``actual`` under ``ctrl``."""
+        return np.atleast_1d(quasi_static_error(model, actual, ctrl, q, qd[rows])[0] @ u)
 
-        for (name, kind, unit, make), actual in zip(params, actuals, strict=True):
-            s = along(actual)
-            budget = _budget(W, s)
-            both = _both(budget)
-            if name.startswith("length") and np.isfinite(budget):  # nonlinear through the actual Jacobian
-                both = _exact_both(partial(_along_made, along, make), W, budget)
-            if "exact_error_at_budget_m" not in both:
-                both["exact_error_at_budget_m"] = abs(along(make(budget))) if np.isfinite(budget) else np.nan
-            rows.append({**base, "parameter": name, "kind": kind, "unit": unit, "sensitivity_m_per_unit": s,
-                         **both, "linear_budget": budget})
-        p0 = model.forward_kinematics(q).position
-        for j, name in enumerate(model.joint_names):
-            s = float(u @ J[:, j])
-            lin = _budget(W, s)
+    per_condition: list[list[dict[str, Any]]] = [[] for _ in range(len(D))]
+    for name, kind, unit, make in _parameters(model):
+        s_all = along(make(1.0))
+        poly = _length_polynomials(along, make, W, s_all) if name.startswith("length") else None
+        for c, s in enumerate(s_all):
+            budget = _budget(W[c], float(s))
+            row = {**bases[c], "parameter": name, "kind": kind, "unit": unit, "sensitivity_m_per_unit": float(s),
+                   **_both(budget), "linear_budget": budget, "exact_error_at_budget_m": np.nan}
+            if poly is not None and np.isfinite(budget):
+                row |= {f"budget_{conv}": _smallest_root(poly[c], W[c] / f) for conv, f in CONVENTIONS.items()}
+                if np.isfinite(row["budget_paper"]):  # the check: one direct evaluation at the budget
+                    x = _smallest_root(poly[c], W[c], signed=True)
+                    row["exact_error_at_budget_m"] = abs(float(along(make(x), rows=c)[0]))
+            per_condition[c].append(row)
+    p0 = model.forward_kinematics(q).position
+    for j, name in enumerate(model.joint_names):
+        s = float(u @ J[:, j])
 
-            def moved(x: float, j: int = j, p0: np.ndarray = p0) -> float:
-                step = np.zeros(model.dof)
-                step[j] = x
-                return float(u @ (model.forward_kinematics(q + step).position - p0))
+        def moved(x: float, j: int = j) -> float:
+            step = np.zeros(model.dof)
+            step[j] = x
+            return float(u @ (model.forward_kinematics(q + step).position - p0))
 
-            both = _exact_both(moved, W, lin) if np.isfinite(lin) else {**_both(np.inf),
-                                                                          "exact_error_at_budget_m": np.nan}
-            rows.append({**base, "parameter": f"offset of {name}", "kind": "absolute", "unit": "rad",
-                         "sensitivity_m_per_unit": s, **both, "linear_budget": lin})
-        actual = model.with_mass_error(mass_error)
+        exact: dict[float, dict[str, float]] = {}  # kinematic: the same for every condition of a width
+        for c in range(len(D)):
+            lin = _budget(W[c], s)
+            if W[c] not in exact:
+                exact[W[c]] = (_exact_both(moved, W[c], lin) if np.isfinite(lin)
+                               else {**_both(np.inf), "exact_error_at_budget_m": np.nan})
+            per_condition[c].append({**bases[c], "parameter": f"offset of {name}", "kind": "absolute", "unit": "rad",
+                                     "sensitivity_m_per_unit": s, **exact[W[c]], "linear_budget": lin})
+    actual = model.with_mass_error(mass_error)
+    for c in range(len(D)):
+        def one(actual: Robot, ctrl: Controller, c: int = c) -> float:
+            return float(along(actual, ctrl, rows=c)[0])
+
         for gain in ("kp", "kv"):
-            rows.append({**base, **_gain_budget(along, controller, actual, gain, W)})
-    return pd.DataFrame(rows, columns=COLUMNS)
+            per_condition[c].append({**bases[c], **_gain_budget(one, controller, actual, gain, W[c])})
+    return pd.DataFrame([row for rows in per_condition for row in rows], columns=COLUMNS)
+
+
+LENGTH_RANGE_M = 0.5  # link-length errors are searched within ±0.5 m
+LENGTH_DEGREE = 4  # d is a cubic in a length error (C and J linear, the inertias about the joints quadratic)
+
+
+def _length_polynomials(along: Callable[..., np.ndarray], make: Callable[[float], Robot], W: np.ndarray,
+                        s: np.ndarray) -> list[np.polynomial.Polynomial]:
+    """d along u as a polynomial in a length error x, per condition: fitted through direct
+    evaluations at LENGTH_DEGREE + 2 errors spread over the range that matters."""
+    with np.errstate(divide="ignore"):
+        scale = float(np.clip(np.min(W / np.maximum(np.abs(s), 1e-300)), 1e-4, LENGTH_RANGE_M))
+    x = np.linspace(-scale, scale, LENGTH_DEGREE + 2)
+    values = np.array([along(make(float(v))) for v in x])  # (K, C)
+    return [np.polynomial.Polynomial.fit(x, values[:, c], LENGTH_DEGREE) for c in range(values.shape[1])]
+
+
+def _smallest_root(p: np.polynomial.Polynomial, W: float, signed: bool = False) -> float:
+    """The error of smallest |x| (within LENGTH_RANGE_M) where |p(x)| = W; inf if none."""
+    roots = np.concatenate([(p - W).roots(), (p + W).roots()])
+    real = roots[(np.abs(roots.imag) < 1e-9 * np.maximum(1.0, np.abs(roots.real)))].real
+    real = real[np.abs(real) <= LENGTH_RANGE_M]
+    if not real.size:
+        return np.inf
+    x = float(real[np.argmin(np.abs(real))])
+    return x if signed else abs(x)
 
 
 NO_EFFECT = 1e6  # a budget beyond a million units (or a million-fold error): the parameter does not act
@@ -162,10 +201,6 @@ def _exact_budget(fn: Callable[[float], float], W: float, linear: float) -> floa
             x = sign * brentq(lambda x, sign=sign: abs(fn(sign * x)) - W, lo, hi, xtol=1e-15, rtol=1e-13)
             best = x if abs(x) < abs(best) else best
     return best
-
-
-def _along_made(along: Callable[[Robot], float], make: Callable[[float], Robot], x: float) -> float:
-    return along(make(x))
 
 
 def _exact_both(fn: Callable[[float], float], W: float, linear: float) -> dict[str, float]:

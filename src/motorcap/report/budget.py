@@ -39,7 +39,8 @@ def _short(parameter: str) -> str:
 def format_budget(table: pd.DataFrame, header: str, top: int = 3) -> str:
     """Per condition: the uniform mass budget, the most sensitive links, friction, kinematics, gains."""
     lines = [header, "budget: the largest model error that keeps |d| <= W (paper convention; strict 2|d| <= W "
-             "halves every ±); masses and friction exact (d is linear in them), lengths and offsets solved exactly"]
+             "halves every ±); masses and friction exact (d is linear in them), lengths and offsets solved "
+             "exactly"]
     groups: dict[tuple[float, float, float], list[dict[Any, Any]]] = {}
     for row in table.to_dict(orient="records"):
         groups.setdefault((float(row["distance_m"]), float(row["width_m"]), float(row["mt_s"])), []).append(row)
