@@ -139,6 +139,24 @@ def test_length_budgets_are_exact(name):
     assert np.all(lengths["budget_paper"] <= 0.5)
 
 
+def test_a_monte_carlo_sweep_gives_the_probability_the_budget_implies(tmp_path, capsys):
+    """``budget --mass-sd`` predicts P(feasible) for random per-link mass errors from the
+    sensitivities alone; ``motorcap sweep`` with the same SD, 4000 samples, agrees within its
+    own 95 % interval, at the SD where the prediction is 2/3 (the budget's boundary)."""
+    human = tmp_path / "h.csv"
+    human.write_text("amplitude_in,width_in,mt_ms\n4,0.004,400\n")
+    assert main(["budget", "puma560", "--human", str(human), "--json"]) == 0
+    sd95 = json.loads(capsys.readouterr().out)["random_per_link_mass_errors"][0]["sd_for_95"]
+    sd = sd95 * 1.959963984540054 / 0.967421566101701  # P(|N(0, 1)| <= 0.9674) = 2/3
+    assert main(["budget", "puma560", "--human", str(human), "--mass-sd", f"{sd!r}", "--json"]) == 0
+    predicted = json.loads(capsys.readouterr().out)["random_per_link_mass_errors"][0]["probability_paper"]
+    assert predicted == pytest.approx(2 / 3, rel=1e-6)
+    assert main(["sweep", "puma560", "--human", str(human), "--mass-sd", f"{sd!r}", "--samples", "4000", "--out",
+                 str(tmp_path / "s"), "--json"]) == 0
+    swept = json.loads(capsys.readouterr().out)["feasibility"][0]
+    assert swept["ci95"][0] <= predicted <= swept["ci95"][1], (predicted, swept)
+
+
 def test_budget_through_the_cli(tmp_path, capsys):
     assert main(["budget", "puma560", "--width-in", "0.01", "--tmt-s", "0.5", "--csv", str(tmp_path / "b.csv"),
                  "--json"]) == 0

@@ -259,6 +259,9 @@ def _human_commands(sub: Any) -> None:
                    help="one target width (in) for every distance of the task, with --tmt-s")
     s.add_argument("--tmt-s", type=floats("--tmt-s", 1), default=None, metavar="T", help="its movement time (s)")
     _mass_error(s, "the mass error the gain budget is taken at (default -0.01)")
+    s.add_argument("--mass-sd", type=float, default=None, metavar="SD",
+                   help="also the probability of feasibility with random per-link mass errors of this relative SD "
+                        "(as motorcap sweep --mass-sd draws them)")
     s.add_argument("--csv", metavar="PATH", help="also write the whole table as CSV")
     s.set_defaults(handler="human:cmd_budget")
 

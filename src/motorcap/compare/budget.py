@@ -243,3 +243,27 @@ def _gain_budget(along: Callable[..., float], controller: Controller, actual: Ro
     if np.isfinite(paper) and paper > 1e-6:
         row["exact_error_at_budget_m"] = err(paper)
     return row
+
+
+def random_mass_errors(table: pd.DataFrame, mass_sd: float | None = None) -> pd.DataFrame:
+    """Per condition, the budget for random per-link errors: each link's mass and inertia tensor
+    off together by an independent normal relative error of SD σ (as ``motorcap sweep
+    --mass-sd`` draws them).  d is linear in them, so d_u is normal with SD
+    ``σ |s|``, ``s`` the links' sensitivities (mass and inertia added): ``sd_for_95_m`` the σ
+    at which 95 % of such robots are within W (paper convention), and with ``mass_sd`` the
+    probability of feasibility under both conventions, ``erf(W / (f √2 σ |s|))``."""
+    from math import erf, sqrt
+
+    parts = table[table["parameter"].str.startswith(("mass of ", "inertia tensor of "))]
+    rows = []
+    for key, g in parts.groupby(["distance_m", "width_m", "mt_s"], sort=False):
+        D, W, MT = (float(v) for v in key)  # type: ignore[union-attr,arg-type]
+        norm = float(np.linalg.norm(g.groupby(g["parameter"].str.split(" of ").str[-1])["sensitivity_m_per_unit"]
+                                    .sum().to_numpy()))
+        row: dict[str, Any] = {"distance_m": D, "width_m": W, "mt_s": MT, "link_sensitivity_norm_m": norm,
+                               "sd_for_95": float(W / (1.959963984540054 * norm)) if norm > 0 else np.inf}
+        if mass_sd is not None:
+            for conv, f in CONVENTIONS.items():
+                row[f"probability_{conv}"] = erf(W / (f * sqrt(2.0) * mass_sd * norm)) if norm > 0 else 1.0
+        rows.append(row)
+    return pd.DataFrame(rows)

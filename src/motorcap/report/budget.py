@@ -36,10 +36,10 @@ def _short(parameter: str) -> str:
     return parameter.split(" of ")[-1].split(" before ")[-1]
 
 
-def format_budget(table: pd.DataFrame, header: str, top: int = 3) -> str:
+def format_budget(table: pd.DataFrame, header: str, top: int = 3, random: pd.DataFrame | None = None) -> str:
     """Per condition: the uniform mass budget, the most sensitive links, friction, kinematics, gains."""
-    lines = [header, "budget: the largest model error that keeps |d| <= W (paper convention; strict 2|d| <= W "
-             "halves every ±); masses and friction exact (d is linear in them), lengths and offsets solved "
+    lines = [header, "budget: the largest model error that keeps |d| <= W (paper convention; the strict 2|d| <= W "
+             "in --json/--csv); masses and friction exact (d is linear in them), lengths and offsets solved "
              "exactly"]
     groups: dict[tuple[float, float, float], list[dict[Any, Any]]] = {}
     for row in table.to_dict(orient="records"):
@@ -51,6 +51,15 @@ def format_budget(table: pd.DataFrame, header: str, top: int = 3) -> str:
             continue
         mass = next(r for r in rows if r["parameter"] == "all link masses and inertias")
         lines.append(f"{head}: masses {_amount(mass['budget_paper'], 'relative', '1')}")
+        if random is not None and len(random):
+            r = random[(random["distance_m"] == D) & (random["width_m"] == W) & (random["mt_s"] == MT)]
+            if len(r):
+                sd95 = 100 * r["sd_for_95"].iloc[0]
+                text = f"  random per-link errors: 95 % within W while each link's SD <= {sd95:.3g} %"
+                if "probability_paper" in r:
+                    text += (f"; P(feasible) {r['probability_paper'].iloc[0]:.3f} (strict "
+                             f"{r['probability_strict'].iloc[0]:.3f}) at the given SD")
+                lines.append(text)
         for label, prefix in (("links", "mass of"), ("inertias", "inertia tensor"), ("viscous", "viscous"),
                               ("Coulomb", "Coulomb"), ("lengths", "length"), ("offsets", "offset")):
             part = sorted((r for r in rows if str(r["parameter"]).startswith(prefix)
@@ -65,7 +74,10 @@ def format_budget(table: pd.DataFrame, header: str, top: int = 3) -> str:
     return "\n".join(lines)
 
 
-def budget_summary(table: pd.DataFrame, robot: str, mass_error: float) -> dict[str, Any]:
+def budget_summary(table: pd.DataFrame, robot: str, mass_error: float,
+                   random: pd.DataFrame | None = None) -> dict[str, Any]:
     return {"robot": robot, "mass_error_for_gains": mass_error, "verdict": budget_verdict(table),
+            "random_per_link_mass_errors": None if random is None else
+            random.replace({np.inf: None}).to_dict(orient="records"),
             "conventions": {"paper": "|d| <= W", "strict": "2 |d| <= W"},
             "rows": table.replace({np.inf: None, np.nan: None}).to_dict(orient="records")}

@@ -11,7 +11,7 @@ import pandas as pd
 from motorcap._io import atomic_write_text
 from motorcap.cli.common import controller, gains, human_task, load, task_choice
 from motorcap.cli.output import print_json
-from motorcap.compare.budget import model_budget
+from motorcap.compare.budget import model_budget, random_mass_errors
 from motorcap.compare.ranking import RankEntry, rank_robots
 from motorcap.compare.transfer import feasibility
 from motorcap.control.controller import controller_with_gains
@@ -63,14 +63,17 @@ def cmd_budget(args: argparse.Namespace) -> None:
     else:
         task, conditions = human_task(args, robot, human_conditions(args.human, args.dataset)[0])
     ctrl = controller(args, robot, task.q_goal)
+    if args.mass_sd is not None and not (np.isfinite(args.mass_sd) and args.mass_sd > 0):
+        raise InvalidParameterError("--mass-sd", args.mass_sd, "must be a relative SD > 0, e.g. 0.01")
     table = model_budget(robot, task, conditions, ctrl, mass_error=args.mass_error)
+    random = random_mass_errors(table, args.mass_sd)
     if args.csv:
         atomic_write_text(args.csv, table.to_csv(index=False))
     if args.json:
-        print_json(budget_summary(table, robot.name, args.mass_error))
+        print_json(budget_summary(table, robot.name, args.mass_error, random))
     else:
         print(format_budget(table, f"{robot.name}: model-accuracy budget, quasi-static, along "
-                                   f"{np.round(task.direction, 3).tolist()}, controller {ctrl.kind}"))
+                                   f"{np.round(task.direction, 3).tolist()}, controller {ctrl.kind}", random=random))
 
 
 def cmd_compare(args: argparse.Namespace) -> None:
