@@ -18,7 +18,8 @@ pytestmark = [pytest.mark.e2e, pytest.mark.slow]
 
 EXAMPLES = Path(__file__).parents[1] / "examples"
 FIGURES = ["fig2_quadratic", "fig3_ranking", "fig5_dx_vs_speed_1pct", "fig6_dx_vs_speed_0.6pct",
-           "fig7_dx_vs_speed_0.2pct", "fig8_quadratic_coefficients", "fig9_robot_vs_human", "robot_fitts_law",
+           "fig7_dx_vs_speed_0.2pct", "fig8_quadratic_coefficients", "fig9_robot_vs_human", "model_budget_tornado",
+           "robot_fitts_law",
            "closed_loop_vs_quasi_static"]
 
 
@@ -207,3 +208,12 @@ def test_figures_drawn_in_other_processes_are_the_same_bytes(quick_result, monke
     monkeypatch.setattr(F, "threads_deserved", lambda count, seconds_each=0.0: 1)
     here = dict(F.render_figures(figures))
     assert list(forked) == list(figures) and forked == here
+
+
+def test_the_verdict_names_the_model_accuracy_it_needs(report):
+    """The study's verdict carries the budget's line; the number is the uniform mass budget of the
+    tightest condition, which a direct evaluation at it confirms (tests/test_budget.py)."""
+    summary = json.loads((report / "summary.json").read_text())
+    line = summary["verdicts"]["model_budget"]
+    assert line.startswith("feasible while the model's masses are within ")
+    assert line in summary["verdicts"]["text"]

@@ -26,9 +26,13 @@ def budget_verdict(table: pd.DataFrame) -> str:
     if ok.empty:
         return "no condition is within the robot's limits: no model accuracy makes it feasible"
     row = ok.iloc[int(np.argmin(ok["budget_paper"].to_numpy()))]
-    return (f"feasible while the model's masses are within {_amount(row['budget_paper'], 'relative', '1')} "
-            f"(strict convention {_amount(row['budget_strict'], 'relative', '1')}), set by D = "
-            f"{row['distance_m'] / INCH:.3g} in, W = {row['width_m'] / INCH:.3g} in, MT = {row['mt_s']:.3g} s")
+
+    def within(x: float) -> str:  # a mass cannot fall below zero: past -100 % only the increase bounds it
+        return _amount(x, "relative", "1") if x < 1 else f"-100 % .. +{100 * x:.3g} %"
+
+    return (f"feasible while the model's masses are within {within(row['budget_paper'])} (strict convention "
+            f"{within(row['budget_strict'])}), set by D = {row['distance_m'] / INCH:.3g} in, W = "
+            f"{row['width_m'] / INCH:.3g} in, MT = {row['mt_s']:.3g} s")
 
 
 def _short(parameter: str) -> str:

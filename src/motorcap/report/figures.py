@@ -242,6 +242,56 @@ def fig_closed_loop(r: StudyResult) -> Figure:
                    "what the theory predicts", legend_size=6)
 
 
+TORNADO_UNITS = {"relative": (0.01, "1 %"), "length": (1e-3, "1 mm"), "offset": (1e-3, "1 mrad")}
+
+
+def fig_budget_tornado(r: StudyResult, bars: int = 10) -> Figure:
+    """Per distance, at its tightest human condition: the error along the motion that a small error
+    of each model parameter causes (1 % of a link's mass or inertia tensor or of all of them, 1 mm
+    of a link length, 1 mrad of a joint offset, 1 % of a joint's friction), largest first."""
+    b = r.budget
+    assert b is not None
+    mass = b[b["parameter"] == "all link masses and inertias"]
+    tight = mass.loc[mass.groupby("distance_m")["budget_paper"].idxmin()]
+    fig, axes = _grid(len(tight))
+    for ax in axes[len(tight):]:
+        ax.set_visible(False)
+    friction = {j.name: (j.viscous, max(j.coulomb_pos, -j.coulomb_neg)) for j in r.robot.joints}
+    for ax, (_, cond) in zip(axes, tight.iterrows(), strict=False):
+        g = b[(b["distance_m"] == cond["distance_m"]) & (b["width_m"] == cond["width_m"])
+              & (b["mt_s"] == cond["mt_s"])]
+        labels, values = [], []
+        for row in g.itertuples():
+            name = str(row.parameter)
+            if row.kind == "relative":
+                step, unit = TORNADO_UNITS["relative"]
+            elif name.startswith("length"):
+                step, unit = TORNADO_UNITS["length"]
+            elif name.startswith("offset"):
+                step, unit = TORNADO_UNITS["offset"]
+            elif name.startswith(("viscous", "Coulomb")):
+                joint = name.split(" of ")[-1]
+                step = 0.01 * friction[joint][0 if name.startswith("viscous") else 1]
+                unit = "1 %"
+            else:
+                continue
+            value = abs(float(row.sensitivity_m_per_unit)) * step
+            if value > 0:
+                labels.append(f"{name} ({unit})")
+                values.append(value)
+        order = np.argsort(values)[::-1][:bars][::-1]
+        ax.barh(np.arange(order.size), np.array(values)[order] * 1e6, color=COLORS[0])
+        ax.set_yticks(np.arange(order.size), [labels[i] for i in order], fontsize=6)
+        ax.axvline(cond["width_m"] * 1e6, color="red", ls="--", lw=1, label="the width W")
+        ax.set_xscale("log")
+        ax.set_xlabel("|d| along the motion (µm); dashed: the width W")
+        ax.set_title(f"D = {cond['distance_m'] / INCH:g} in, W = {cond['width_m'] / INCH:g} in, "
+                     f"MT = {cond['mt_s']:.3g} s", fontsize=8)
+    fig.suptitle("Which model errors matter: the error at G each one causes, at each distance's tightest condition")
+    fig.tight_layout()
+    return fig
+
+
 def all_figures(r: StudyResult) -> dict[str, Callable[[], Figure]]:
     """Figure builders by file stem, in report order (those the data allow)."""
     figs: dict[str, Callable[[], Figure]] = {"fig2_quadratic": lambda: fig2_quadratic(r),
@@ -255,6 +305,8 @@ def all_figures(r: StudyResult) -> dict[str, Callable[[], Figure]]:
     figs["fig8_quadratic_coefficients"] = lambda: fig8_coefficients(r)
     if r.feasibility is not None:
         figs["fig9_robot_vs_human"] = lambda: fig9_robot_vs_human(r)
+    if r.budget is not None and not r.budget.empty:
+        figs["model_budget_tornado"] = lambda: fig_budget_tornado(r)
     if r.robot_fitts is not None and r.human is not None:
         figs["robot_fitts_law"] = lambda: fig_robot_fitts(r)
     if (r.trials["mode"] == "closed-loop").any():

@@ -22,6 +22,7 @@ TITLES = {
     "fig8_quadratic_coefficients": "Fig. 8: the quadratic coefficients against ρ for each mass error",
     "fig9_robot_vs_human": "Fig. 9: the robot's errors at the human's speeds against the human's target widths",
     "robot_fitts_law": "The robot's own Fitts' law beside the human's",
+    "model_budget_tornado": "The model accuracy the task needs: the error at G of a small error of each parameter",
     "closed_loop_vs_quasi_static": "Closed loop against quasi-static: where the theory stops holding",
 }
 

@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from motorcap.report.budget import budget_verdict
 from motorcap.study.pipeline import StudyResult
 from motorcap.trials.agreement import agreement_counts, agreement_sentence
 
@@ -46,6 +47,9 @@ def conclusion(r: StudyResult) -> dict[str, Any]:
     else:
         text = (f"{r.robot.name} reproduces {out['paper']['feasible']} of {len(f)} conditions under the paper's "
                 f"convention" + (f"; binding limits: {'; '.join(limits)}" if limits else "") + ".")
+    if r.budget is not None and not r.budget.empty:
+        out["model_budget"] = budget_verdict(r.budget)
+        text += f" It is {out['model_budget']}."
     out["text"] = text
     return out
 

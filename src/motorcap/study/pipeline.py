@@ -16,6 +16,7 @@ import numpy as np
 import pandas as pd
 
 from motorcap.capability.fit import SpeedAccuracyFit, fit_speed_accuracy
+from motorcap.compare.budget import model_budget
 from motorcap.compare.ranking import RankEntry, rank_robots
 from motorcap.compare.transfer import feasibility, robot_fitts
 from motorcap.constraint.conditioning import position_condition_number
@@ -41,8 +42,8 @@ from motorcap.trials.quasi_static import fitts_grid, quasi_static_trials, speeds
 from motorcap.trials.schema import validate_trials
 from motorcap.trials.servo import ServoSettings
 
-STEPS = ("task", "quasi-static sweep", "fit", "human data", "Fitts speeds", "feasibility", "robot Fitts law",
-         "ranking", "closed loop", "measured")
+STEPS = ("task", "quasi-static sweep", "fit", "human data", "Fitts speeds", "feasibility", "model budget",
+         "robot Fitts law", "ranking", "closed loop", "measured")
 
 
 @dataclass(frozen=True)
@@ -78,6 +79,7 @@ class StudyResult:
     condition_number: float
     choices: tuple[str, ...] = ()  # what motorcap chose (task, servo) and why, in words
     measured: Measured | None = None
+    budget: pd.DataFrame | None = None  # the model-accuracy budget at the human conditions (compare.budget)
 
 
 def _human(study: Study) -> pd.DataFrame | None:
@@ -182,6 +184,10 @@ def _run(study: Study, progress: Callable[[str], Any], compiling: Any) -> StudyR
         feas = feasibility(robot, usable.reset_index(drop=True), mass_error=study.mass_errors[0], task=task,
                            controller=ctrl, trials=first)
     progress("feasibility")
+    budget = None
+    if usable is not None and not usable.empty:
+        budget = model_budget(robot, task, usable.reset_index(drop=True), ctrl, mass_error=study.mass_errors[0])
+    progress("model budget")
     rf = None
     if conditions is not None:
         rf = robot_fitts(robot, task, sorted(set(conditions["width_m"].round(12))), mass_error=study.mass_errors[0],
@@ -207,7 +213,7 @@ def _run(study: Study, progress: Callable[[str], Any], compiling: Any) -> StudyR
     trials["trial"] = np.arange(len(trials))
     choices = [*choice.notes, *choice.warnings, *servo_notes, *ranking_notes]
     return StudyResult(study, robot, task, ctrl, trials, fit, human, conditions, feas, rf, ranking,
-                       float(position_condition_number(robot, task.q_goal)), tuple(choices), measured)
+                       float(position_condition_number(robot, task.q_goal)), tuple(choices), measured, budget)
 
 
 def _measured(study: Study, robot: Robot, task: ReachingTask, ctrl: Controller, plan: Plan | None) -> Measured | None:
