@@ -17,7 +17,25 @@ from tests.conftest import DATA
 
 ONE_ROW_LOG = ("t_s,q_des_1,q_des_2,q_des_3,q_des_4,q_des_5,q_des_6,q_meas_1,q_meas_2,q_meas_3,q_meas_4,q_meas_5,"
                "q_meas_6,distance_in,t_mt_s\n0,0,1.2,-2.5,0,0.8,0,0,1.2,-2.5,0,0.8,0,2,1\n")
+
+def _chain(n: int, mimic: str | None = None) -> str:
+    """A URDF serial chain of ``n`` revolute joints (alternating axes); with ``mimic``, the last one
+    follows the one before it with that multiplier."""
+    links = "".join(f'<link name="l{i}"><inertial><mass value="1"/><origin xyz="0 0 0.05"/><inertia ixx="0.01" '
+                    f'iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>' for i in range(n + 1))
+    joints = "".join(f'<joint name="j{i}" type="revolute"><parent link="l{i}"/><child link="l{i + 1}"/><origin '
+                     f'xyz="0 0 0.1"/><axis xyz="{"0 1 0" if i % 2 else "1 0 0"}"/><limit lower="-3" upper="3" '
+                     f'effort="100" velocity="2"/>'
+                     + (f'<mimic joint="j{i - 1}" multiplier="{mimic}"/>' if mimic and i == n - 1 else "")
+                     + "</joint>" for i in range(n))
+    return f'<robot name="c{n}">{links}{joints}</robot>'
+
+
 CASES = {  # name: (files to write, argv with {d} for the folder, expected text in the one line)
+    "mimic_multiplier_1e308": ({"m.urdf": _chain(4, mimic="1e308")}, ["info", "{d}/m.urdf", "--ee", "l4"],
+                               "within ±1000"),
+    "chain_of_200_joints": ({"c.urdf": _chain(200)}, ["trials", "{d}/c.urdf", "--out", "{d}/t.csv"],
+                            "200 joints from the base to the end-effector"),
     "overflowing_integer": ({"x.toml": f"[robot]\nname='x'\n[[joints]]\nd_m = {10**400}\n"}, ["info", "{d}/x.toml"],
                             "must be finite"),
     "tiny_tmt_step": ({}, ["trials", "puma560", "--tmt", "0.18:1.0:1e-9", "--out", "{d}/t.csv"], "too large"),

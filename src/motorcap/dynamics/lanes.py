@@ -33,6 +33,7 @@ from motorcap.dynamics.emit import HEADER, LANES, FloatArray, Slot, function, so
 from motorcap.dynamics.native import NativeKernel, cached
 from motorcap.dynamics.states import ro
 from motorcap.dynamics.threads import on_threads, threads_deserved
+from motorcap.exceptions import ResourceLimitError
 
 __all__ = ["LANES", "Kernel", "evaluate", "forget_kernels", "lane_kernel"]
 
@@ -99,7 +100,16 @@ def forget_kernels() -> None:
     _RECENT.clear()
 
 
+MAX_CHAIN_JOINTS = 64  # generating a chain's kernels grows as n^2.5: 2 s at 16 joints, 37 s at 64 (cached after)
+
+
 def _new_kernel(chain: Chain, algorithm: str) -> Kernel:
+    n = len(chain.kind)
+    if n > MAX_CHAIN_JOINTS:
+        minutes = 37.0 * (n / 64.0) ** 2.5 / 60.0
+        raise ResourceLimitError(f"the dynamics code of {chain.name}", f"{n} joints from the base to the end-effector "
+                                 f"(about {minutes:.0f} min to generate)", f"{MAX_CHAIN_JOINTS} joints",
+                                 "choose an end-effector nearer the base (--ee LINK)")
     src = sources(chain)
     key = (structure(chain, src), algorithm)
     if key not in _BY_STRUCTURE:

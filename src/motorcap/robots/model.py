@@ -39,6 +39,8 @@ FloatArray = NDArray[np.float64]
 JointKind = Literal["revolute", "prismatic"]
 
 
+MAX_MIMIC_MULTIPLIER = 1e3  # |q_follower / q_leader| of a mimic joint, composed along a chain
+
 def _check_transform(T: FloatArray, name: str) -> None:
     R = T[:3, :3]
     if not (np.allclose(R @ R.T, np.eye(3), atol=1e-9) and np.linalg.det(R) > 0):
@@ -153,13 +155,15 @@ class Joint:
             "viscous": math.isfinite(self.viscous) and self.viscous >= 0,
             "coulomb_pos": math.isfinite(self.coulomb_pos) and self.coulomb_pos >= 0,
             "coulomb_neg": math.isfinite(self.coulomb_neg) and self.coulomb_neg <= 0,
-            "mimic_multiplier": math.isfinite(self.mimic_multiplier),
+            "mimic_multiplier": abs(self.mimic_multiplier) <= MAX_MIMIC_MULTIPLIER,
             "mimic_offset": math.isfinite(self.mimic_offset),
         }
         for attr, ok in checks.items():
             if not ok:
                 valid = {"velocity_limit": "> 0", "torque_limit": "> 0", "gear_ratio": "finite and non-zero",
-                         "coulomb_neg": "<= 0 (it opposes negative velocity)", "mimic_multiplier": "finite",
+                         "coulomb_neg": "<= 0 (it opposes negative velocity)",
+                         "mimic_multiplier": f"within ±{MAX_MIMIC_MULTIPLIER:g} (composed along a chain of mimic "
+                                             "joints; a coupling beyond that is a unit or typing error)",
                          "mimic_offset": "finite"}.get(attr, "finite and >= 0")
                 raise InvalidParameterError(f"{who} {attr}", getattr(self, attr), f"must be {valid}")
 
