@@ -34,6 +34,9 @@ def _chain(n: int, mimic: str | None = None) -> str:
 CASES = {  # name: (files to write, argv with {d} for the folder, expected text in the one line)
     "mimic_multiplier_1e308": ({"m.urdf": _chain(4, mimic="1e308")}, ["info", "{d}/m.urdf", "--ee", "l4"],
                                "within ±1000"),
+    "q_1e308": ({}, ["pip", "puma560", "--q=1e308,0,0,0,0,0", "--qdot0=1,1,1,1,1,1"], "outside its limits"),
+    "study_of_100000_mass_errors": ({"s.toml": "[study]\nmass_errors = [" + ",".join(["-0.01"] * 100_000) + "]\n"},
+                                    ["study", "{d}/s.toml", "--out", "{d}/r"], "too large"),
     "chain_of_200_joints": ({"c.urdf": _chain(200)}, ["trials", "{d}/c.urdf", "--out", "{d}/t.csv"],
                             "200 joints from the base to the end-effector"),
     "overflowing_integer": ({"x.toml": f"[robot]\nname='x'\n[[joints]]\nd_m = {10**400}\n"}, ["info", "{d}/x.toml"],

@@ -31,6 +31,7 @@ FloatArray = NDArray[np.float64]
 PAPER_DISTANCES_IN = (2.0, 4.0, 8.0, 16.0)
 STATIONARY_RAD = 1e-9  # a joint moving less than this over S→G is stationary
 MAX_SPEEDS = 100_000  # movement times in one sweep
+MAX_DISTANCES = 1_000  # distances of one task
 
 
 @dataclass(frozen=True)
@@ -74,6 +75,9 @@ def reaching_task(robot: Robot, q_goal: ArrayLike, distances_m: ArrayLike | None
     D = np.asarray(inches_default(distances_m), dtype=np.float64)
     if D.ndim != 1 or D.size == 0 or np.any(~(D > 0)) or not np.all(np.isfinite(D)):
         raise InvalidParameterError("distances", distances_m, "must be one or more finite distances > 0")
+    if D.size > MAX_DISTANCES:
+        raise ResourceLimitError("the reaching task", f"{D.size:,} distances (one inverse kinematics each)",
+                                 f"{MAX_DISTANCES:,}", "give fewer distances")
     if not (np.isfinite(margin) and margin >= 0):
         raise InvalidParameterError("margin", margin, "must be >= 0")
     u = task_direction(robot, direction)

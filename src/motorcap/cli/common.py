@@ -24,7 +24,14 @@ def configuration(robot: Robot, text: str) -> np.ndarray:
     """A named configuration (``qn``) or comma-separated radians."""
     if text and (text[0].isalpha() or text[0] == "_"):
         return np.asarray(robot.configuration(text), dtype=np.float64)
-    return parse_floats(text, "--q", robot.dof)
+    q = parse_floats(text, "--q", robot.dof)
+    outside = np.flatnonzero((q < robot.lower_limits) | (q > robot.upper_limits))
+    if outside.size:
+        j = int(outside[0])
+        raise InvalidParameterError("--q", text, f"{robot.joint_names[j]} = {q[j]:.6g} is outside its limits "
+                                    f"[{robot.lower_limits[j]:.6g}, {robot.upper_limits[j]:.6g}]; give a "
+                                    "configuration the robot can take")
+    return q
 
 
 def load(args: argparse.Namespace, name: str | None = None) -> Robot:

@@ -15,7 +15,7 @@ from numpy.typing import ArrayLike
 
 from motorcap.constraint.error import pseudo_index, quasi_static_error
 from motorcap.control.controller import Controller, ControllerKind, default_controller
-from motorcap.exceptions import InvalidParameterError
+from motorcap.exceptions import InvalidParameterError, ResourceLimitError
 from motorcap.geometry import along
 from motorcap.robots.model import Robot
 from motorcap.task import ReachingTask
@@ -23,6 +23,8 @@ from motorcap.trials.schema import CORE_COLUMNS, analytic_columns
 
 MAX_JOINT_ERROR_RAD = 0.5  # the linear (small-error) theory of the paper stops making sense well before
 
+
+MAX_TRIAL_ROWS = 2_000_000  # about 2 GiB of table
 
 def speeds_grid(task: ReachingTask, t_mt_s: ArrayLike) -> pd.DataFrame:
     """Every distance of the task with every movement time: columns ``distance_index``,
@@ -56,6 +58,11 @@ def quasi_static_trials(model: Robot, task: ReachingTask, mass_errors: Sequence[
     ``speeds`` has ``distance_index``, ``t_mt_s`` and ``width_m`` (see :func:`speeds_grid`,
     :func:`fitts_grid`).  The controller defaults to docs/method.md §3's gains at ``task.q_goal``.
     """
+    rows = len(mass_errors) * len(speeds)
+    if rows > MAX_TRIAL_ROWS:
+        raise ResourceLimitError("the trials table", f"{len(mass_errors):,} mass errors × {len(speeds):,} speeds = "
+                                 f"{rows:,} rows", f"{MAX_TRIAL_ROWS:,} rows",
+                                 "use fewer mass errors, distances or movement times")
     ctrl = controller or default_controller(model, task.q_goal, controller_kind)
     idx = speeds["distance_index"].to_numpy(dtype=int)
     T = speeds["t_mt_s"].to_numpy(dtype=float)
