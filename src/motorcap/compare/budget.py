@@ -22,6 +22,7 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable
 from functools import partial
+from math import erf, sqrt
 from typing import Any
 
 import numpy as np
@@ -252,8 +253,6 @@ def random_mass_errors(table: pd.DataFrame, mass_sd: float | None = None) -> pd.
     ``σ |s|``, ``s`` the links' sensitivities (mass and inertia added): ``sd_for_95_m`` the σ
     at which 95 % of such robots are within W (paper convention), and with ``mass_sd`` the
     probability of feasibility under both conventions, ``erf(W / (f √2 σ |s|))``."""
-    from math import erf, sqrt
-
     parts = table[table["parameter"].str.startswith(("mass of ", "inertia tensor of "))]
     rows = []
     for key, g in parts.groupby(["distance_m", "width_m", "mt_s"], sort=False):
