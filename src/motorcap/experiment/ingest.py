@@ -29,7 +29,6 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 from numpy.typing import NDArray
-from scipy import signal
 
 from motorcap.exceptions import LogFileError
 from motorcap.experiment.log import JointLog
@@ -85,6 +84,8 @@ def coarse_offset(plan: Plan, t: FloatArray, q: FloatArray) -> float:
     ql = _interp(tl, t, q)
     vl = np.linalg.norm(np.diff(ql, axis=0), axis=-1) / h
     tl = tl[:-1] + 0.5 * h
+    from scipy import signal  # 0.4 s to import: only when a log is aligned
+
     c = signal.correlate(vl - vl.mean(), vp - vp.mean(), mode="full", method="fft")
     s = int(np.argmax(c)) - (vp.size - 1)
     return float(tl[0] + s * h - tp[0] - 0.5 * h)
