@@ -219,3 +219,18 @@ def test_map_and_sweep_use_the_gains_they_are_given(tmp_path, capsys):
         assert main(["map", "puma560", "--joints=j2=0.8:1.6:3", "--out", str(tmp_path / tag), "--json", *extra]) == 0
         runs[tag] = json.loads(capsys.readouterr().out)["pIp_along_per_m_s2"]["median"]
     assert runs["stiff"] != runs["default"]
+
+
+def test_a_huge_human_table_is_refused_before_it_is_read(tmp_path, capsys, monkeypatch):
+    """Estimated from the file's size (and checked while reading): one line, exit 2, quickly."""
+    monkeypatch.setattr("motorcap.human.datasets.MAX_HUMAN_ROWS", 1000)
+    big = tmp_path / "h.csv"
+    big.write_text("amplitude_in,width_in,mt_ms\n" + "4,0.25,400\n" * 5000)
+    assert main(["feasibility", "puma560", "--human", str(big)]) == 2
+    err = capsys.readouterr().err
+    assert "about 5,0" in err and "1,000" in err and len(err.strip().splitlines()) == 1
+    # a file whose first lines are long comments looks short: the rows read are counted too
+    tricky = tmp_path / "t.csv"
+    tricky.write_text("#" + "x" * 70_000 + "\namplitude_in,width_in,mt_ms\n" + "4,0.25,400\n" * 1100)
+    assert main(["feasibility", "puma560", "--human", str(tricky)]) == 2
+    assert "more than 1,000 rows" in capsys.readouterr().err

@@ -16,14 +16,21 @@ from motorcap.exceptions import TableError
 from motorcap.units import INCH
 
 
-def read_csv(path: str | Path) -> pd.DataFrame:
-    """A CSV file as a table (``#`` comments allowed), every failure a :class:`TableError`."""
+def read_csv(path: str | Path, max_rows: int | None = None) -> pd.DataFrame:
+    """A CSV file as a table (``#`` comments allowed), every failure a :class:`TableError`;
+    with ``max_rows``, a file that holds more rows is refused, estimated from its size before
+    it is read and checked while reading."""
     path = Path(path)
     problem = input_problem(path)
     if problem:
         raise TableError(str(path), problem)
+    if max_rows is not None:
+        estimate = _estimated_rows(path)
+        if estimate > 1.2 * max_rows:
+            raise TableError(str(path), f"about {estimate:,.0f} rows, more than the {max_rows:,} this table may hold; "
+                                        "give the per-condition means (or a sample) instead")
     try:
-        table = pd.read_csv(path, comment="#")
+        table = pd.read_csv(path, comment="#", nrows=None if max_rows is None else max_rows + 1)
     except FileNotFoundError:
         raise TableError(str(path), "file not found") from None
     except IsADirectoryError:
@@ -32,10 +39,24 @@ def read_csv(path: str | Path) -> pd.DataFrame:
         raise TableError(str(path), "empty file") from None
     except (pd.errors.ParserError, UnicodeDecodeError, ValueError, OverflowError) as exc:
         raise TableError(str(path), f"not a readable CSV: {str(exc).splitlines()[0]}") from None
+    if max_rows is not None and len(table) > max_rows:
+        raise TableError(str(path), f"more than {max_rows:,} rows; give the per-condition means (or a sample) instead")
     dup = sorted({c.split(".")[0] for c in table.columns if _mangled(c, table.columns)})
     if dup:
         raise TableError(str(path), f"column {dup[0]!r} appears more than once; keep one")
     return table
+
+
+def _estimated_rows(path: Path, sample: int = 1 << 16) -> float:
+    """Rows of a text file from its size and the line length of its first ``sample`` bytes."""
+    size = path.stat().st_size
+    try:
+        with path.open("rb") as fh:
+            head = fh.read(sample)
+    except OSError:
+        return 0.0
+    lines = head.count(b"\n")
+    return size / (len(head) / lines) if lines else 1.0
 
 
 def _mangled(name: str, columns: pd.Index) -> bool:

@@ -37,13 +37,15 @@ def load_dataset(name: str) -> pd.DataFrame:
 DEFAULT_DATASET = "fitts1954-1oz"
 
 
+MAX_HUMAN_ROWS = 1_000_000  # human trials or conditions in one file
+
 def human_conditions(csv: str | Path | None = None, dataset: str | None = None) -> tuple[pd.DataFrame, str]:
     """The human conditions (:func:`motorcap.human.fitts.read_human`) of a CSV file or a built-in
     dataset (default :data:`DEFAULT_DATASET`), and where they came from."""
     if csv and dataset:
         raise InvalidParameterError("--human/--dataset", (csv, dataset), "give one of them")
     if csv:
-        return read_human(read_csv(csv), str(csv)), str(csv)
+        return read_human(read_csv(csv, max_rows=MAX_HUMAN_ROWS), str(csv)), str(csv)
     name = dataset or DEFAULT_DATASET
     raw = load_dataset(name)
     return read_human(raw[["width_in", "amplitude_in", "mt_ms", "error_pct"]], name), name
