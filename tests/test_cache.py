@@ -160,3 +160,78 @@ def test_object_code_is_kept_per_cpu_and_generic_code_agrees(fresh, puma):
     np.testing.assert_allclose(eval(out), want, rtol=1e-13)
     stem = lanes.lane_kernel(puma.chain, "rnea").source.stem
     assert len(list(fresh.glob(f"{stem}.*.o"))) == 2
+
+
+def test_a_fifo_in_place_of_a_module_is_never_opened(fresh, puma):
+    """A FIFO (or a folder) where a cached module belongs would block a reader forever: it is
+    replaced without being opened, and the kernel is the right one."""
+    k = lanes.lane_kernel(puma.chain, "rnea")
+    path = k.source
+    path.unlink()
+    os.mkfifo(path)
+    lanes.forget_kernels()
+    k2 = lanes.lane_kernel(puma.chain, "rnea")
+    assert k2.source == path and path.is_file()
+    np.testing.assert_allclose(_rnea(k2, np.full((1, 6), 0.3)), [TAU_AT_03], rtol=1e-12)
+    assert any(e["path"] == str(path) for e in kernel_cache.cache_entries())
+
+
+def test_an_object_path_that_is_a_folder_is_rebuilt_without_naming_an_option(fresh, puma, capsys):
+    k = lanes.lane_kernel(puma.chain, "rnea")
+    (obj,) = fresh.glob(f"{k.source.stem}.*.o")
+    obj.unlink()
+    obj.mkdir()
+    lanes.forget_kernels()
+    with warnings.catch_warnings(record=True):
+        warnings.simplefilter("always")
+        k2 = lanes.lane_kernel(puma.chain, "rnea")
+    np.testing.assert_allclose(_rnea(k2, np.full((1, 6), 0.3)), [TAU_AT_03], rtol=1e-12)
+    assert main(["pip", "puma560", "--q", "qg", "--qdot0=1,1,1,1,1,1"]) == 0
+    assert "--out" not in capsys.readouterr().err
+
+
+def test_object_code_with_a_valid_checksum_of_its_own_is_not_linked(fresh, puma):
+    """Garbage with a SHA-256 over itself (the old format's check), or another module's object,
+    is not one this build wrote for this module: rebuilt with a warning, never handed to the
+    linker (which could crash the process)."""
+    import hashlib
+
+    k = lanes.lane_kernel(puma.chain, "rnea")
+    (obj,) = fresh.glob(f"{k.source.stem}.*.o")
+    good = obj.read_bytes()
+    garbage = b"\x7fELF" + bytes(range(256)) * 8
+    magic = good[:good.index(b"\n") + 1]
+    obj.write_bytes(magic + hashlib.sha256(garbage).digest() + garbage)
+    lanes.forget_kernels()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        k2 = lanes.lane_kernel(puma.chain, "rnea")
+    assert any(issubclass(w.category, kernel_cache.CacheWarning) for w in caught)
+    assert obj.read_bytes() == good
+    np.testing.assert_allclose(_rnea(k2, np.full((1, 6), 0.3)), [TAU_AT_03], rtol=1e-12)
+    # another module's valid object under this module's name
+    other = lanes.lane_kernel(puma.chain, "crba")
+    (other_obj,) = fresh.glob(f"{other.source.stem}.*.o")
+    obj.write_bytes(other_obj.read_bytes())
+    lanes.forget_kernels()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        k3 = lanes.lane_kernel(puma.chain, "rnea")
+    assert any(issubclass(w.category, kernel_cache.CacheWarning) for w in caught)
+    np.testing.assert_allclose(_rnea(k3, np.full((1, 6), 0.3)), [TAU_AT_03], rtol=1e-12)
+
+
+def test_cache_clear_refuses_another_users_folder(tmp_path, monkeypatch, capsys):
+    if os.getuid() != 0:
+        pytest.skip("changing a folder's owner needs root")
+    folder = tmp_path / "theirs" / "kernels"
+    folder.mkdir(parents=True)
+    victim = folder / "lanes_0123456789abcdef0123.ll"
+    victim.write_text("; motorcap 0\n")
+    os.chown(folder, 12345, 12345)
+    os.chown(victim, 12345, 12345)
+    monkeypatch.setenv("MOTORCAP_CACHE", str(tmp_path / "theirs"))
+    assert main(["cache", "clear"]) == 2
+    err = capsys.readouterr().err
+    assert "another user" in err and len(err.strip().splitlines()) == 1
+    assert victim.exists()

@@ -15,6 +15,8 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import os
+import platform
+import shutil
 import stat
 import tempfile
 import warnings
@@ -24,7 +26,9 @@ from typing import Any
 from motorcap._io import atomic_write_bytes, atomic_write_text
 from motorcap.exceptions import MotorcapError
 
-_MAGIC = b"motorcap kernel object\n"  # then the SHA-256 of the object code, then the code
+_MAGIC = b"motorcap kernel object 2\n"  # then the SHA-256 binding, then the code (see _binding)
+_OLD_MAGIC = b"motorcap kernel object\n"  # the format before the binding checksum
+_ELF_MACHINES = {"x86_64": 62, "amd64": 62, "aarch64": 183, "arm64": 183, "ppc64le": 21, "s390x": 22}
 
 
 class CacheWarning(UserWarning):
@@ -89,26 +93,68 @@ def _object_path(path: Path, host: str) -> Path:
     return path.with_name(f"{path.stem}.{host}.o")
 
 
+def regular_file(path: Path) -> bool:
+    """Whether ``path`` is a plain file (not a FIFO, device, folder or link), without opening it."""
+    try:
+        return stat.S_ISREG(os.lstat(path).st_mode)
+    except OSError:
+        return False
+
+
+def _binding(path: Path, host: str, code: bytes) -> bytes:
+    """The SHA-256 that ties object code to the IR module it was built from and to the CPU: object
+    code copied from another module, another CPU's, or any bytes with a checksum of their own fail it."""
+    ir = path.read_bytes() if regular_file(path) else b""
+    return hashlib.sha256(hashlib.sha256(ir).digest() + host.encode() + b"\0" + code).digest()
+
+
+def _plausible_object(code: bytes) -> bool:
+    """An ELF relocatable object of 64 bits for this machine: what LLVM emits here (the linker is
+    never handed anything else, which it might crash on)."""
+    machine = _ELF_MACHINES.get(platform.machine().lower())
+    return (len(code) > 64 and code[:4] == b"\x7fELF" and code[4] == 2 and int.from_bytes(code[16:18], "little") == 1
+            and (machine is None or int.from_bytes(code[18:20], "little") == machine))
+
+
 def read_object(path: Path, host: str) -> bytes | None:
     """The object code for the CPU ``host`` cached beside the module ``path``; None when there is
-    none, or when it fails its checksum (then with a :class:`CacheWarning`: it is rebuilt)."""
+    none, or when it is not one this build wrote for this module and CPU (a failed binding
+    checksum, not an ELF object of this machine; then with a :class:`CacheWarning`: it is
+    rebuilt).  Anything but a plain file there is never opened."""
     obj = _object_path(path, host)
-    try:
-        data = obj.read_bytes()
-    except OSError:  # not built yet on this CPU
+    if not os.path.lexists(obj):
+        return None  # not built yet on this CPU
+    data = b""
+    if regular_file(obj):
+        with contextlib.suppress(OSError):
+            data = obj.read_bytes()
+    if data.startswith(_OLD_MAGIC):  # an earlier motorcap's format: rebuilt without a word
+        _discard(obj)
         return None
     code = data[len(_MAGIC) + 32:]
-    if data.startswith(_MAGIC) and data[len(_MAGIC):len(_MAGIC) + 32] == hashlib.sha256(code).digest():
+    if (data.startswith(_MAGIC) and data[len(_MAGIC):len(_MAGIC) + 32] == _binding(path, host, code)
+            and _plausible_object(code)):
         return code
     warnings.warn(f"the cached kernel {obj} failed its checksum; rebuilt it", CacheWarning, stacklevel=3)
+    _discard(obj)
     return None
+
+
+def _discard(path: Path) -> None:
+    """Remove what is at ``path`` in the private cache folder (a file, a link, a FIFO, a folder)."""
+    with contextlib.suppress(OSError):
+        if os.path.isdir(path) and not os.path.islink(path):
+            shutil.rmtree(path)
+        else:
+            path.unlink()
 
 
 def write_object(path: Path, host: str, code: bytes) -> None:
     """Cache the object code ``code`` for the CPU ``host`` beside the module ``path`` (with its
-    checksum); a cache that cannot take it is left as it is (the code is compiled on each start)."""
-    with contextlib.suppress(OSError):
-        atomic_write_bytes(_object_path(path, host), _MAGIC + hashlib.sha256(code).digest() + code)
+    binding checksum); a cache that cannot take it is left as it is (the code is compiled on each
+    start)."""
+    with contextlib.suppress(OSError, MotorcapError):
+        atomic_write_bytes(_object_path(path, host), _MAGIC + _binding(path, host, code) + code)
 
 
 def store(ir: str, symbol: str) -> tuple[Path, str, str]:
@@ -125,10 +171,12 @@ def store(ir: str, symbol: str) -> tuple[Path, str, str]:
             continue
         path = folder / f"{name}.ll"
         try:
+            if os.path.lexists(path) and not regular_file(path):
+                _discard(path)  # a FIFO, a folder or a link where the module belongs: never opened
             if not path.exists() or path.read_text() != ir:
                 atomic_write_text(path, ir)
             return path, name, ir
-        except (OSError, UnicodeDecodeError) as exc:
+        except (OSError, UnicodeDecodeError, MotorcapError) as exc:
             reasons.append(f"{path}: {exc}")
     raise MotorcapError("no private, writable folder for the generated kernels (" + "; ".join(reasons)
                         + "); set MOTORCAP_CACHE to a folder of your own")
@@ -140,11 +188,13 @@ def cache_entries() -> list[dict[str, Any]]:
     earlier motorcap, no longer used)."""
     out = []
     for folder in dict.fromkeys((cache_dir(), _fallback_dir())):
+        if unsafe_folder(folder):
+            continue  # another user's, or one others can write: not ours to list or clear
         for path in sorted([*folder.glob("lanes_*.ll"), *folder.glob("lanes_*.py")]):
-            try:
-                first = path.read_text().splitlines()[:1]
-            except (OSError, UnicodeDecodeError):
-                first = []
+            first = []
+            if regular_file(path):
+                with contextlib.suppress(OSError, UnicodeDecodeError), path.open(encoding="utf-8") as fh:
+                    first = [fh.readline().rstrip("\n")]
             version = next((x.split("motorcap ", 1)[1].strip() for x in first
                             if x.startswith(("; motorcap ", "# motorcap "))), "unknown")
             size = sum(f.stat().st_size for f in _files(path) if f.exists())
@@ -154,7 +204,13 @@ def cache_entries() -> list[dict[str, Any]]:
 
 
 def clear_cache() -> int:
-    """Remove every generated module and its compiled code; returns how many modules."""
+    """Remove every generated module and its compiled code; returns how many modules.  A cache
+    folder that exists but is not this user's private one is refused (as loading refuses it)."""
+    folder = cache_dir()
+    problem = unsafe_folder(folder) if os.path.lexists(folder) else None
+    if problem:
+        raise MotorcapError(f"not clearing the kernel cache: {problem}; motorcap only removes files from a folder "
+                            "of your own (set MOTORCAP_CACHE to yours)")
     entries = cache_entries()
     for e in entries:
         _remove_module(Path(e["path"]))
