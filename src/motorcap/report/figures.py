@@ -30,6 +30,8 @@ plt.rcParams.update({"svg.hashsalt": "motorcap", "figure.dpi": 100, "savefig.dpi
 COLORS = ("#1b9e77", "#d95f02", "#7570b3", "#e7298a", "#66a61e", "#e6ab02")
 
 
+MICROINCH = 1e-6 * INCH  # small errors in µin: no offset label ("1e−5") to collide with a title
+
 def _sweep(r: StudyResult, mode: str = "quasi-static") -> pd.DataFrame:
     t = r.trials
     return t[(t["mode"] == mode) & (t["speeds"] == "sweep")]
@@ -75,13 +77,14 @@ def fig3_ranking(r: StudyResult) -> Figure:
     for i, row in rk.iterrows():
         color = COLORS[int(i) % len(COLORS)]  # type: ignore[call-overload]
         lab = f"#{row['rank_by_pIp']} {row['label']}"
-        a1.plot(rho, row["c_m_s2"] * rho**2 / INCH, color=color, label=lab)
+        a1.plot(rho, row["c_m_s2"] * rho**2 / MICROINCH, color=color, label=lab)
         a2.plot(rho, (row["a_m"] + row["c_m_s2"] * rho**2) / INCH, color=color, label=lab)
     a1.set_title("intercepts subtracted: ranked by pI_p")
     a2.set_title("with intercepts")
+    a1.set_ylabel("d − a' along the motion (µin)")  # µin: no offset label to run into the title
+    a2.set_ylabel("d along the motion (in)")
     for ax in (a1, a2):
         ax.set_xlabel("ρ (1/s)")
-        ax.set_ylabel("d along the motion (in)")
     a1.legend(fontsize=7)
     what = "robots × controllers × mass errors, each robot on its own task" if r.study.compare_robots else \
         "controllers × mass errors on the same task"
@@ -91,8 +94,13 @@ def fig3_ranking(r: StudyResult) -> Figure:
 
 
 def _finish(fig: Figure, legend_axes: Any, title: str, legend_size: int = 7) -> Figure:
-    """Legend on ``legend_axes``, the figure's title, a tight layout."""
-    legend_axes.legend(fontsize=legend_size)
+    """One legend on ``legend_axes`` of what every panel shows (a band drawn on one panel only
+    is in it too), the figure's title, a tight layout."""
+    handles: dict[str, Any] = {}
+    for ax in fig.axes:
+        for h, label in zip(*ax.get_legend_handles_labels(), strict=True):
+            handles.setdefault(label, h)
+    legend_axes.legend(list(handles.values()), list(handles), fontsize=legend_size)
     fig.suptitle(title)
     fig.tight_layout()
     return fig
@@ -106,13 +114,13 @@ def fig_dx_vs_speed(r: StudyResult, delta: float, number: str) -> Figure:
         g = s[(s["mass_error"] == delta) & np.isclose(s["distance_m"], D)]
         row = p[(p["mass_error"] == delta) & np.isclose(p["distance_m"], D)].iloc[0]
         v = g["speed_m_per_s"].to_numpy() / INCH
-        ax.plot(v, np.abs(g["d_along_m"] - row["a_m"]) / INCH, "^", color="red", ms=3, label="simulation")
+        ax.plot(v, np.abs(g["d_along_m"] - row["a_m"]) / MICROINCH, "^", color="red", ms=3, label="simulation")
         rho = np.linspace(0, g["rho_per_s"].max(), 200)
-        ax.plot(rho * D / INCH, np.abs(row["c_m_s2"]) * rho**2 / INCH, color="blue", label="quadratic fit")
+        ax.plot(rho * D / INCH, np.abs(row["c_m_s2"]) * rho**2 / MICROINCH, color="blue", label="quadratic fit")
         _measured_points(ax, r, D)
         ax.set_title(f"D = {D / INCH:g} in:  |c| = {abs(row['c_m_s2']) / INCH:.3e} in·s²")
         ax.set_xlabel("ρ·D (in/s)")
-        ax.set_ylabel("|d_x - a'| (in)")
+        ax.set_ylabel("|d − a'| along the motion (µin)")
     return _finish(fig, axes[0], f"Fig. {number}: velocity-dependent error vs speed, δ = {delta:+.1%} "
                    "(velocity-independent terms subtracted, as in the paper)")
 
@@ -127,10 +135,10 @@ def _measured_points(ax: Any, r: StudyResult, D: float) -> None:
     if m.empty or fit.empty:
         return
     a, c = float(fit["a_m"].iloc[0]), float(fit["c_m_s2"].iloc[0])
-    ax.plot(m["speed_m_per_s"] / INCH, np.abs(m["d_along_m"] - a) / INCH, "*", color="black", ms=6,
+    ax.plot(m["speed_m_per_s"] / INCH, np.abs(m["d_along_m"] - a) / MICROINCH, "*", color="black", ms=6,
             label="measured (real arm)")
     rho = np.linspace(0, m["rho_per_s"].max(), 100)
-    ax.plot(rho * D / INCH, abs(c) * rho**2 / INCH, "--", color="black", lw=1, label="measured fit")
+    ax.plot(rho * D / INCH, abs(c) * rho**2 / MICROINCH, "--", color="black", lw=1, label="measured fit")
 
 
 def fig8_coefficients(r: StudyResult) -> Figure:
@@ -141,12 +149,12 @@ def fig8_coefficients(r: StudyResult) -> Figure:
         for j, delta in enumerate(r.study.mass_errors):
             g = s[(s["mass_error"] == delta) & np.isclose(s["distance_m"], D)]
             row = p[(p["mass_error"] == delta) & np.isclose(p["distance_m"], D)].iloc[0]
-            ax.plot(g["rho_per_s"], (g["d_along_m"] - row["a_m"]) / INCH, "-", color=COLORS[j],
+            ax.plot(g["rho_per_s"], (g["d_along_m"] - row["a_m"]) / MICROINCH, "-", color=COLORS[j],
                     label=f"δ = {delta:+.1%}: pI_p {row['pIp_per_m_s2'] * INCH:.3g} 1/(in·s²)")
         ax.set_title(f"D = {D / INCH:g} in")
         ax.set_xlabel("ρ (1/s)")
-        ax.set_ylabel("d_x - a' (in)")
-        ax.legend(fontsize=6)
+        ax.set_ylabel("d − a' along the motion (µin)")
+        ax.legend(fontsize=7)
     fig.suptitle("Fig. 8: quadratic coefficients against ρ for the mass errors")
     fig.tight_layout()
     return fig
@@ -171,7 +179,10 @@ def fig9_robot_vs_human(r: StudyResult) -> Figure:
                 ax.semilogy(m["speed_m_per_s"] / INCH, np.abs(m["d_along_m"]) / INCH, "*", color="black", ms=7,
                             label="robot |d|, measured")
         for x, w in zip(v, g["width_m"] / INCH, strict=True):
-            ax.annotate(f"W={w:g}", (x, w), textcoords="offset points", xytext=(3, 3), fontsize=6)
+            ax.annotate(f"W={w:g}", (x, w), textcoords="offset points", xytext=(4, 4), fontsize=6)
+        ax.margins(x=0.15)  # room for the labels inside the frame
+        lo, hi = ax.get_ylim()
+        ax.set_ylim(lo, hi * 3)
         ax.set_title(f"D = {D / INCH:g} in")
         ax.set_xlabel("D/MT (in/s)")
         ax.set_ylabel("error (in)")

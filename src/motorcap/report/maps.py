@@ -14,6 +14,7 @@ from motorcap.labelled import Labelled
 PANELS = (("pIp_along_per_m_s2", "log10 pI_p along u (1/(m·s²))", True),
           ("intercept_along_m", "intercept a' along u (m)", False),
           ("margin_m", "feasibility margin W - |d| (m)", False))
+CLIP = (2.0, 98.0)  # percentiles the colour scale spans: pI_p has ridges where c -> 0 that would take it all
 
 
 def map_figures(ds: Labelled, folder: Path) -> list[str]:
@@ -40,25 +41,30 @@ def map_figures(ds: Labelled, folder: Path) -> list[str]:
     for ax, (name, label, log) in zip(axes[0], panels, strict=True):
         values = ds[name][middle]
         values = np.log10(values) if log else values
+        unit = {d: ds.var_attrs.get(d, {}).get("units", "") for d in dims}
         if len(dims) == 1:
             ax.plot(ds.coords[dims[0]], values)
-            ax.set_xlabel(dims[0])
+            ax.set_xlabel(f"{dims[0]} ({unit[dims[0]]})")
         else:  # an image of the array itself: one pixel per grid point, however many points
             x, y = ds.coords[dims[1]], ds.coords[dims[0]]
             extent = _edges(x) + _edges(y)
+            finite = values[np.isfinite(values)]
+            vmin, vmax = np.percentile(finite, CLIP) if log and finite.size else (None, None)
             image = ax.imshow(values, origin="lower", aspect="auto", extent=extent, interpolation="nearest",
-                              cmap="RdYlGn" if name == "margin_m" else "viridis")
-            fig.colorbar(image, ax=ax)
-            unreach = ds["reachable"][middle] == 0
-            if unreach.any():
-                ax.contourf(x, y, unreach.astype(float), levels=[0.5, 1.5], colors="none", hatches=["xx"])
-            ax.set_xlabel(dims[1])
-            ax.set_ylabel(dims[0])
-        ax.set_title(label, fontsize=9)
+                              cmap="RdYlGn" if name == "margin_m" else "viridis", vmin=vmin, vmax=vmax)
+            fig.colorbar(image, ax=ax, extend="both" if log else "neither")
+            for mask, hatch in ((ds["reachable"][middle] == 0, "xx"), (ds["singular"][middle].astype(bool), "//")):
+                if mask.any():
+                    ax.contourf(x, y, mask.astype(float), levels=[0.5, 1.5], colors="none", hatches=[hatch])
+            ax.set_xlabel(f"{dims[1]} ({unit[dims[1]]})")
+            ax.set_ylabel(f"{dims[0]} ({unit[dims[0]]})")
+        ax.set_title(label + (f"\n(colour clipped to the {CLIP[0]:g}–{CLIP[1]:g} % range)" if log else ""),
+                     fontsize=9)
     extra = ", ".join(f"{k} = {v:.3g}" for k, v in sel.items())
-    fig.suptitle("Capability map" + (f" (slice {extra})" if extra else "") + "; hatched: unreachable", fontsize=10)
+    fig.suptitle("Capability map" + (f" (slice {extra})" if extra else "") + "; xx: unreachable, //: singular",
+                 fontsize=10)
     # fixed margins: tight_layout measures every tick label, a third of the figure's time
-    fig.subplots_adjust(left=0.07, right=0.97, bottom=0.14, top=0.84, wspace=0.35)
+    fig.subplots_adjust(left=0.08, right=0.95, bottom=0.16, top=0.80, wspace=0.45)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", metadata={"Software": None})
     plt.close(fig)
@@ -86,6 +92,7 @@ def sweep_figure(ds: Labelled, folder: Path) -> list[str]:
     ax.set_ylabel("samples")
     ax.legend(fontsize=7)
     ax.set_title("Distribution of pI_p under the model-error distributions")
+    fig.subplots_adjust(left=0.11, right=0.97, bottom=0.16, top=0.9)  # the x label inside the figure
     buf = io.BytesIO()
     fig.savefig(buf, format="png", metadata={"Software": None})
     plt.close(fig)

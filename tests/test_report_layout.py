@@ -1,0 +1,55 @@
+"""The report's figures read right: no title, axis label or offset text of a panel runs into
+another, and annotations (Fig. 9's W= labels) stay inside their panel.  (The files are saved with
+a tight bounding box, so the canvas grows to hold every text: nothing is cut at its edge.)"""
+
+from __future__ import annotations
+
+import itertools
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import pytest
+
+from motorcap.report import figures as F
+
+
+def _texts(fig):
+    """(what, bbox) of the texts a reader reads: titles, axis labels, offset texts, annotations."""
+    renderer = fig.canvas.get_renderer()
+    out = []
+    for t in fig.texts:
+        if t.get_text():
+            out.append(("figure title", t.get_window_extent(renderer)))
+    for i, ax in enumerate(fig.axes):
+        if not ax.get_visible():
+            continue
+        for what, t in (("title", ax.title), ("x label", ax.xaxis.label), ("y label", ax.yaxis.label),
+                        ("x offset", ax.xaxis.get_offset_text()), ("y offset", ax.yaxis.get_offset_text())):
+            if t.get_text() and t.get_visible():
+                out.append((f"panel {i} {what}", t.get_window_extent(renderer)))
+        for child in ax.texts:
+            if child.get_text():
+                out.append((f"panel {i} annotation {child.get_text()!r}", child.get_window_extent(renderer)))
+    return out
+
+
+@pytest.mark.parametrize("stem", ["fig2_quadratic", "fig3_ranking", "fig5_dx_vs_speed_1pct",
+                                  "fig8_quadratic_coefficients", "fig9_robot_vs_human", "model_budget_tornado",
+                                  "closed_loop_vs_quasi_static"])
+def test_figure_texts_do_not_collide(quick_result, stem):
+    fig = F.all_figures(quick_result)[stem]()
+    fig.canvas.draw()
+    texts = _texts(fig)
+    assert texts
+    headings = [(w, b) for w, b in texts if "annotation" not in w]
+    for (wa, a), (wb, b) in itertools.combinations(headings, 2):
+        assert not a.padded(4).overlaps(b.padded(4)), f"{stem}: {wa} runs into {wb}"  # 8 px apart at least
+    for ax in fig.axes:  # annotations (the W= labels of Fig. 9) inside their panel
+        frame = ax.get_window_extent()
+        for child in ax.texts:
+            box = child.get_window_extent()
+            assert frame.x0 <= box.x0 and box.x1 <= frame.x1 + 1 and box.y1 <= frame.y1 + 1, \
+                f"{stem}: {child.get_text()!r} is cut by the panel frame"
+    matplotlib.pyplot.close(fig)
