@@ -134,12 +134,17 @@ def test_force_replaces_only_a_folder_motorcap_wrote(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("name", ["puma560_computed_torque.toml", "arm6_urdf.toml"])
-def test_example_studies_run(name, tmp_path):
+def test_example_studies_run(name, tmp_path, capsys):
     study = load_study(EXAMPLES / name)
     out = tmp_path / "s"
     assert main(["study", str(EXAMPLES / name), "--quick", "--out", str(out)]) == 0
     s = json.loads((out / "summary.json").read_text())
     assert s["study"]["name"].startswith(study.name) and s["pIp"]
+    robots = {study.robot.split("/")[-1].removesuffix(".urdf").removesuffix(".toml"),
+              *(r.split("/")[-1] for r in study.compare_robots)}
+    for line in capsys.readouterr().err.splitlines():  # every note names the robot it is about
+        if line.startswith("motorcap: "):
+            assert line.split(": ")[1] in robots | {s["parameters"]["robot"]}, line
 
 
 BAD_STUDIES = {

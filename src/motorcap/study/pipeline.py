@@ -130,7 +130,7 @@ def _ranking(study: Study, robot: Robot, task: ReachingTask, ctrl: Controller) -
         other = load_robot(other_name)
         other_choice = choose_task(other, distances_m=task.distances_m[:1])
         other_task = other_choice.task
-        notes += [f"chose {other.name}: {note}" for note in other_choice.notes]
+        notes += [f"{other.name}: {note}" for note in other_choice.notes]
         for ck in study.compare_controllers:
             c = default_controller(other, other_task.q_goal, ck)  # type: ignore[arg-type]
             for delta in study.mass_errors:

@@ -27,10 +27,13 @@ def run(study: Study, args: argparse.Namespace, by: str = "") -> None:
             bar.update(1)
 
         result = run_study(study, progress=step, compiling=args.started)
-        for note in result.choices:
-            say(note if note.startswith(("warning:", "chose")) else f"chose {note}")
+        for note in result.choices:  # every line names its robot, as the other commands' do
+            head, sep, rest = note.partition(": ")
+            named = sep and " " not in head and head != "warning"  # "panda: target G = ...": a ranked robot's
+            name, text = (head, rest) if named else (result.robot.name, note)
+            say(f"{name}: " + (text if text.startswith(("warning:", "chose")) else f"chose {text}"))
         for note in result.measured.notes if result.measured else ():
-            say(note)
+            say(f"{result.robot.name}: {note}")
         bar.total = len(STEPS) + len(all_figures(result)) + 1
         s = write_report(result, out, force=args.force, progress=step, by=by)
     if args.json:
