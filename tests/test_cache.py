@@ -231,7 +231,9 @@ def test_cache_clear_refuses_another_users_folder(tmp_path, monkeypatch, capsys)
     os.chown(folder, 12345, 12345)
     os.chown(victim, 12345, 12345)
     monkeypatch.setenv("MOTORCAP_CACHE", str(tmp_path / "theirs"))
+    removed = []
+    monkeypatch.setattr(caches, "package_numba_caches", lambda: removed.append(1) or [])
     assert main(["cache", "clear"]) == 2
     err = capsys.readouterr().err
     assert "another user" in err and len(err.strip().splitlines()) == 1
-    assert victim.exists()
+    assert victim.exists() and not removed  # refused before anything was removed

@@ -17,7 +17,9 @@ def package_numba_caches() -> list[Path]:
 
 def clear_caches(package: bool = True) -> tuple[int, int]:
     """Remove the generated kernel modules and (``package``) the compiled code of motorcap's
-    own kernels; returns how many of each."""
+    own kernels; returns how many of each.  A cache folder that is not the user's own is refused
+    before anything is removed."""
+    kernel_cache.check_clearable()
     removed = 0
     for f in package_numba_caches() if package else []:
         with contextlib.suppress(OSError):

@@ -203,14 +203,20 @@ def cache_entries() -> list[dict[str, Any]]:
     return out
 
 
-def clear_cache() -> int:
-    """Remove every generated module and its compiled code; returns how many modules.  A cache
-    folder that exists but is not this user's private one is refused (as loading refuses it)."""
+def check_clearable() -> None:
+    """Refuse (:class:`MotorcapError`) when the cache folder exists but is not this user's private
+    one: motorcap removes files only from a folder of the user's own (as it loads only from one)."""
     folder = cache_dir()
     problem = unsafe_folder(folder) if os.path.lexists(folder) else None
     if problem:
         raise MotorcapError(f"not clearing the kernel cache: {problem}; motorcap only removes files from a folder "
                             "of your own (set MOTORCAP_CACHE to yours)")
+
+
+def clear_cache() -> int:
+    """Remove every generated module and its compiled code; returns how many modules
+    (:func:`check_clearable` first)."""
+    check_clearable()
     entries = cache_entries()
     for e in entries:
         _remove_module(Path(e["path"]))
