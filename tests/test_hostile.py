@@ -31,12 +31,24 @@ def _chain(n: int, mimic: str | None = None) -> str:
     return f'<robot name="c{n}">{links}{joints}</robot>'
 
 
+def _deep_mimic(n: int) -> str:
+    """A chain whose joints 2 .. n-1 each mimic the one before: one DOF moving n - 1 joints."""
+    text = _chain(n)
+    for i in range(2, n):
+        text = text.replace(f'<parent link="l{i}"/>', f'<parent link="l{i}"/><mimic joint="j{i - 1}" multiplier="1"/>')
+    return text
+
+
 CASES = {  # name: (files to write, argv with {d} for the folder, expected text in the one line)
     "mimic_multiplier_1e308": ({"m.urdf": _chain(4, mimic="1e308")}, ["info", "{d}/m.urdf", "--ee", "l4"],
                                "within ±1000"),
     "q_1e308": ({}, ["pip", "puma560", "--q=1e308,0,0,0,0,0", "--qdot0=1,1,1,1,1,1"], "outside its limits"),
     "study_of_100000_mass_errors": ({"s.toml": "[study]\nmass_errors = [" + ",".join(["-0.01"] * 100_000) + "]\n"},
                                     ["study", "{d}/s.toml", "--out", "{d}/r"], "too large"),
+    "study_of_100000_compared_robots": ({"s.toml": "[compare]\nrobots = [" + ",".join(['"ur5"'] * 100_000) + "]\n"},
+                                        ["study", "{d}/s.toml", "--out", "{d}/r"], "rank at most 50"),
+    "mimic_chain_10_deep": ({"m.urdf": _deep_mimic(12)}, ["trials", "{d}/m.urdf", "--ee", "l12", "--out",
+                                                            "{d}/t.csv"], "no straight line lies"),
     "chain_of_200_joints": ({"c.urdf": _chain(200)}, ["trials", "{d}/c.urdf", "--out", "{d}/t.csv"],
                             "200 joints from the base to the end-effector"),
     "overflowing_integer": ({"x.toml": f"[robot]\nname='x'\n[[joints]]\nd_m = {10**400}\n"}, ["info", "{d}/x.toml"],

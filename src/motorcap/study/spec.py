@@ -53,6 +53,8 @@ PAPER_TMT = (0.18, 1.00, 0.01)
 QUICK_TMT = (0.2, 1.0, 0.1)
 
 
+MAX_COMPARED_ROBOTS = 50  # robots ranked beside the study's own (Fig. 3)
+
 @dataclass(frozen=True)
 class Study:
     """Everything a study run needs; SI units (distances in m)."""
@@ -199,12 +201,16 @@ def load_study(path: str | Path) -> Study:
     cp = Fields(path, "compare", top.raw("compare", {}), StudyFileError)
     controllers = cp.raw("controllers", ["pd-feedforward", "computed-torque"])
     if not (isinstance(controllers, list) and controllers
-            and all(c in ("pd-feedforward", "computed-torque") for c in controllers)):
-        cp.fail(cp.key("controllers"), "must be a non-empty list of pd-feedforward, computed-torque")
+            and all(c in ("pd-feedforward", "computed-torque") for c in controllers)
+            and len(set(controllers)) == len(controllers)):
+        cp.fail(cp.key("controllers"), "must be a non-empty list of pd-feedforward, computed-torque, each once")
     kw["compare_controllers"] = tuple(controllers)
     robots = cp.raw("robots", [])
     if not (isinstance(robots, list) and all(isinstance(r, str) and r for r in robots)):
         cp.fail(cp.key("robots"), "must be a list of robot names or files")
+    if len(robots) > MAX_COMPARED_ROBOTS:
+        cp.fail(cp.key("robots"), f"holds {len(robots):,} robots; rank at most {MAX_COMPARED_ROBOTS} in one study "
+                                  "(each is loaded and given its own task)")
     kw["compare_robots"] = tuple(str(path.parent / r) if r.endswith((".urdf", ".xml", ".toml"))
                                  and not Path(r).is_absolute() else r for r in robots)
     cp.done()
