@@ -3,7 +3,7 @@ with nothing but its name: ``info``, ``trials``, ``feasibility``, ``trials --mod
 ``experiment plan``.  Prints a Markdown table (arm, format, DOF, end-effector, task chosen, the
 exit status and wall time of each command) for docs/catalogue.md.
 
-Run:  python benchmarks/catalogue.py [NAME ...] [--timeout S]
+Run:  python benchmarks/catalogue.py [NAME ...] [--timeout S] [--commands info,place,...]
 Each command is a fresh process with warm caches (run it twice for the second figures).
 """
 
@@ -24,6 +24,7 @@ COMMANDS = {
     "feasibility": ["feasibility", "{robot}", "--json"],
     "closed loop": ["trials", "{robot}", "--mode", "closed-loop", "--out", "{tmp}/c.csv"],
     "plan": ["experiment", "plan", "{robot}", "--out", "{tmp}/plan", "--force"],
+    "place": ["place", "{robot}", "--task", "2,0.25,0.5", "--out", "{tmp}/place"],
 }
 
 
@@ -43,17 +44,20 @@ def main() -> None:
     p = argparse.ArgumentParser()
     p.add_argument("names", nargs="*")
     p.add_argument("--timeout", type=float, default=600.0)
+    p.add_argument("--commands", default=",".join(COMMANDS), help="which columns to run (default: all)")
     args = p.parse_args()
+    chosen = {k: v for k, v in COMMANDS.items() if k in args.commands.split(",")}
+    chosen.setdefault("info", COMMANDS["info"])  # the DOF and end-effector columns come from it
     names = args.names or sorted(motorcap.published_robots())
     print(f"machine: {platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}, "
           f"motorcap {motorcap.__version__}\n")
     print("| arm | format | DOF | end-effector | task (direction, distances in) | "
-          + " | ".join(COMMANDS) + " |")
-    print("|---|---|---|---|---|" + "---|" * len(COMMANDS))
+          + " | ".join(chosen) + " |")
+    print("|---|---|---|---|---|" + "---|" * len(chosen))
     for name in names:
         with tempfile.TemporaryDirectory() as tmp:
             cells, info, task = [], {}, ""
-            for label, cmd in COMMANDS.items():
+            for label, cmd in chosen.items():
                 code, wall, out, err = run([a.replace("{robot}", name).replace("{tmp}", tmp) for a in cmd],
                                            args.timeout)
                 if label == "info" and code == 0:

@@ -53,3 +53,40 @@ def test_figure_texts_do_not_collide(quick_result, stem):
             assert frame.x0 <= box.x0 and box.x1 <= frame.x1 + 1 and box.y1 <= frame.y1 + 1, \
                 f"{stem}: {child.get_text()!r} is cut by the panel frame"
     matplotlib.pyplot.close(fig)
+
+
+@pytest.fixture(scope="module")
+def map_and_sweep(tmp_path_factory):
+    """A joint map with a task (singular and unreachable points in it) and a small sweep, through the
+    CLI; the arrays their figures were drawn from."""
+    from motorcap.cli import main
+    from motorcap.cli.commands import chunked, sweep
+
+    seen = []
+    folder = tmp_path_factory.mktemp("layout")
+    with pytest.MonkeyPatch.context() as mp:
+        for module, name in ((chunked, "map_figures"), (sweep, "sweep_figure")):
+            real = getattr(module, name)
+            mp.setattr(module, name, lambda ds, out, real=real: seen.append(ds) or real(ds, out))
+        assert main(["map", "puma560", "--joints=j2=-1.5:1.5:21,j3=-3:-0.5:21", "--task", "2,0.25,0.5",
+                     "--out", str(folder / "m")]) == 0
+        assert main(["sweep", "puma560", "--samples", "200", "--out", str(folder / "s")]) == 0
+    return seen
+
+
+@pytest.mark.parametrize("which", ["map", "sweep"])
+def test_map_and_sweep_texts_lie_inside_the_figure(map_and_sweep, which):
+    """Saved as drawn (fixed margins): everything drawn, tick and colour-bar labels included, inside
+    the canvas, and the headings apart."""
+    from motorcap.report.maps import map_figure, sweep_histogram
+
+    fig = map_figure(map_and_sweep[0]) if which == "map" else sweep_histogram(map_and_sweep[1])
+    fig.canvas.draw()
+    drawn = fig.get_tightbbox(fig.canvas.get_renderer())  # inches: everything drawn, ticks and colour bars
+    size = fig.get_size_inches()
+    assert drawn.x0 >= -0.01 and drawn.y0 >= -0.01 and drawn.x1 <= size[0] + 0.01 and drawn.y1 <= size[1] + 0.01, \
+        f"{which}: something drawn is cut at the figure's edge ({drawn} in a {size} in figure)"
+    headings = [(w, b) for w, b in _texts(fig) if "annotation" not in w]
+    for (wa, a), (wb, b) in itertools.combinations(headings, 2):
+        assert not a.padded(4).overlaps(b.padded(4)), f"{which}: {wa} runs into {wb}"
+    matplotlib.pyplot.close(fig)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import io
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -19,6 +20,18 @@ CLIP = (2.0, 98.0)  # percentiles the colour scale spans: pI_p has ridges where 
 
 def map_figures(ds: Labelled, folder: Path) -> list[str]:
     """``map_heatmaps.png``: one panel per variable over the first two axes (others at their middle)."""
+    import matplotlib.pyplot as plt
+
+    fig = map_figure(ds)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", metadata={"Software": None})
+    plt.close(fig)
+    atomic_write_bytes(folder / "map_heatmaps.png", buf.getvalue())
+    return ["map_heatmaps.png"]
+
+
+def map_figure(ds: Labelled) -> Any:
+    """The heat maps' figure (fixed margins, saved as drawn)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -32,11 +45,7 @@ def map_figures(ds: Labelled, folder: Path) -> list[str]:
         fig, ax = plt.subplots(figsize=(5, 2))
         ax.axis("off")
         ax.text(0.5, 0.5, "no reachable, non-singular point in this grid", ha="center", va="center")
-        buf = io.BytesIO()
-        fig.savefig(buf, format="png", metadata={"Software": None})
-        plt.close(fig)
-        atomic_write_bytes(folder / "map_heatmaps.png", buf.getvalue())
-        return ["map_heatmaps.png"]
+        return fig
     fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.6), squeeze=False)
     for ax, (name, label, log) in zip(axes[0], panels, strict=True):
         values = ds[name][middle]
@@ -65,11 +74,7 @@ def map_figures(ds: Labelled, folder: Path) -> list[str]:
                  fontsize=10)
     # fixed margins: tight_layout measures every tick label, a third of the figure's time
     fig.subplots_adjust(left=0.08, right=0.95, bottom=0.16, top=0.80, wspace=0.45)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", metadata={"Software": None})
-    plt.close(fig)
-    atomic_write_bytes(folder / "map_heatmaps.png", buf.getvalue())
-    return ["map_heatmaps.png"]
+    return fig
 
 
 def _edges(v: np.ndarray) -> list[float]:
@@ -79,6 +84,19 @@ def _edges(v: np.ndarray) -> list[float]:
 
 
 def sweep_figure(ds: Labelled, folder: Path) -> list[str]:
+    """``sweep_pip_histogram.png``: the distribution of pI_p per distance."""
+    import matplotlib.pyplot as plt
+
+    fig = sweep_histogram(ds)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", metadata={"Software": None})
+    plt.close(fig)
+    atomic_write_bytes(folder / "sweep_pip_histogram.png", buf.getvalue())
+    return ["sweep_pip_histogram.png"]
+
+
+def sweep_histogram(ds: Labelled) -> Any:
+    """The histogram's figure (fixed margins, saved as drawn)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -93,8 +111,4 @@ def sweep_figure(ds: Labelled, folder: Path) -> list[str]:
     ax.legend(fontsize=7)
     ax.set_title("Distribution of pI_p under the model-error distributions")
     fig.subplots_adjust(left=0.11, right=0.97, bottom=0.16, top=0.9)  # the x label inside the figure
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", metadata={"Software": None})
-    plt.close(fig)
-    atomic_write_bytes(folder / "sweep_pip_histogram.png", buf.getvalue())
-    return ["sweep_pip_histogram.png"]
+    return fig
