@@ -18,16 +18,20 @@ PANELS = (("pIp_along_per_m_s2", "log10 pI_p along u (1/(m·s²))", True),
 CLIP = (2.0, 98.0)  # percentiles the colour scale spans: pI_p has ridges where c -> 0 that would take it all
 
 
-def map_figures(ds: Labelled, folder: Path) -> list[str]:
-    """``map_heatmaps.png``: one panel per variable over the first two axes (others at their middle)."""
+def _save(fig: Any, path: Path) -> list[str]:
+    """The figure as drawn into ``path`` (PNG, no software stamp), atomically; then closed."""
     import matplotlib.pyplot as plt
 
-    fig = map_figure(ds)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", metadata={"Software": None})
     plt.close(fig)
-    atomic_write_bytes(folder / "map_heatmaps.png", buf.getvalue())
-    return ["map_heatmaps.png"]
+    atomic_write_bytes(path, buf.getvalue())
+    return [path.name]
+
+
+def map_figures(ds: Labelled, folder: Path) -> list[str]:
+    """``map_heatmaps.png``: one panel per variable over the first two axes (others at their middle)."""
+    return _save(map_figure(ds), folder / "map_heatmaps.png")
 
 
 def map_figure(ds: Labelled) -> Any:
@@ -85,14 +89,7 @@ def _edges(v: np.ndarray) -> list[float]:
 
 def sweep_figure(ds: Labelled, folder: Path) -> list[str]:
     """``sweep_pip_histogram.png``: the distribution of pI_p per distance."""
-    import matplotlib.pyplot as plt
-
-    fig = sweep_histogram(ds)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", metadata={"Software": None})
-    plt.close(fig)
-    atomic_write_bytes(folder / "sweep_pip_histogram.png", buf.getvalue())
-    return ["sweep_pip_histogram.png"]
+    return _save(sweep_histogram(ds), folder / "sweep_pip_histogram.png")
 
 
 def sweep_histogram(ds: Labelled) -> Any:
