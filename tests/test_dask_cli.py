@@ -101,6 +101,28 @@ def test_scheduler_started_apart_gives_the_in_process_numbers(in_process, cluste
     assert_same(in_process["sweep"], tmp_path / "sweep" / "sweep.nc", SWEEP_VARS)
 
 
+def test_place_on_the_cluster_computes_the_in_process_grid(cluster, tmp_path):
+    """The placement search's coarse grid, chunks on the scheduler started apart, equals the same
+    chunks computed in this process, to the bit (the local search that follows runs here)."""
+    import numpy as np
+
+    from motorcap.capability.placement import PlaceSpec, compute_place_chunk
+
+    address, _ = cluster
+    out = tmp_path / "cluster"
+    motorcap("place", "puma560", "--task", "4,0.25,0.5", "--count", "3", "--directions", "y,-z", "--top", "1",
+             "--region", "z=1.07", "--scheduler", address, "--out", str(out))
+    fields = json.loads((out / "chunks" / "spec.json").read_text())["spec"]
+    spec = PlaceSpec(**{k: tuple(map(tuple, v)) if k in ("region", "directions") else
+                        tuple(v) if isinstance(v, list) else v for k, v in fields.items()})
+    for i in range(spec.chunks):
+        with np.load(out / "chunks" / f"chunk_{i:05d}.npz") as remote:
+            local = compute_place_chunk(spec, i)
+            for key in ("objective", "q", "position_m"):
+                np.testing.assert_array_equal(remote[key], local[key])
+    assert json.loads((out / "summary.json").read_text())["placements"]
+
+
 def test_a_worker_killed_mid_run_changes_nothing(cluster, tmp_path):
     address, procs = cluster
     big = ["sweep", "puma560", "--samples", "16000", "--chunk-size", "400", "--seed", "3"]

@@ -67,8 +67,8 @@ def test_a_placement_is_what_direct_evaluation_says():
 def test_place_on_published_arms(name, tmp_path, capsys):
     """Through the CLI with the task and a coarse grid of 3 per axis (the default 7 is timed in
     benchmarks/catalogue.py)."""
-    assert main(["place", name, "--task", "2,0.25,0.5", "--count", "3", "--top", "2", "--out", str(tmp_path / "p"),
-                 "--json"]) == 0
+    assert main(["place", name, "--task", "2,0.25,0.5", "--count", "3", "--top", "1", "--directions", "x,y",
+                 "--out", str(tmp_path / "p"), "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["placements"] and out["placements"][0]["pIp_per_m_s2"] > 0
     assert (tmp_path / "p" / "place_slice.png").stat().st_size > 10_000
