@@ -72,16 +72,10 @@ def test_summary_keys_and_paper_results(report):
     assert all(r["robot_ip_bits_per_s"] > r["human_ip_bits_per_s"] for r in s["ip_robot_vs_human"])
 
 
-def test_two_runs_identical_summary(report, tmp_path):
-    out = tmp_path / "again"
-    assert main(["reproduce", "--quick", "--out", str(out)]) == 0
-    assert (out / "summary.json").read_bytes() == (report / "summary.json").read_bytes()
-    assert (out / "fig2_quadratic.svg").read_bytes() == (report / "fig2_quadratic.svg").read_bytes()
-
-
 def test_existing_output_is_not_mixed(report, tmp_path, capsys):
     """A study never writes into an existing folder without --force; `reproduce` run again (the
-    README's first line, twice) replaces the report an earlier `reproduce` wrote, whole."""
+    README's first line, twice) replaces the report an earlier `reproduce` wrote, whole, with the
+    same bytes (two runs, identical summary and figures)."""
     before = sorted(p.name for p in report.iterdir())
     study = tmp_path / "s.toml"
     study.write_text('[study]\nrobot = "puma560"\n')
@@ -96,6 +90,8 @@ def test_existing_output_is_not_mixed(report, tmp_path, capsys):
     after = {p.name for p in again.iterdir()}
     assert "stale.png" not in after and after <= set(before)  # replaced whole: nothing old kept
     assert {"summary.json", "report.html", "trials.csv", ".motorcap-output"} <= after
+    assert (again / "summary.json").read_bytes() == (report / "summary.json").read_bytes()
+    assert (again / "fig2_quadratic.svg").read_bytes() == (report / "fig2_quadratic.svg").read_bytes()
 
 
 def test_the_servo_warmup_starts_before_the_command_and_ends_with_its_failure(report, monkeypatch, capsys):

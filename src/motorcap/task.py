@@ -213,6 +213,28 @@ def _fitting_prefix(robot: Robot, q: FloatArray, u: FloatArray, D: FloatArray, k
     return fit, worst
 
 
+def reach_bound(robot: Robot) -> float:
+    """An upper bound (m) on how far the end-effector can get from the first joint: the sum of the
+    joint placements' and the tool's offsets (prismatic joints: plus their travel)."""
+    offsets = sum(float(np.linalg.norm(j.placement[:3, 3])) for j in robot.joints[1:])
+    travel = sum(float(j.upper - j.lower) for j in robot.joints if j.kind == "prismatic"
+                 and np.isfinite(j.upper - j.lower))
+    infinite = any(j.kind == "prismatic" and not np.isfinite(j.upper - j.lower) for j in robot.joints)
+    ee = robot.end_effector
+    tool = float(np.linalg.norm(ee.offset[:3, 3])) if ee is not None else 0.0
+    return np.inf if infinite else offsets + travel + tool
+
+
+def _check_reach(robot: Robot, D: FloatArray) -> None:
+    """Refuse at once a distance no two reachable points are apart (|S - G| <= twice the reach)."""
+    bound = 2.0 * reach_bound(robot)
+    if D.size and float(np.max(D)) > bound:
+        raise InvalidParameterError("distances", f"{float(np.max(D)) / INCH:g} in",
+                                    f"longer than any motion of {robot.name} (its end-effector stays within "
+                                    f"{bound / 2:.3g} m of its first joint, so S and G are at most "
+                                    f"{bound / INCH:.3g} in apart); give smaller --distances-in")
+
+
 def choose_task(robot: Robot, q_goal: ArrayLike | None = None, direction: ArrayLike | str | None = None,
                 distances_m: ArrayLike | None = None, *, margin: float = 0.3) -> TaskChoice:
     """The reaching task, choosing whatever is not given (the target, then the direction, then the
@@ -228,6 +250,8 @@ def choose_task(robot: Robot, q_goal: ArrayLike | None = None, direction: ArrayL
 
     Raises what :func:`reaching_task` raises when nothing fits, with what to set.
     """
+    if distances_m is not None:
+        _check_reach(robot, np.atleast_1d(np.asarray(distances_m, dtype=np.float64)))
     chosen: list[str] = []
     notes: list[str] = []
     warnings: list[str] = []

@@ -10,7 +10,7 @@ import numpy as np
 
 from motorcap._io import atomic_write_text
 from motorcap.capability.fit import fit_speed_accuracy
-from motorcap.cli.common import configuration, controller, load, per_joint, task_choice
+from motorcap.cli.common import configuration, controller, gains, load, per_joint, task_choice
 from motorcap.cli.output import print_json, progress_bar, say
 from motorcap.constraint.error import pseudo_index
 from motorcap.exceptions import InvalidParameterError
@@ -42,6 +42,7 @@ def cmd_pip(args: argparse.Namespace) -> None:
 
 def cmd_trials(args: argparse.Namespace) -> None:
     robot = load(args)
+    gains(args, robot)  # a wrong gain count is said before the task is chosen (seconds on a new arm)
     choice = task_choice(args, robot)
     task = choice.task
     if args.fitts_speeds:
