@@ -100,5 +100,7 @@ def numeric_column(table: pd.DataFrame, col: str, source: str) -> np.ndarray:
     bad = ~np.isfinite(values)
     if bad.any():
         row = int(np.flatnonzero(bad)[0])
-        raise TableError(source, f"column {col} row {row + 1}: {table[col].iloc[row]!r} is not a finite number")
+        raw = table[col].iloc[row]
+        shown = "an empty cell or NaN" if pd.isna(raw) else repr(raw.item() if isinstance(raw, np.generic) else raw)
+        raise TableError(source, f"column {col} row {row + 1}: {shown} is not a finite number")
     return values

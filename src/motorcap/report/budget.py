@@ -13,8 +13,8 @@ from motorcap.units import INCH
 def _amount(value: float, kind: str, unit: str) -> str:
     if not np.isfinite(value):
         return "any (does not act)"
-    if kind == "relative":
-        return f"±{100 * value:.3g} %"
+    if kind == "relative":  # a mass cannot fall below zero: past -100 % only the increase bounds it
+        return f"±{100 * value:.3g} %" if value < 1 else f"-100 % .. +{100 * value:.3g} %"
     if kind == "factor":
         return "no effect" if value == 0 else f"down to {100 * value:.3g} %"
     return f"±{value:.3g} {unit}"
@@ -26,13 +26,9 @@ def budget_verdict(table: pd.DataFrame) -> str:
     if ok.empty:
         return "no condition is within the robot's limits: no model accuracy makes it feasible"
     row = ok.iloc[int(np.argmin(ok["budget_paper"].to_numpy()))]
-
-    def within(x: float) -> str:  # a mass cannot fall below zero: past -100 % only the increase bounds it
-        return _amount(x, "relative", "1") if x < 1 else f"-100 % .. +{100 * x:.3g} %"
-
-    return (f"feasible while the model's masses are within {within(row['budget_paper'])} (strict convention "
-            f"{within(row['budget_strict'])}), set by D = {row['distance_m'] / INCH:.3g} in, W = "
-            f"{row['width_m'] / INCH:.3g} in, MT = {row['mt_s']:.3g} s")
+    paper, strict = (_amount(row[f"budget_{c}"], "relative", "1") for c in ("paper", "strict"))
+    return (f"feasible while the model's masses are within {paper} (strict convention {strict}), set by "
+            f"D = {row['distance_m'] / INCH:.3g} in, W = {row['width_m'] / INCH:.3g} in, MT = {row['mt_s']:.3g} s")
 
 
 def _short(parameter: str) -> str:

@@ -18,7 +18,7 @@ PANELS = (("pIp_along_per_m_s2", "log10 pI_p along u (1/(m·s²))", True),
 CLIP = (2.0, 98.0)  # percentiles the colour scale spans: pI_p has ridges where c -> 0 that would take it all
 
 
-def _save(fig: Any, path: Path) -> list[str]:
+def save_png(fig: Any, path: Path) -> list[str]:
     """The figure as drawn into ``path`` (PNG, no software stamp), atomically; then closed."""
     import matplotlib.pyplot as plt
 
@@ -31,7 +31,7 @@ def _save(fig: Any, path: Path) -> list[str]:
 
 def map_figures(ds: Labelled, folder: Path) -> list[str]:
     """``map_heatmaps.png``: one panel per variable over the first two axes (others at their middle)."""
-    return _save(map_figure(ds), folder / "map_heatmaps.png")
+    return save_png(map_figure(ds), folder / "map_heatmaps.png")
 
 
 def map_figure(ds: Labelled) -> Any:
@@ -89,7 +89,7 @@ def _edges(v: np.ndarray) -> list[float]:
 
 def sweep_figure(ds: Labelled, folder: Path) -> list[str]:
     """``sweep_pip_histogram.png``: the distribution of pI_p per distance."""
-    return _save(sweep_histogram(ds), folder / "sweep_pip_histogram.png")
+    return save_png(sweep_histogram(ds), folder / "sweep_pip_histogram.png")
 
 
 def sweep_histogram(ds: Labelled) -> Any:

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import io
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from motorcap._io import atomic_write_bytes
 from motorcap.capability.placement import Placement
+from motorcap.report.maps import save_png
 
 
 def _axis_name(u: np.ndarray) -> str:
@@ -86,8 +85,4 @@ def place_figure(slice_: dict[str, np.ndarray], top: list[Placement], default: P
                  f"z = {float(slice_['z_m']):.3f} m" if top else "no admissible placement", fontsize=10)
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(0.0, -0.13), ncol=2, frameon=False)
     fig.subplots_adjust(left=0.12, right=0.95, top=0.92, bottom=0.24)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", metadata={"Software": None})
-    plt.close(fig)
-    atomic_write_bytes(folder / "place_slice.png", buf.getvalue())
-    return "place_slice.png"
+    return save_png(fig, folder / "place_slice.png")[0]
