@@ -15,7 +15,7 @@ __version__ = "0.1.0"
 
 _WHERE = {
     "IKResult": "motorcap.dynamics.kinematics", "Pose": "motorcap.dynamics.kinematics",
-    "solve_ik": "motorcap.dynamics.kinematics",
+    "solve_ik": "motorcap.dynamics.kinematics", "Prepared": "motorcap.dynamics.prepared",
     "InvalidParameterError": "motorcap.exceptions", "MotorcapError": "motorcap.exceptions",
     "RobotFileError": "motorcap.exceptions", "SingularConfigurationError": "motorcap.exceptions",
     "TableError": "motorcap.exceptions", "UnknownNameError": "motorcap.exceptions",
@@ -29,8 +29,8 @@ _WHERE = {
 }
 
 __all__ = [
-    "DHTable", "Frame", "IKResult", "InvalidParameterError", "Joint", "Link", "MotorcapError", "Pose", "Robot",
-    "RobotFileError", "SingularConfigurationError", "TableError", "UnknownNameError", "UnreachableTargetError",
+    "DHTable", "Frame", "IKResult", "InvalidParameterError", "Joint", "Link", "MotorcapError", "Pose", "Prepared",
+    "Robot", "RobotFileError", "SingularConfigurationError", "TableError", "UnknownNameError", "UnreachableTargetError",
     "builtin_robots", "load_dh_toml", "load_robot", "load_urdf", "published_robots", "solve_ik", "with_dh_error",
     "with_friction_error", "with_joint_placement_error", "with_link_mass_scale", "with_mass_error",
 ]
@@ -54,6 +54,7 @@ def __dir__() -> list[str]:
 
 if TYPE_CHECKING:  # the same names, for type checkers and IDEs
     from motorcap.dynamics.kinematics import IKResult, Pose, solve_ik
+    from motorcap.dynamics.prepared import Prepared
     from motorcap.exceptions import (
         InvalidParameterError,
         MotorcapError,

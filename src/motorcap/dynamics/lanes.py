@@ -72,22 +72,24 @@ class Kernel:
         return self._zeroed[names]
 
 
-_BY_STRUCTURE: dict[tuple[bytes, str], tuple[NativeKernel, tuple[Slot, ...], int, Path]] = {}
-_RECENT: OrderedDict[tuple[int, str], tuple[Chain, Kernel]] = OrderedDict()  # by chain identity
+_BY_STRUCTURE: dict[tuple[bytes, str, int], tuple[NativeKernel, tuple[Slot, ...], int, Path]] = {}
+_RECENT: OrderedDict[tuple[int, str, int], tuple[Chain, Kernel]] = OrderedDict()  # by chain identity
 _RECENT_SIZE = 256
 
 
-def lane_kernel(chain: Chain, algorithm: str) -> Kernel:
+def lane_kernel(chain: Chain, algorithm: str, lanes: int = LANES) -> Kernel:
     """The ``algorithm`` (``aba``, ``rnea``, ``crba`` or ``frames``) kernel of ``chain``:
     generated and compiled once per structure, so a robot with other masses (a mass error)
     reuses it with its own parameter vector.  The kernels of the last few chains asked for are
-    kept, so a call on a small batch costs microseconds, not a new parameter vector."""
-    key = (id(chain), algorithm)
+    kept, so a call on a small batch costs microseconds, not a new parameter vector.  ``lanes``
+    other than :data:`LANES` (1: calls on one state) is a kernel of its own that only
+    :mod:`motorcap.dynamics._small` runs."""
+    key = (id(chain), algorithm, lanes)
     hit = _RECENT.get(key)
     if hit is not None and hit[0] is chain:
         _RECENT.move_to_end(key)
         return hit[1]
-    kernel = _new_kernel(chain, algorithm)
+    kernel = _new_kernel(chain, algorithm, lanes)
     _RECENT[key] = (chain, kernel)
     if len(_RECENT) > _RECENT_SIZE:
         _RECENT.popitem(last=False)
@@ -103,7 +105,7 @@ def forget_kernels() -> None:
 MAX_CHAIN_JOINTS = 64  # generating a chain's kernels grows as n^2.5: 2 s at 16 joints, 37 s at 64 (cached after)
 
 
-def _new_kernel(chain: Chain, algorithm: str) -> Kernel:
+def _new_kernel(chain: Chain, algorithm: str, lanes: int) -> Kernel:
     n = len(chain.kind)
     if n > MAX_CHAIN_JOINTS:
         minutes = 37.0 * (n / 64.0) ** 2.5 / 60.0
@@ -111,10 +113,10 @@ def _new_kernel(chain: Chain, algorithm: str) -> Kernel:
                                  f"(about {minutes:.0f} min to generate)", f"{MAX_CHAIN_JOINTS} joints",
                                  "choose an end-effector nearer the base (--ee LINK)")
     src = sources(chain)
-    key = (structure(chain, src), algorithm)
+    key = (structure(chain, src), algorithm, lanes)
     if key not in _BY_STRUCTURE:
         g, P, n_in, outs = TRACERS[algorithm](chain, src)
-        fn, path = cached(HEADER + "\n\n" + function(algorithm, g, P, n_in, outs), algorithm)
+        fn, path = cached(HEADER + "\n\n" + function(algorithm, g, P, n_in, outs, lanes), algorithm)
         _BY_STRUCTURE[key] = (fn, tuple(P.slots), len(outs), path)
     fn, slots, n_out, path = _BY_STRUCTURE[key]
     return Kernel(fn, values(list(slots), src), slots, INPUT_ROWS[algorithm], n_out, path, src)

@@ -23,7 +23,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
 from types import MappingProxyType
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -34,6 +34,9 @@ from motorcap.dynamics.chain import Chain
 from motorcap.dynamics.kinematics import Pose
 from motorcap.exceptions import InvalidParameterError, UnknownNameError
 from motorcap.robots.dh_table import DHTable
+
+if TYPE_CHECKING:
+    from motorcap.dynamics.prepared import Prepared
 
 FloatArray = NDArray[np.float64]
 JointKind = Literal["revolute", "prismatic"]
@@ -404,6 +407,13 @@ class Robot:
         """Joint torques (..., n) N·m for ``q`` rad, ``qd`` rad/s, ``qdd`` rad/s², each (..., n)."""
         return rigid_body.inverse_dynamics(self, q, qd, qdd, gravity=gravity, motor_inertia=motor_inertia,
                                            friction=friction)
+
+    def prepared(self, *, gravity: bool = True, motor_inertia: bool = True, friction: bool = True) -> Prepared:
+        """This robot's dynamics ready for calls in a loop (one state in about a microsecond,
+        :class:`motorcap.dynamics.prepared.Prepared`); the first one made in a process loads numba."""
+        from motorcap.dynamics.prepared import Prepared  # imports numba and its compiled entry points
+
+        return Prepared(self, gravity, motor_inertia, friction)
 
     def mass_matrix(self, q: ArrayLike, *, motor_inertia: bool = True) -> FloatArray:
         """Joint-space inertia (..., n, n) kg·m² at ``q`` (..., n)."""
