@@ -1,6 +1,6 @@
 """The report's figures read right: no title, axis label or offset text of a panel runs into
-another, and annotations (Fig. 9's W= labels) stay inside their panel.  (The files are saved with
-a tight bounding box, so the canvas grows to hold every text: nothing is cut at its edge.)"""
+another, annotations (Fig. 9's W= labels) stay inside their panel, and everything drawn lies on
+the canvas (the files are saved as laid out, without a tight bounding box to grow it)."""
 
 from __future__ import annotations
 
@@ -35,12 +35,20 @@ def _texts(fig):
     return out
 
 
+def _inside_canvas(fig, what: str) -> None:
+    drawn = fig.get_tightbbox(fig.canvas.get_renderer())  # inches: everything drawn, ticks and colour bars
+    size = fig.get_size_inches()
+    assert drawn.x0 >= -0.01 and drawn.y0 >= -0.01 and drawn.x1 <= size[0] + 0.01 and drawn.y1 <= size[1] + 0.01, \
+        f"{what}: something drawn is cut at the figure's edge ({drawn} in a {size} in figure)"
+
+
 @pytest.mark.parametrize("stem", ["fig2_quadratic", "fig3_ranking", "fig5_dx_vs_speed_1pct",
                                   "fig8_quadratic_coefficients", "fig9_robot_vs_human", "model_budget_tornado",
-                                  "closed_loop_vs_quasi_static"])
+                                  "robot_fitts_law", "closed_loop_vs_quasi_static"])
 def test_figure_texts_do_not_collide(quick_result, stem):
     fig = F.all_figures(quick_result)[stem]()
     fig.canvas.draw()
+    _inside_canvas(fig, stem)
     texts = _texts(fig)
     assert texts
     headings = [(w, b) for w, b in texts if "annotation" not in w]
@@ -82,10 +90,7 @@ def test_map_and_sweep_texts_lie_inside_the_figure(map_and_sweep, which):
 
     fig = map_figure(map_and_sweep[0]) if which == "map" else sweep_histogram(map_and_sweep[1])
     fig.canvas.draw()
-    drawn = fig.get_tightbbox(fig.canvas.get_renderer())  # inches: everything drawn, ticks and colour bars
-    size = fig.get_size_inches()
-    assert drawn.x0 >= -0.01 and drawn.y0 >= -0.01 and drawn.x1 <= size[0] + 0.01 and drawn.y1 <= size[1] + 0.01, \
-        f"{which}: something drawn is cut at the figure's edge ({drawn} in a {size} in figure)"
+    _inside_canvas(fig, which)
     headings = [(w, b) for w, b in _texts(fig) if "annotation" not in w]
     for (wa, a), (wb, b) in itertools.combinations(headings, 2):
         assert not a.padded(4).overlaps(b.padded(4)), f"{which}: {wa} runs into {wb}"

@@ -67,6 +67,7 @@ def fig2_quadratic(r: StudyResult) -> Figure:
     ax.set_ylabel("d along the motion (in)")
     ax.set_title(f"Fig. 2: quadratic speed-accuracy curve (δ = {delta:+.1%}, D = {D / INCH:g} in)")
     ax.legend(fontsize=8)
+    fig.tight_layout()
     return fig
 
 
@@ -121,7 +122,7 @@ def fig_dx_vs_speed(r: StudyResult, delta: float, number: str) -> Figure:
         ax.set_title(f"D = {D / INCH:g} in:  |c| = {abs(row['c_m_s2']) / INCH:.3e} in·s²")
         ax.set_xlabel("ρ·D (in/s)")
         ax.set_ylabel("|d − a'| along the motion (µin)")
-    return _finish(fig, axes[0], f"Fig. {number}: velocity-dependent error vs speed, δ = {delta:+.1%} "
+    return _finish(fig, axes[0], f"Fig. {number}: velocity-dependent error vs speed, δ = {delta:+.1%}\n"
                    "(velocity-independent terms subtracted, as in the paper)")
 
 
@@ -208,6 +209,7 @@ def fig_robot_fitts(r: StudyResult) -> Figure:
     ax.set_ylabel("movement time (s)")
     ax.set_title("The robot's own Fitts' law next to the human's")
     ax.legend(fontsize=6)
+    fig.tight_layout()
     return fig
 
 
@@ -291,14 +293,18 @@ def fig_budget_tornado(r: StudyResult, bars: int = 10) -> Figure:
                 labels.append(f"{name} ({unit})")
                 values.append(value)
         order = np.argsort(values)[::-1][:bars][::-1]
-        ax.barh(np.arange(order.size), np.array(values)[order] * 1e6, color=COLORS[0])
+        um = np.array(values)[order] * 1e6
+        w_um = cond["width_m"] * 1e6
+        floor = min(float(um.min()), w_um) / 3 if um.size else w_um / 3  # log axis: bars from here
+        ax.barh(np.arange(order.size), um - floor, left=floor, color=COLORS[0])
         ax.set_yticks(np.arange(order.size), [labels[i] for i in order], fontsize=6)
-        ax.axvline(cond["width_m"] * 1e6, color="red", ls="--", lw=1, label="the width W")
+        ax.axvline(w_um, color="red", ls="--", lw=1, label="the width W")
         ax.set_xscale("log")
-        ax.set_xlabel("|d| along the motion (µm); dashed: the width W")
+        ax.set_xlim(floor, 2 * max(float(um.max()), w_um) if um.size else 2 * w_um)  # the W line inside
+        ax.set_xlabel("|d| along the motion (µm);\ndashed: the width W")
         ax.set_title(f"D = {cond['distance_m'] / INCH:g} in, W = {cond['width_m'] / INCH:g} in, "
                      f"MT = {cond['mt_s']:.3g} s", fontsize=8)
-    fig.suptitle("Which model errors matter: the error at G each one causes, at each distance's tightest condition")
+    fig.suptitle("Which model errors matter: the error at G each one causes,\nat each distance's tightest condition")
     fig.tight_layout()
     return fig
 
@@ -326,11 +332,13 @@ def all_figures(r: StudyResult) -> dict[str, Callable[[], Figure]]:
 
 
 def figure_bytes(fig: Figure) -> dict[str, bytes]:
-    """The figure as PNG and SVG files (their bytes; no date or software stamp), then closed."""
+    """The figure as PNG and SVG files (their bytes; no date or software stamp), then closed.
+    Saved as laid out by its builder (``tight_layout``): a tight bounding box would lay every
+    text out once more per file, a third of the report's drawing time."""
     out: dict[str, bytes] = {}
     for ext, meta in (("png", {"Software": None}), ("svg", {"Date": None, "Creator": None})):
         buf = io.BytesIO()
-        fig.savefig(buf, format=ext, metadata=meta, bbox_inches="tight")
+        fig.savefig(buf, format=ext, metadata=meta)
         out[ext] = buf.getvalue()
     plt.close(fig)
     return out
