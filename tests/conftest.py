@@ -41,7 +41,7 @@ def quick_report(tmp_path_factory) -> Path:
     from motorcap.cli import main
 
     out = tmp_path_factory.mktemp("quick") / "report"
-    assert main(["reproduce", "--quick", "--out", str(out)]) == 0
+    assert main(["reproduce", "--quick", "--svg", "--out", str(out)]) == 0
     return out
 
 

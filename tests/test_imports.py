@@ -41,7 +41,7 @@ LAZY = {"matplotlib", "xarray", "distributed", "dask", "scipy", "pandas", "tqdm"
 # motorcap's own numba-compiled modules: importing one imports numba (0.15 s) and loads its compiled
 # code (0.5 s), so the code that runs them imports them where it runs them, and the commands on one
 # configuration never do
-LAZY_OWN = {"motorcap.trials._servo_kernel", "motorcap.trials.warmup", "motorcap.dynamics._drive",
+LAZY_OWN = {"motorcap.trials._servo_kernel", "motorcap.trials.warmup",
             "motorcap.dynamics._small", "motorcap.dynamics.prepared"}
 
 

@@ -90,8 +90,12 @@ def test_existing_output_is_not_mixed(report, tmp_path, capsys):
     after = {p.name for p in again.iterdir()}
     assert "stale.png" not in after and after <= set(before)  # replaced whole: nothing old kept
     assert {"summary.json", "report.html", "trials.csv", ".motorcap-output"} <= after
-    assert (again / "summary.json").read_bytes() == (report / "summary.json").read_bytes()
-    assert (again / "fig2_quadratic.svg").read_bytes() == (report / "fig2_quadratic.svg").read_bytes()
+    first, second = (json.loads((d / "summary.json").read_text()) for d in (report, again))
+    assert second.pop("figures") == [f for f in first.pop("figures") if f.endswith(".png")]
+    assert second == first
+    assert (again / "fig2_quadratic.png").read_bytes() == (report / "fig2_quadratic.png").read_bytes()
+    assert not any(p.suffix == ".svg" for p in again.iterdir())  # SVG only when asked for (--svg)
+    assert "fig2_quadratic.png</p>" in (again / "report.html").read_text()
 
 
 def test_the_servo_warmup_starts_before_the_command_and_ends_with_its_failure(report, monkeypatch, capsys):
@@ -209,6 +213,8 @@ def test_figures_drawn_in_other_processes_are_the_same_bytes(quick_result, monke
     monkeypatch.setattr(F, "threads_deserved", lambda count, seconds_each=0.0: 1)
     here = dict(F.render_figures(figures))
     assert list(forked) == list(figures) and forked == here
+    assert all(set(files) == {"png"} for files in here.values())  # SVG only when asked for
+    assert all(set(files) == {"png", "svg"} for _, files in F.render_figures(figures, ("png", "svg")))
 
 
 def test_the_verdict_names_the_model_accuracy_it_needs(report):

@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import pandas as pd
 
 from motorcap.cli.options import parse_floats
 from motorcap.cli.output import say
@@ -18,6 +18,9 @@ from motorcap.robots import load_robot
 from motorcap.robots.model import Robot
 from motorcap.task import ReachingTask, TaskChoice, choose_task
 from motorcap.units import INCH
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 
 def configuration(robot: Robot, text: str) -> np.ndarray:

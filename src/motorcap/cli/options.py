@@ -114,6 +114,8 @@ def report_args(s: argparse.ArgumentParser) -> None:
     s.add_argument("--quick", action="store_true", help="reduced grid (T_mt every 0.1 s) for smoke tests")
     s.add_argument("--force", action="store_true", help="replace an existing report folder")
     s.add_argument("--json", action="store_true", help="machine-readable summary on stdout")
+    s.add_argument("--svg", action="store_true",
+                   help="every figure as SVG too (vector, for papers; drawing them takes about 40 %% longer)")
 
 
 def robot_args(s: argparse.ArgumentParser, q_help: str, task: bool, many: bool = False) -> None:

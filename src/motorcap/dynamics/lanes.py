@@ -13,7 +13,7 @@ evaluates ``LANES`` states in lock step.
 * Each algorithm is its own module, compiled only when a command first needs it and then
   kept in the on-disk cache (:mod:`motorcap.dynamics.kernel_cache`).
 
-:func:`evaluate` runs a kernel over ``(B, n)`` arrays through :func:`motorcap.dynamics._drive.run_lanes`,
+:func:`evaluate` runs a kernel over ``(B, n)`` arrays through :func:`motorcap.dynamics.driver.drive`,
 on the threads :func:`motorcap.dynamics.threads.threads_deserved` grants (the GIL released).
 """
 
@@ -29,15 +29,14 @@ import numpy as np
 
 from motorcap.dynamics.algorithms import TRACERS
 from motorcap.dynamics.chain import Chain
+from motorcap.dynamics.driver import drive
 from motorcap.dynamics.emit import HEADER, LANES, FloatArray, Slot, function, sources, structure, values
 from motorcap.dynamics.native import NativeKernel, cached
-from motorcap.dynamics.states import ro
 from motorcap.dynamics.threads import on_threads, threads_deserved
 from motorcap.exceptions import ResourceLimitError
 
 __all__ = ["LANES", "Kernel", "evaluate", "forget_kernels", "lane_kernel"]
 
-SMALL_BATCH = 4096  # states; larger batches run on the compiled, threaded driver (run_lanes)
 
 INPUT_ROWS = {"aba": 4, "rnea": 3, "crba": 1, "frames": 1}  # inputs of n values each
 
@@ -124,27 +123,28 @@ def _new_kernel(chain: Chain, algorithm: str, lanes: int) -> Kernel:
 
 def evaluate(kernel: Kernel, inputs: list[FloatArray], params: FloatArray | None = None) -> FloatArray:
     """Run ``kernel`` over its inputs, each C-contiguous float64 ``(B, n)`` or ``(1, n)`` (one row
-    for every state); returns ``(B, kernel.outputs)``.  ``params`` defaults to the kernel's own."""
+    for every state); returns ``(B, kernel.outputs)``.  ``params`` defaults to the kernel's own.
+    One state is one kernel call from Python; a batch runs through the compiled driver
+    (:func:`motorcap.dynamics.driver.drive`), split over threads when large."""
     assert len(inputs) == kernel.inputs
     B = max(x.shape[0] for x in inputs)
     P = kernel.params if params is None else params
     if B == 1:
         return _one_group(kernel, inputs, P, B)
-    if 0 < B <= SMALL_BATCH:
-        return _groups(kernel, inputs, P, B)
     out = np.empty((B, kernel.outputs))
     if B:
-        xs = ro(*(np.ascontiguousarray(x, dtype=np.float64) for x in inputs))  # one specialisation: read-only
-        padded = tuple(xs) + (xs[0],) * (4 - len(xs))
+        xs = [np.ascontiguousarray(x, dtype=np.float64) for x in inputs]
         threads = threads_deserved(B)
         parts = [(0, B)]
         if threads > 1:  # parts of whole groups of lanes, the last one takes the rest
             bounds = np.linspace(0, B, threads + 1).astype(np.int64) // LANES * LANES
             bounds[-1] = B
             parts = [(int(a), int(b)) for a, b in pairwise(bounds) if b > a]
-        from motorcap.dynamics._drive import run_lanes  # loading its compiled code takes 0.5 s
-
-        on_threads(lambda ab: run_lanes(kernel.fn.numba, P, padded, len(inputs), out, ab[0], ab[1]), parts)
+        address, pa = kernel.fn.address, _address(P)
+        if len(parts) == 1:
+            drive(address, pa, xs, out, 0, B)
+        else:
+            on_threads(lambda ab: drive(address, pa, xs, out, ab[0], ab[1]), parts)
     return out
 
 
@@ -155,26 +155,6 @@ def _one_group(kernel: Kernel, inputs: list[FloatArray], P: FloatArray, B: int) 
     W[:k * n] = np.concatenate(inputs, axis=1).reshape(-1, 1)  # every lane the same state
     kernel.fn.call(_address(P), w_address)
     return np.ascontiguousarray(W[k * n:, :B].T)
-
-
-def _groups(kernel: Kernel, inputs: list[FloatArray], P: FloatArray, B: int) -> FloatArray:
-    """A moderate batch: the states laid out group by group with numpy, then one ctypes call
-    per group of :data:`LANES` (about a microsecond each).  No compiled driver is loaded, which
-    is what a command on one configuration would otherwise wait for (0.5 s); the last group is
-    padded with copies of the last state."""
-    n = inputs[0].shape[1]
-    G, kn = -(-B // LANES), len(inputs) * n
-    rows = kn + kernel.outputs
-    X = np.empty((G * LANES, kn))
-    for j, x in enumerate(inputs):
-        X[:B, j * n:(j + 1) * n] = x
-    X[B:] = X[B - 1]
-    W = np.empty((G, rows, LANES))
-    W[:, :kn, :] = X.reshape(G, LANES, kn).transpose(0, 2, 1)
-    base, stride, pa, call = W.ctypes.data, rows * LANES * W.itemsize, _address(P), kernel.fn.call
-    for g in range(G):
-        call(pa, base + g * stride)
-    return np.ascontiguousarray(W[:, kn:, :].transpose(0, 2, 1).reshape(G * LANES, kernel.outputs)[:B])
 
 
 _LOCAL = threading.local()  # each thread's scratch of the small-batch path, by row count

@@ -331,12 +331,16 @@ def all_figures(r: StudyResult) -> dict[str, Callable[[], Figure]]:
     return figs
 
 
-def figure_bytes(fig: Figure) -> dict[str, bytes]:
-    """The figure as PNG and SVG files (their bytes; no date or software stamp), then closed.
-    Saved as laid out by its builder (``tight_layout``): a tight bounding box would lay every
-    text out once more per file, a third of the report's drawing time."""
+FORMATS = {"png": {"Software": None}, "svg": {"Date": None, "Creator": None}}  # and their metadata left out
+
+
+def figure_bytes(fig: Figure, formats: tuple[str, ...] = ("png",)) -> dict[str, bytes]:
+    """The figure as files of ``formats`` (PNG, SVG: their bytes, no date or software stamp), then
+    closed.  Saved as laid out by its builder (``tight_layout``): a tight bounding box would lay
+    every text out once more per file, a third of the report's drawing time."""
     out: dict[str, bytes] = {}
-    for ext, meta in (("png", {"Software": None}), ("svg", {"Date": None, "Creator": None})):
+    for ext in formats:
+        meta = FORMATS[ext]
         buf = io.BytesIO()
         fig.savefig(buf, format=ext, metadata=meta)
         out[ext] = buf.getvalue()
@@ -345,23 +349,26 @@ def figure_bytes(fig: Figure) -> dict[str, bytes]:
 
 
 _PENDING: dict[str, Callable[[], Figure]] = {}  # the figures a forked renderer draws
+_PENDING_FORMATS: list[tuple[str, ...]] = [("png",)]
 
 
 def _render(stem: str) -> tuple[str, dict[str, bytes]]:
-    return stem, figure_bytes(_PENDING[stem]())
+    return stem, figure_bytes(_PENDING[stem](), _PENDING_FORMATS[0])
 
 
-def render_figures(figures: dict[str, Callable[[], Figure]]) -> Iterator[tuple[str, dict[str, bytes]]]:
-    """``(stem, {"png": ..., "svg": ...})`` of every figure, in order.  Beside idle cores the
+def render_figures(figures: dict[str, Callable[[], Figure]],
+                   formats: tuple[str, ...] = ("png",)) -> Iterator[tuple[str, dict[str, bytes]]]:
+    """``(stem, {"png": ..., "svg": ...})`` of every figure in ``formats``, in order.  Beside idle cores the
     figures are drawn in forked processes (matplotlib holds the GIL: threads would not help);
     each is drawn exactly as it would be here, so the files are the same bytes."""
     workers = threads_deserved(len(figures), seconds_each=0.3) if "fork" in mp.get_all_start_methods() else 1
     if workers == 1:
         for stem, build in figures.items():
-            yield stem, figure_bytes(build())
+            yield stem, figure_bytes(build(), formats)
         return
     _PENDING.clear()
     _PENDING.update(figures)
+    _PENDING_FORMATS[0] = formats
     try:
         with ProcessPoolExecutor(workers, mp_context=mp.get_context("fork")) as pool:
             yield from pool.map(_render, list(figures))

@@ -84,9 +84,11 @@ def render(summary: dict[str, Any], pngs: dict[str, bytes], tables: dict[str, pd
     """The page: method in brief, verdict, pI_p tables, figures, human and closed-loop results."""
     s = summary
     par = s["parameters"]
+    written = set(s["figures"])
     figs = "".join(
         f'<h3>{html.escape(figure_title(stem))}</h3><img alt="{html.escape(stem)}" src="data:image/png;base64,'
-        f'{base64.b64encode(data).decode()}"><p class="file">{html.escape(stem)}.png, .svg</p>'
+        f'{base64.b64encode(data).decode()}"><p class="file">'
+        + ", ".join(html.escape(f"{stem}.{ext}") for ext in ("png", "svg") if f"{stem}.{ext}" in written) + "</p>"
         for stem, data in pngs.items())
     cl = s["closed_loop"]
     cl_text = f"<p>Closed loop: {html.escape(cl['verdict'])}</p>" if cl else ""

@@ -49,8 +49,9 @@ def _tables(r: StudyResult) -> dict[str, pd.DataFrame]:
 
 
 def write_report(result: StudyResult, out: str | Path, *, force: bool = False,
-                 progress: Callable[[str], Any] = lambda step: None, by: str = "") -> dict[str, Any]:
-    """Write figures (PNG, SVG), ``trials.csv``, ``summary.json`` and ``report.html`` into ``out``.
+                 progress: Callable[[str], Any] = lambda step: None, by: str = "", svg: bool = False) -> dict[str, Any]:
+    """Write figures (PNG, and SVG with ``svg``), ``trials.csv``, ``summary.json`` and
+    ``report.html`` into ``out``.
 
     ``out`` is claimed for the run (a concurrent run to it is refused), built in a hidden
     staging folder and renamed into place; an existing ``out`` is replaced only with ``force``
@@ -60,11 +61,11 @@ def write_report(result: StudyResult, out: str | Path, *, force: bool = False,
     with staged_folder(out, force, by) as tmp:
         pngs: dict[str, bytes] = {}
         names = []
-        for stem, files in F.render_figures(F.all_figures(result)):
+        for stem, files in F.render_figures(F.all_figures(result), ("png", "svg") if svg else ("png",)):
             for ext, data in files.items():
                 atomic_write_bytes(tmp / f"{stem}.{ext}", data)
+                names.append(f"{stem}.{ext}")
             pngs[stem] = files["png"]
-            names += [f"{stem}.png", f"{stem}.svg"]
             progress(f"figure {stem}")
         atomic_write_text(tmp / "trials.csv", result.trials.to_csv(index=False, float_format="%.17g"))
         s = summary(result, names)

@@ -35,11 +35,13 @@ def run(study: Study, args: argparse.Namespace, by: str = "") -> None:
         for note in result.measured.notes if result.measured else ():
             say(f"{result.robot.name}: {note}")
         bar.total = len(STEPS) + len(all_figures(result)) + 1
-        s = write_report(result, out, force=args.force, progress=step, by=by)
+        s = write_report(result, out, force=args.force, progress=step, by=by, svg=args.svg)
     if args.json:
         print_json({"out": str(out), "verdicts": s["verdicts"], "figures": s["figures"]})
     else:
-        print(f"report written to {out}/report.html ({len(s['figures']) // 2} figures, summary.json, trials.csv)")
+        count = sum(name.endswith(".png") for name in s["figures"])
+        print(f"report written to {out}/report.html ({count} figures{' as PNG and SVG' if args.svg else ''}, "
+              "summary.json, trials.csv)")
         print(s["verdicts"].get("text", ""))
 
 
