@@ -168,3 +168,32 @@ def test_budget_through_the_cli(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "--width-in/--tmt-s" in err and len(err.strip().splitlines()) == 1
     assert main(["budget", "puma560", "--width-in", "nan", "--tmt-s", "1"]) == 2
+
+
+@pytest.mark.parametrize("kind", ["pd-feedforward", "computed-torque"])
+def test_the_gain_budgets_against_direct_evaluation(kind):
+    """Kp: the lowest factor on every joint's gain that keeps the error of the given mass error
+    within W: by direct evaluation the error is W at it (1e-9), above W a little below it, within
+    W a little above; Kv does not act on the quasi-static error (budget 0)."""
+    robot = motorcap.load_robot("puma560")
+    task = _task(robot)
+    cond = pd.DataFrame({"distance_m": task.distances_m, "width_m": 0.004 * INCH, "mt_s": 0.3})
+    ctrl = default_controller(robot, task.q_goal, kind)
+    table = model_budget(robot, task, cond, ctrl, mass_error=-0.01)
+    actual = robot.with_mass_error(-0.01)
+    kp = table[table["parameter"].str.startswith("Kp")]
+    assert len(kp) == len(cond) and kp["budget_paper"].notna().any()
+    for (_, row), k in zip(kp.iterrows(), range(len(cond)), strict=True):
+        x = row["budget_paper"]
+        if not np.isfinite(x):
+            continue
+        scaled = dataclasses.replace(ctrl, kp=ctrl.kp * x)
+        err = abs(_along(robot, actual, scaled, task, k, 0.3))
+        assert err == pytest.approx(row["width_m"], rel=1e-9)
+        assert row["exact_error_at_budget_m"] == pytest.approx(row["width_m"], rel=1e-9)
+        for f, outside in ((0.999, True), (1.001, False)):
+            e = abs(_along(robot, actual, dataclasses.replace(ctrl, kp=ctrl.kp * x * f), task, k, 0.3))
+            assert (e > row["width_m"]) is outside
+        assert row["budget_strict"] == pytest.approx(2 * x, rel=1e-12)
+    kv = table[table["parameter"].str.startswith("Kv")]
+    assert (kv["budget_paper"].dropna() == 0.0).all() and kv["budget_paper"].notna().any()

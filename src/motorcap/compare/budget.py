@@ -217,27 +217,36 @@ def _both(budget: float) -> dict[str, float]:
 
 def _gain_budget(along: Callable[..., float], controller: Controller, actual: Robot, gain: str,
                  W: float) -> dict[str, object]:
-    """The lowest common factor on ``gain`` keeping |d_u| <= W / f (per convention)."""
+    """The lowest common factor on ``gain`` keeping |d_u| <= W / f (per convention).
+
+    Both controllers' steady-state compliance is ``K ∝ 1/Kp`` (``Kv`` does not enter it) and a
+    mass error has no kinematic part, so ``|d_u(x)| = |d_u(1)| / x`` on ``Kp`` and is constant on
+    ``Kv``: the budget is ``f |d_u(1)| / W`` in closed form.  Two direct evaluations (at 1 and 2)
+    confirm the law first; were it broken, the factor is found by root finding instead."""
     def err(factor: float) -> float:
         ctrl = dataclasses.replace(controller, **{gain: getattr(controller, gain) * factor})
         return abs(along(actual, ctrl))
 
-    from scipy.optimize import brentq
-
-    at_one = err(1.0)
+    at_one, at_two = err(1.0), err(2.0)
+    acts = abs(at_two - at_one) > 1e-12 * max(at_one, 1e-300)
+    inverse = abs(at_two - at_one / 2.0) <= 1e-9 * max(at_one, 1e-300)
     row: dict[str, object] = {"parameter": f"{'Kp' if gain == 'kp' else 'Kv'} (all joints, factor)",
                               "kind": "factor", "unit": "1",
-                              "sensitivity_m_per_unit": (err(1.0 + 1e-6) - at_one) / 1e-6,
+                              "sensitivity_m_per_unit": -at_one if inverse else (err(1.0 + 1e-6) - at_one) / 1e-6,
                               "exact_error_at_budget_m": np.nan}
     for conv, f in CONVENTIONS.items():
         limit = W / f
         if at_one > limit:
             row[f"budget_{conv}"] = np.nan  # too inaccurate already at the gains given
-        elif abs(err(1e-6) - at_one) <= 1e-12 * max(at_one, 1e-300):
+        elif not acts:
             row[f"budget_{conv}"] = 0.0  # this gain does not act on the quasi-static error
+        elif inverse:
+            row[f"budget_{conv}"] = max(at_one / limit, 1e-6)
         elif err(1e-6) <= limit:
             row[f"budget_{conv}"] = 1e-6
         else:
+            from scipy.optimize import brentq
+
             row[f"budget_{conv}"] = brentq(lambda x, limit=limit: err(x) - limit, 1e-6, 1.0, xtol=1e-14,
                                            rtol=1e-12)
     paper = float(row["budget_paper"])  # type: ignore[arg-type]
