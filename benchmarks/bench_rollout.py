@@ -1,7 +1,8 @@
 """The paper's closed-loop grid: motorcap's servo kernel against ``mujoco.rollout`` of the same trials.
 
-Run:  python benchmarks/bench_rollout.py [--threads N] [--competitor]
-(``--competitor``: the same while another process spins on one core)
+Run:  python benchmarks/bench_rollout.py [--threads N] [--repeat K] [--competitor]
+(``--competitor``: the same while another process spins on one core; each time is the best of
+``--repeat`` runs, 3 by default, for both)
 The PUMA 560 without friction (MuJoCo's friction loss is a constraint, not motorcap's smoothed
 law, so both run the rigid-body part alone) is written as MJCF from motorcap's own model.  First
 the model agreement: mass matrix (``mj_fullM``, armature included), bias forces (``qfrc_bias``
@@ -165,6 +166,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--threads", type=int, default=min(2, os.cpu_count() or 1))
     ap.add_argument("--competitor", action="store_true", help="run beside a process spinning on one core")
+    ap.add_argument("--repeat", type=int, default=3, help="best of this many runs of each")
     args = ap.parse_args()
     import subprocess
 
@@ -172,13 +174,13 @@ def main() -> None:
 
     spinner = subprocess.Popen([sys.executable, "-c", "while True: pass"]) if args.competitor else None
     try:
-        compare(args.threads, mujoco.__version__, spinner is not None)
+        compare(args.threads, mujoco.__version__, spinner is not None, args.repeat)
     finally:
         if spinner is not None:
             spinner.kill()
 
 
-def compare(threads: int, version: str, competitor: bool) -> None:
+def compare(threads: int, version: str, competitor: bool, repeat: int) -> None:
     robot = frictionless_puma()
     task = reaching_task(robot, robot.configuration("qg"))
     speeds = speeds_grid(task, tmt_sweep(0.18, 1.0, 0.01))
@@ -190,20 +192,23 @@ def compare(threads: int, version: str, competitor: bool) -> None:
           f"end-effector {p:.1e}")
     os.environ["NUMBA_NUM_THREADS"] = str(threads)
     closed_loop_trials(robot, task, [-0.01], speeds.iloc[:2], controller=ctrl)  # compile / load caches
-    t0 = time.perf_counter()
-    table = closed_loop_trials(robot, task, DELTAS, speeds, controller=ctrl)
-    ours = time.perf_counter() - t0
+    ours = np.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        table = closed_loop_trials(robot, task, DELTAS, speeds, controller=ctrl)
+        ours = min(ours, time.perf_counter() - t0)
     ours_d = table["d_along_m"].to_numpy().reshape(len(DELTAS), -1)
     ours_part = table["model_part_d_along_m"].to_numpy().reshape(len(DELTAS), -1)
-    print(f"motorcap closed_loop_trials (RK4, zero-order hold, the whole table): {ours:.2f} s")
+    print(f"motorcap closed_loop_trials (RK4, zero-order hold, the whole table): {ours:.2f} s (best of {repeat})")
     for integrator in ("Euler", "RK4"):
-        wall, d = mujoco_grid(robot, task, speeds, ctrl, integrator, threads)
+        runs = [mujoco_grid(robot, task, speeds, ctrl, integrator, threads) for _ in range(repeat)]
+        wall, d = min(runs, key=lambda run: run[0])
         rel = np.abs(d[:len(DELTAS)] - ours_d) / np.abs(ours_d)
         part = d[:len(DELTAS)] - d[len(DELTAS)]  # each trial minus its δ = 0 twin: the model error's part
         rel_part = np.abs(part - ours_part) / np.abs(ours_part)
-        print(f"mujoco.rollout {integrator:5s}: {wall:.2f} s = {wall / ours:.1f}x motorcap's time; against "
-              f"motorcap's, d along the task differs by median {np.median(rel):.1e} (worst {rel.max():.1e}), its "
-              f"model-error part by median {np.median(rel_part):.1e} (worst {rel_part.max():.1e})")
+        print(f"mujoco.rollout {integrator:5s}: {wall:.2f} s (best of {repeat}) = {wall / ours:.1f}x motorcap's time; "
+              f"against motorcap's, d along the task differs by median {np.median(rel):.1e} (worst {rel.max():.1e}), "
+              f"its model-error part by median {np.median(rel_part):.1e} (worst {rel_part.max():.1e})")
 
 
 if __name__ == "__main__":
