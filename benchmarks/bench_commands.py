@@ -33,7 +33,7 @@ def commands(folder: Path) -> dict[str, list[str]]:
             "pip": [*cli, "pip", "puma560", "--q", "qg", "--qdot0=0,-0.3,0.5,0,-0.2,0"],
             "fit": [*cli, "fit", str(table)],
             "fitts": [*cli, "fitts"],
-            "trials (quasi-static)": [*cli, "trials", "puma560"],
+            "trials (quasi-static)": [*cli, "trials", "puma560", "--out", str(folder / "again.csv")],
             "feasibility": [*cli, "feasibility", "puma560"],
             "compare": [*cli, "compare", "puma560", "ur5"],
             }
@@ -52,8 +52,8 @@ def main() -> None:
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
-        with open(folder / "trials.csv", "w") as f:
-            subprocess.run([sys.executable, "-m", "motorcap.cli", "trials", "puma560"], check=True, stdout=f)
+        subprocess.run([sys.executable, "-m", "motorcap.cli", "trials", "puma560", "--out", str(folder / "trials.csv")],
+                       check=True, stdout=subprocess.DEVNULL)
         cmds = commands(folder)
         for argv in [*cmds.values(), PEER]:  # warm: caches, page cache
             seconds(argv)

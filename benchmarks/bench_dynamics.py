@@ -102,23 +102,20 @@ def lanes_report(robot: motorcap.Robot, pin_rnea: float) -> None:
     """The generated kernels alone, one thread, through the driver every public call uses."""
     import numpy as np
 
-    from motorcap.dynamics._drive import run_lanes
+    from motorcap.dynamics.driver import drive
     from motorcap.dynamics.lanes import lane_kernel
 
     pin_aba = pinocchio_rate(algorithm="aba")
     q, qd, qdd = states(robot, 10_000)
-    arm = np.broadcast_to(robot.chain.armature, q.shape).copy()
-    for name, algorithm, inputs, peer in (("inverse (RNEA)", "rnea", (q, qd, qdd, q), pin_rnea),
+    arm = robot.chain.armature[None].copy()
+    for name, algorithm, inputs, peer in (("inverse (RNEA)", "rnea", (q, qd, qdd), pin_rnea),
                                           ("forward (ABA)", "aba", (q, qd, qdd, arm), pin_aba)):
         k = lane_kernel(robot.chain, algorithm)
-        xs = tuple(np.ascontiguousarray(x) for x in inputs)
-        for x in xs:
-            x.flags.writeable = False
+        xs = [np.ascontiguousarray(x) for x in inputs]
         out = np.empty((len(q), k.outputs))
-        run_lanes(k.fn.numba, k.params, xs, k.inputs, out, 0, len(q))
-        fn = k.fn.numba
-        rate = len(q) / best_time(lambda k=k, fn=fn, xs=xs, out=out: run_lanes(fn, k.params, xs, k.inputs, out, 0,
-                                                                               len(q)), 20)
+        P = np.ascontiguousarray(k.params)
+        rate = len(q) / best_time(lambda k=k, xs=xs, out=out, P=P: drive(k.fn.address, P.ctypes.data, xs, out, 0,
+                                                                        len(q)), 20)
         print(f"lane kernels, {name}, 1 thread, batch 10000: {rate:,.0f} states/s = "
               f"{rate / peer:.1f}x pinocchio per state ({peer:,.0f}/s)")
 

@@ -182,3 +182,19 @@ def test_float64_arrays_never_take_the_general_path(robots, monkeypatch):
                                        rtol=1e-13, atol=1e-13)
     with pytest.raises(AssertionError, match="general path"):
         fast.inverse_dynamics(q[0], q[0] * np.nan, x[0])
+
+
+def test_the_readmes_python_api_runs():
+    """The README's Python API blocks, in order, in one namespace (the prepared call's forward
+    dynamics gives back the accelerations the inverse dynamics was asked for)."""
+    import re
+
+    text = (Path(__file__).parents[1] / "README.md").read_text()
+    section = text.split("## Python API", 1)[1].split("\n## ", 1)[0]
+    blocks = re.findall(r"```python\n(.*?)```", section, flags=re.S)
+    assert len(blocks) >= 2
+    namespace: dict = {}
+    for block in blocks:
+        exec(compile(block, "README.md", "exec"), namespace)  # noqa: S102
+    np.testing.assert_allclose(namespace["out"], namespace["qdd"], atol=1e-9)
+    assert namespace["M"].shape == (6, 6)

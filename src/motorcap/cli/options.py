@@ -197,7 +197,7 @@ def _trial_commands(sub: Any) -> None:
                    help="reference joint velocity (rad/s), --qdot0=v1,...,vn")
     _mass_error(s, "relative mass error of the actual robot (default -0.01 = -1 %%)")
     s.add_argument("--allow-singular", action="store_true", help="compute even at a singular configuration")
-    s.set_defaults(handler="trials:cmd_pip")
+    s.set_defaults(handler="pip:cmd_pip")
 
     s = sub.add_parser("trials", help="run the reaching-task trials and write the trials table (CSV)")
     robot_args(s, "target configuration G", task=True)

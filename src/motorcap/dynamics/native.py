@@ -8,9 +8,10 @@ cache keeps (:func:`cached`, :mod:`motorcap.dynamics.kernel_cache`), keyed by :f
 a home folder shared by machines with other CPUs never runs code built for another.
 
 :func:`load` links an object into the process's one JIT engine and returns a
-:class:`NativeKernel`, which numba code receives as a first-class C function
-(``void(double *P, double *W)``, its wrapper-address protocol): the batch driver
-(:mod:`motorcap.dynamics._drive`) and the servo loop compile once for every kernel.
+:class:`NativeKernel` (``void(double *P, double *W)`` at an address): the batch driver
+(:mod:`motorcap.dynamics.driver`, LLVM IR itself) calls it through that address, and numba code
+receives it as a first-class C function (its wrapper-address protocol), so the servo loop
+compiles once for every kernel.
 """
 
 from __future__ import annotations

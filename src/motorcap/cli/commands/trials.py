@@ -6,18 +6,13 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-import numpy as np
-
 from motorcap._io import atomic_write_text
 from motorcap.capability.fit import fit_speed_accuracy
-from motorcap.cli.common import configuration, controller, gains, load, per_joint, task_choice
+from motorcap.cli.common import configuration, controller, gains, load, task_choice
 from motorcap.cli.output import print_json, progress_bar, say
-from motorcap.constraint.error import pseudo_index
 from motorcap.exceptions import InvalidParameterError
-from motorcap.geometry import unit_direction
 from motorcap.human.datasets import load_dataset
 from motorcap.report.fit import fit_summary, format_fit
-from motorcap.report.pip import format_pip, pip_summary
 from motorcap.tables import read_csv
 from motorcap.task import tmt_sweep
 from motorcap.trials.agreement import agreement_counts, agreement_sentence
@@ -26,18 +21,6 @@ from motorcap.trials.io import read_trials
 from motorcap.trials.measured import errors_from_joint_log
 from motorcap.trials.quasi_static import fitts_grid, quasi_static_trials, speeds_grid
 from motorcap.trials.servo import ServoSettings
-
-
-def cmd_pip(args: argparse.Namespace) -> None:
-    robot = load(args)
-    q = configuration(robot, args.q)
-    qdot0 = np.asarray(per_joint("--qdot0", args.qdot0, robot))
-    actual = robot.with_mass_error(args.mass_error)
-    ctrl = controller(args, robot, q)
-    direction = unit_direction(args.direction) if args.direction is not None else None
-    result = pseudo_index(robot, actual, ctrl, q, qdot0, allow_singular=args.allow_singular)
-    summary = pip_summary(robot.name, q, qdot0, args.mass_error, ctrl, result, direction)
-    print_json(summary) if args.json else print(format_pip(summary))
 
 
 def cmd_trials(args: argparse.Namespace) -> None:
