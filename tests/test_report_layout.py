@@ -95,3 +95,28 @@ def test_map_and_sweep_texts_lie_inside_the_figure(map_and_sweep, which):
     for (wa, a), (wb, b) in itertools.combinations(headings, 2):
         assert not a.padded(4).overlaps(b.padded(4)), f"{which}: {wa} runs into {wb}"
     matplotlib.pyplot.close(fig)
+
+
+def test_the_drawing_process_draws_the_same_bytes(map_and_sweep, tmp_path, monkeypatch):
+    """A map's heat map drawn in the process forked before the computation (the labelled arrays
+    pickled to it, read-only again there) is the same file as one drawn here."""
+    import os
+    import pickle
+
+    import numpy as np
+
+    from motorcap.report import drawing, maps
+
+    ds = map_and_sweep[0]
+    back = pickle.loads(pickle.dumps(ds))
+    assert not back["pIp_along_per_m_s2"].flags.writeable and back.attrs == ds.attrs
+    np.testing.assert_array_equal(back["margin_m"], ds["margin_m"])
+    monkeypatch.setattr(drawing, "threads_deserved", lambda items, seconds_each=0.0: 2)
+    drawing.start_drawing()
+    assert drawing.draw(os.getpid) != os.getpid()  # then it is done with
+    drawing.start_drawing()
+    (tmp_path / "forked").mkdir()
+    (tmp_path / "here").mkdir()
+    assert maps.map_figures(ds, tmp_path / "forked") == ["map_heatmaps.png"] and not drawing._EARLY
+    maps.map_figures(ds, tmp_path / "here")
+    assert (tmp_path / "forked" / "map_heatmaps.png").read_bytes() == (tmp_path / "here" / "map_heatmaps.png").read_bytes()

@@ -59,6 +59,11 @@ class Labelled:
             if len(dims) != v.ndim:
                 raise ValueError(f"{name}: {len(dims)} dimension names for a {v.ndim}-d array")
 
+    def __reduce__(self) -> tuple[Any, ...]:
+        """Pickled as plain dictionaries (a read-only mapping does not pickle), rebuilt frozen."""
+        return (Labelled, (dict(self.coords), dict(self.variables), dict(self.attrs),
+                           {k: dict(v) for k, v in self.var_attrs.items()}))
+
     def __getitem__(self, name: str) -> np.ndarray:
         """A variable's or a coordinate's values (read-only)."""
         return self.coords[name] if name in self.coords else self.variables[name][1]

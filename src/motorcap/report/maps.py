@@ -11,6 +11,7 @@ import numpy as np
 
 from motorcap._io import atomic_write_bytes
 from motorcap.labelled import Labelled
+from motorcap.report.drawing import draw
 
 PANELS = (("pIp_along_per_m_s2", "log10 pI_p along u (1/(m·s²))", True),
           ("intercept_along_m", "intercept a' along u (m)", False),
@@ -30,8 +31,13 @@ def save_png(fig: Any, path: Path) -> list[str]:
 
 
 def map_figures(ds: Labelled, folder: Path) -> list[str]:
-    """``map_heatmaps.png``: one panel per variable over the first two axes (others at their middle)."""
-    return save_png(map_figure(ds), folder / "map_heatmaps.png")
+    """``map_heatmaps.png``: one panel per variable over the first two axes (others at their
+    middle); drawn in the drawing process when the command started one."""
+    return draw(_draw_map, ds, folder / "map_heatmaps.png")
+
+
+def _draw_map(ds: Labelled, path: Path) -> list[str]:
+    return save_png(map_figure(ds), path)
 
 
 def map_figure(ds: Labelled) -> Any:

@@ -26,6 +26,7 @@ from motorcap.cli.output import json_text, print_json, progress_bar
 from motorcap.distributed.chunks import ChunkedSpec, ChunkStore, connect, run_chunks
 from motorcap.exceptions import InvalidParameterError
 from motorcap.labelled import write_netcdf
+from motorcap.report.drawing import start_drawing
 from motorcap.report.maps import map_figures
 from motorcap.report.placement import format_place, place_figure, place_summary
 from motorcap.units import INCH
@@ -82,6 +83,7 @@ def cmd_map(args: argparse.Namespace) -> None:
 
 
 def _write_map(args: argparse.Namespace, spec: MapSpec, out: Path) -> None:
+    start_drawing()  # matplotlib loads in another process while the map computes
     store, computed = chunked(args, compute_map_chunk, spec, out)
     grid = assemble_map(spec, store)
     write_netcdf(grid, out / "map.nc")
