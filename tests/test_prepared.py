@@ -195,6 +195,6 @@ def test_the_readmes_python_api_runs():
     assert len(blocks) >= 2
     namespace: dict = {}
     for block in blocks:
-        exec(compile(block, "README.md", "exec"), namespace)  # noqa: S102
+        exec(compile(block, "README.md", "exec"), namespace)
     np.testing.assert_allclose(namespace["out"], namespace["qdd"], atol=1e-9)
     assert namespace["M"].shape == (6, 6)

@@ -119,4 +119,5 @@ def test_the_drawing_process_draws_the_same_bytes(map_and_sweep, tmp_path, monke
     (tmp_path / "here").mkdir()
     assert maps.map_figures(ds, tmp_path / "forked") == ["map_heatmaps.png"] and not drawing._EARLY
     maps.map_figures(ds, tmp_path / "here")
-    assert (tmp_path / "forked" / "map_heatmaps.png").read_bytes() == (tmp_path / "here" / "map_heatmaps.png").read_bytes()
+    forked, here = (tmp_path / d / "map_heatmaps.png" for d in ("forked", "here"))
+    assert forked.read_bytes() == here.read_bytes()
