@@ -246,3 +246,38 @@ def test_a_huge_human_table_is_refused_before_it_is_read(tmp_path, capsys, monke
     tricky.write_text("#" + "x" * 70_000 + "\namplitude_in,width_in,mt_ms\n" + "4,0.25,400\n" * 1100)
     assert main(["feasibility", "puma560", "--human", str(tricky)]) == 2
     assert "more than 1,000 rows" in capsys.readouterr().err
+
+
+def _processes_naming(text: str) -> list[int]:
+    """Processes whose command line contains ``text`` (Linux /proc)."""
+    found = []
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/cmdline", "rb") as f:
+                    if text.encode() in f.read():
+                        found.append(int(entry))
+            except OSError:
+                continue
+    return found
+
+
+@pytest.mark.e2e
+@pytest.mark.skipif(not os.path.isdir("/proc"), reason="Linux /proc")
+def test_a_map_killed_outright_leaves_no_drawing_process(tmp_path):
+    """The process forked to draw the heat map dies with the command, even one killed with
+    SIGKILL (no handler runs): nothing is left waiting for work that never comes."""
+    out = tmp_path / "killed-map"
+    proc = subprocess.Popen([sys.executable, "-m", "motorcap.cli", "map", "puma560",
+                             "--joints=j2=0.5:2:317,j3=-3:-1.5:317", "--out", str(out)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=tmp_path)
+    deadline = time.time() + 60
+    while time.time() < deadline and len(_processes_naming(str(out))) < 2:  # the command and its drawer
+        time.sleep(0.02)
+    assert len(_processes_naming(str(out))) >= 2, "the drawing process was not started"
+    proc.kill()
+    proc.wait()
+    deadline = time.time() + 5
+    while time.time() < deadline and _processes_naming(str(out)):
+        time.sleep(0.05)
+    assert _processes_naming(str(out)) == []

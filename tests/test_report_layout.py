@@ -97,7 +97,7 @@ def test_map_and_sweep_texts_lie_inside_the_figure(map_and_sweep, which):
     matplotlib.pyplot.close(fig)
 
 
-def test_the_drawing_process_draws_the_same_bytes(map_and_sweep, tmp_path, monkeypatch):
+def test_the_drawing_process_draws_the_same_bytes(map_and_sweep, tmp_path):
     """A map's heat map drawn in the process forked before the computation (the labelled arrays
     pickled to it, read-only again there) is the same file as one drawn here."""
     import os
@@ -111,7 +111,6 @@ def test_the_drawing_process_draws_the_same_bytes(map_and_sweep, tmp_path, monke
     back = pickle.loads(pickle.dumps(ds))
     assert not back["pIp_along_per_m_s2"].flags.writeable and back.attrs == ds.attrs
     np.testing.assert_array_equal(back["margin_m"], ds["margin_m"])
-    monkeypatch.setattr(drawing, "threads_deserved", lambda items, seconds_each=0.0: 2)
     drawing.start_drawing()
     assert drawing.draw(os.getpid) != os.getpid()  # then it is done with
     drawing.start_drawing()

@@ -1,26 +1,40 @@
 """A figure drawn in a process started before the numbers it shows are computed.
 
 Importing matplotlib takes 0.4–1 s, as long as computing a 10⁵-point map.  A command that will
-draw calls :func:`start_drawing` first: on Linux, beside an idle core, it forks one process
+draw calls :func:`start_drawing` first: on Linux it forks one process
 that imports matplotlib while this one computes (a thread would not do: the import holds the
 GIL, and the computation's many short releases of it would each wait for it).  :func:`draw`
 then runs the drawing function there and returns its result; without such a process it runs
 here.  Either way the files are the same bytes.  The process is forked before the command
-starts any thread of its own.
+starts any thread of its own, and is killed with the command, however that ends.
 """
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
 import multiprocessing as mp
+import os
+import signal
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any, TypeVar
 
-from motorcap.dynamics.threads import threads_deserved
-
 T = TypeVar("T")
 
 _EARLY: list[ProcessPoolExecutor] = []
+
+
+_PR_SET_PDEATHSIG = 1
+
+
+def _end_with_parent(parent: int) -> None:
+    """In the drawing process: be killed when the command ends, however it ends (Linux's
+    parent-death signal; a command killed outright would otherwise leave it waiting forever)."""
+    with contextlib.suppress(OSError, AttributeError):  # not Linux: no such call
+        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
+    if os.getppid() != parent:  # the command ended before the signal was set
+        os._exit(0)
 
 
 def _import_matplotlib() -> None:
@@ -31,10 +45,12 @@ def _import_matplotlib() -> None:
 
 
 def start_drawing() -> None:
-    """Fork the drawing process (once; nothing where fork is unavailable or no core is idle)."""
-    if _EARLY or "fork" not in mp.get_all_start_methods() or threads_deserved(2, seconds_each=0.5) < 2:
+    """Fork the drawing process (once; nothing where fork is unavailable).  Beside busy cores it
+    costs nothing extra: the import is the same work, done in another process."""
+    if _EARLY or "fork" not in mp.get_all_start_methods():
         return
-    pool = ProcessPoolExecutor(1, mp_context=mp.get_context("fork"))
+    pool = ProcessPoolExecutor(1, mp_context=mp.get_context("fork"), initializer=_end_with_parent,
+                               initargs=(os.getpid(),))
     pool.submit(_import_matplotlib)
     _EARLY.append(pool)
 

@@ -254,6 +254,11 @@ class Robot:
         object.__setattr__(self, "notes", tuple(self.notes))
         object.__setattr__(self, "ee_candidates", tuple(self.ee_candidates))
 
+    def __reduce__(self) -> tuple[object, ...]:
+        """Pickled by its fields (read-only mappings as dictionaries), rebuilt and checked as made."""
+        return (_robot_from_fields, ({f.name: dict(v) if isinstance(v, MappingProxyType) else v
+                                      for f in dataclasses.fields(self) for v in [getattr(self, f.name)]},))
+
     def __repr__(self) -> str:
         return (f"Robot({self.name!r}, dof={self.dof}, joints={list(self.joint_names)}, "
                 f"end_effector={self.end_effector.name if self.end_effector else None!r}, source={self.source!r})")
@@ -450,3 +455,7 @@ class Robot:
         """Joint vector (n,) reaching ``position`` (3,) m [and ``rotation`` (3, 3)]; see
         :func:`motorcap.dynamics.kinematics.inverse_kinematics`."""
         return kinematics.inverse_kinematics(self, position, rotation, q0=q0)
+
+
+def _robot_from_fields(fields: dict[str, object]) -> Robot:
+    return Robot(**fields)  # type: ignore[arg-type]
