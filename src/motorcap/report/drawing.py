@@ -6,7 +6,9 @@ that imports matplotlib while this one computes (a thread would not do: the impo
 GIL, and the computation's many short releases of it would each wait for it).  :func:`draw`
 then runs the drawing function there and returns its result; without such a process it runs
 here.  Either way the files are the same bytes.  The process is forked before the command
-starts any thread of its own, and is killed with the command, however that ends.
+starts any thread of its own, and ends with the command, however that ends: a daemon of a
+``multiprocessing`` pool (terminated at exit, also after an error or Ctrl-C, which it leaves to
+the command), and killed by the kernel should the command be killed outright.
 """
 
 from __future__ import annotations
@@ -17,12 +19,12 @@ import multiprocessing as mp
 import os
 import signal
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
+from multiprocessing.pool import Pool
 from typing import Any, TypeVar
 
 T = TypeVar("T")
 
-_EARLY: list[ProcessPoolExecutor] = []
+_EARLY: list[Pool] = []
 
 
 _PR_SET_PDEATHSIG = 1
@@ -30,7 +32,10 @@ _PR_SET_PDEATHSIG = 1
 
 def _end_with_parent(parent: int) -> None:
     """In the drawing process: be killed when the command ends, however it ends (Linux's
-    parent-death signal; a command killed outright would otherwise leave it waiting forever)."""
+    parent-death signal; a command killed outright would otherwise leave it waiting forever),
+    and leave Ctrl-C to the command (which says what happened in one line)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # not the command's handler: ended quietly
     with contextlib.suppress(OSError, AttributeError):  # not Linux: no such call
         ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
     if os.getppid() != parent:  # the command ended before the signal was set
@@ -49,9 +54,8 @@ def start_drawing() -> None:
     costs nothing extra: the import is the same work, done in another process."""
     if _EARLY or "fork" not in mp.get_all_start_methods():
         return
-    pool = ProcessPoolExecutor(1, mp_context=mp.get_context("fork"), initializer=_end_with_parent,
-                               initargs=(os.getpid(),))
-    pool.submit(_import_matplotlib)
+    pool = mp.get_context("fork").Pool(1, initializer=_end_with_parent, initargs=(os.getpid(),))
+    pool.apply_async(_import_matplotlib)
     _EARLY.append(pool)
 
 
@@ -61,6 +65,6 @@ def draw(fn: Callable[..., T], *args: Any) -> T:
         return fn(*args)
     pool = _EARLY.pop()
     try:
-        return pool.submit(fn, *args).result()
+        return pool.apply(fn, args)  # type: ignore[no-any-return]
     finally:
-        pool.shutdown()
+        pool.terminate()
