@@ -338,3 +338,20 @@ def test_rotation_vector_against_scipy():
     np.testing.assert_allclose(Rotation.from_rotvec(mine).as_matrix(), R, atol=1e-14)
     np.testing.assert_allclose(mine[20:], Rotation.from_matrix(R[20:]).as_rotvec(), atol=1e-13)
     assert rotation_vector(np.eye(3)).tolist() == [0.0, 0.0, 0.0]
+
+
+def test_a_robot_pickles_to_the_same_robot(puma):
+    """Pickled by its fields and rebuilt (what a drawing process or a Dask worker receives): the
+    same configurations, frames and dynamics, still read-only."""
+    import pickle
+
+    for robot in (puma, motorcap.load_robot(ARM6).with_mass_error(0.02)):
+        back = pickle.loads(pickle.dumps(robot))
+        assert back.joint_names == robot.joint_names and dict(back.frames).keys() == dict(robot.frames).keys()
+        for name, q in robot.configurations.items():
+            np.testing.assert_array_equal(back.configuration(name), q)
+            assert not back.configuration(name).flags.writeable
+        q = np.linspace(-0.5, 0.5, robot.dof)
+        np.testing.assert_array_equal(back.inverse_dynamics(q, q, q), robot.inverse_dynamics(q, q, q))
+        with pytest.raises(TypeError):
+            back.configurations["qz"] = q
