@@ -1,4 +1,4 @@
-"""A robot's dynamics prepared for calls in a loop: one state in about a microsecond.
+"""A robot's dynamics prepared for calls in a loop: one state in one or two microseconds.
 
 :meth:`motorcap.Robot.inverse_dynamics` and its siblings take anything array-like, broadcast,
 check and reshape it in Python, which costs tens of microseconds: nothing beside a batch of
@@ -16,7 +16,8 @@ input of one state is shared by a whole batch).  Anything else (lists, integers,
 shapes that broadcast, a robot with mimic joints) takes the general path of
 :mod:`motorcap.dynamics.rigid_body` and gives the same numbers; so do NaNs and wrong shapes,
 where the general path says what is wrong (:class:`~motorcap.exceptions.InvalidParameterError`).
-The results are the public calls' to the last bit: the same kernels on the same states.
+The results are the public calls' to round-off (tested to 1e-13): a batch runs the very kernels
+the public calls run, one state a one-lane build of the same code.
 """
 
 from __future__ import annotations
