@@ -80,6 +80,8 @@ def _friction(visc, cpos, cneg, v_eps, v, h):
     joint's inertia (as implicit damping does) keeps small ``v_eps`` stable and vanishes
     once ``|v| >> v_eps``.
     """
+    if cpos == 0.0 and cneg == 0.0:  # no Coulomb part (the same numbers, without a tanh)
+        return visc * v, 0.0
     x = v / v_eps
     fc = cpos if x > 0 else -cneg
     if x > 20.0 or x < -20.0:  # tanh(±20) is ±1 to round-off
