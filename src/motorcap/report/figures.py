@@ -26,7 +26,8 @@ from motorcap.study.pipeline import StudyResult
 from motorcap.units import INCH
 
 plt.rcParams.update({"svg.hashsalt": "motorcap", "figure.dpi": 100, "savefig.dpi": 110, "font.size": 9,
-                     "axes.grid": True, "grid.alpha": 0.3})
+                     "axes.grid": True, "grid.alpha": 0.3,
+                     "axes.formatter.limits": (-3, 4)})  # tick labels of at most about 6 characters
 COLORS = ("#1b9e77", "#d95f02", "#7570b3", "#e7298a", "#66a61e", "#e6ab02")
 
 
@@ -67,7 +68,8 @@ def fig2_quadratic(r: StudyResult) -> Figure:
     ax.set_ylabel("d along the motion (in)")
     ax.set_title(f"Fig. 2: quadratic speed-accuracy curve (δ = {delta:+.1%}, D = {D / INCH:g} in)")
     ax.legend(fontsize=8)
-    fig.tight_layout()
+    ax.ticklabel_format(axis="y", scilimits=(-5, 6))  # inches as the paper's, no offset under the title
+    _fixed_layout(fig, left_in=1.1)  # room for tick labels such as 0.00012
     return fig
 
 
@@ -90,7 +92,22 @@ def fig3_ranking(r: StudyResult) -> Figure:
     what = "robots × controllers × mass errors, each robot on its own task" if r.study.compare_robots else \
         "controllers × mass errors on the same task"
     fig.suptitle(f"Fig. 3: {what} (D = {r.task.distances_m[0] / INCH:g} in)")
-    fig.tight_layout()
+    _fixed_layout(fig, 1)
+    return fig
+
+
+def _fixed_layout(fig: Figure, title_lines: int = 0, left_in: float = 0.95) -> Figure:
+    """Margins and gaps in inches, set without measuring a text (``tight_layout`` draws the
+    whole figure once to measure them: a third of its time).  ``title_lines`` of figure title
+    above the panels; ``tests/test_report_layout.py`` checks that nothing collides or is cut."""
+    w, h = fig.get_size_inches()
+    spec = fig.axes[0].get_subplotspec()
+    rows, cols = spec.get_gridspec().get_geometry() if spec is not None else (1, 1)
+    top, bottom, right, wgap, hgap = 0.3 + 0.2 * title_lines + 0.1, 0.5, 0.15, 0.85, 0.75
+    axes_w = (w - left_in - right - (cols - 1) * wgap) / cols
+    axes_h = (h - top - bottom - (rows - 1) * hgap) / rows
+    fig.subplots_adjust(left=left_in / w, right=1 - right / w, bottom=bottom / h, top=1 - top / h,
+                        wspace=wgap / axes_w, hspace=hgap / axes_h)
     return fig
 
 
@@ -103,8 +120,7 @@ def _finish(fig: Figure, legend_axes: Any, title: str, legend_size: int = 7) -> 
             handles.setdefault(label, h)
     legend_axes.legend(list(handles.values()), list(handles), fontsize=legend_size)
     fig.suptitle(title)
-    fig.tight_layout()
-    return fig
+    return _fixed_layout(fig, title.count("\n") + 1)
 
 
 def fig_dx_vs_speed(r: StudyResult, delta: float, number: str) -> Figure:
@@ -157,7 +173,7 @@ def fig8_coefficients(r: StudyResult) -> Figure:
         ax.set_ylabel("d − a' along the motion (µin)")
         ax.legend(fontsize=7)
     fig.suptitle("Fig. 8: quadratic coefficients against ρ for the mass errors")
-    fig.tight_layout()
+    _fixed_layout(fig, 1)
     return fig
 
 
@@ -189,7 +205,7 @@ def fig9_robot_vs_human(r: StudyResult) -> Figure:
         ax.set_ylabel("error (in)")
     axes[0].legend(fontsize=7)
     fig.suptitle(f"Fig. 9: robot errors at Fitts' speeds against the human's (δ = {r.study.mass_errors[0]:+.1%})")
-    fig.tight_layout()
+    _fixed_layout(fig, 1)
     return fig
 
 
@@ -209,7 +225,7 @@ def fig_robot_fitts(r: StudyResult) -> Figure:
     ax.set_ylabel("movement time (s)")
     ax.set_title("The robot's own Fitts' law next to the human's")
     ax.legend(fontsize=6)
-    fig.tight_layout()
+    _fixed_layout(fig)
     return fig
 
 
@@ -336,7 +352,7 @@ FORMATS = {"png": {"Software": None}, "svg": {"Date": None, "Creator": None}}  #
 
 def figure_bytes(fig: Figure, formats: tuple[str, ...] = ("png",)) -> dict[str, bytes]:
     """The figure as files of ``formats`` (PNG, SVG: their bytes, no date or software stamp), then
-    closed.  Saved as laid out by its builder (``tight_layout``): a tight bounding box would lay
+    closed.  Saved as laid out by its builder (fixed margins): a tight bounding box would lay
     every text out once more per file, a third of the report's drawing time."""
     out: dict[str, bytes] = {}
     for ext in formats:
