@@ -138,3 +138,18 @@ def test_a_small_batch_gives_the_batched_numbers():
     np.testing.assert_allclose(one, big["id"][5], rtol=1e-13, atol=1e-13)
     with pytest.raises(motorcap.InvalidParameterError, match="qd"):
         robot.inverse_dynamics(q[5], np.full(robot.dof, np.nan), qdd[5])
+
+
+def test_fold_codes_are_folded_entry_by_entry(puma):
+    """The structure key, computed array by array, says per entry what :func:`emit.folded` says,
+    also for entries within 1e-15 of 0 and ±1 and for the names that fold only at 0."""
+    rng = np.random.default_rng(4)
+    src = emit.sources(puma.chain)
+    nudged = {k: v + np.where(rng.random(np.shape(v)) < 0.3, rng.choice([-5e-16, 5e-16, 2e-15]), 0.0)
+              for k, v in src.items()}
+    for arrays in (src, nudged):
+        for name, a in arrays.items():
+            want = [{0.0: 0, 1.0: 1, -1.0: 2}.get(emit.folded(name, float(x)), 3) for x in np.ravel(a)]
+            assert emit.fold_codes(name, a).tolist() == want, name
+    assert emit.fold_codes("R", np.array([1.0 - 4e-16, -1.0, 1e-16, 0.5])).tolist() == [1, 2, 0, 3]
+    assert emit.fold_codes("arm", np.array([1.0, 0.0, -1.0])).tolist() == [3, 0, 3]

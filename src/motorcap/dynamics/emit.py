@@ -76,11 +76,21 @@ def folded(name: str, x: float) -> float | None:
 _FOLD_CODE: dict[float | None, int] = {0.0: 0, 1.0: 1, -1.0: 2}
 
 
+def fold_codes(name: str, a: FloatArray) -> NDArray[np.uint8]:
+    """:func:`folded` of every entry of ``a`` at once, as codes: 0, 1, 2 for 0, 1, -1, 3 for a slot."""
+    x = np.ravel(np.asarray(a, dtype=np.float64))
+    codes = np.full(x.shape, 3, dtype=np.uint8)
+    for c in ((-1.0, 1.0, 0.0) if name not in _ZERO_ONLY else (0.0,)):  # the first match of folded() wins
+        hit = (x == c) | (np.abs(x - c) < _SNAP) if name in _SNAPPED else x == c
+        codes[hit] = _FOLD_CODE[c]
+    return codes
+
+
 def structure(ch: Chain, src: dict[str, FloatArray]) -> bytes:
     """What the generated code depends on: the joint kinds and where parameters fold."""
     codes = [np.asarray(ch.kind, dtype=np.int8).tobytes()]
     for name, a in src.items():
-        codes.append(bytes(_FOLD_CODE.get(folded(name, float(x)), 3) for x in np.ravel(a)))
+        codes.append(fold_codes(name, a).tobytes())
     return b"|".join(codes)
 
 
