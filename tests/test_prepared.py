@@ -141,6 +141,18 @@ def test_a_massless_chain_end_is_refused_by_forward_dynamics():
         fast.forward_dynamics(np.zeros(6), np.zeros(6), np.zeros(6))
 
 
+def test_a_mimic_chain_takes_its_robots_joints_not_its_chains(robots):
+    """The chain of a robot with a mimic joint has more joints than the robot: an array of the
+    chain's length is refused as the public call refuses it (not run on the chain)."""
+    robot = robots["mimic"]
+    m, n = len(robot.chain.kind), robot.dof
+    assert m > n
+    fast = robot.prepared()
+    for call, args in (("inverse_dynamics", 3), ("forward_dynamics", 3), ("mass_matrix", 1), ("gravity_torques", 1)):
+        with pytest.raises(motorcap.InvalidParameterError, match=f"{n} joints"):
+            getattr(fast, call)(*([np.zeros(m)] * args))
+
+
 def test_threads_share_one_prepared_object(robots):
     """Each call's scratch is its own: two threads calling at once get their own numbers."""
     robot = robots["arm6"]

@@ -2,11 +2,11 @@
 Python per batch of states, in microseconds.
 
 Each entry takes the address of a kernel's *spec* (int64: :data:`SPEC` in order; one number is
-cheaper to pass than arrays), the joint arrays as given (one state ``(n,)`` or a batch
-``(B, n)``, float64, any strides; a ``(1, n)`` input is shared by every state of the batch)
-and the output array, and returns a status: 0 done, :data:`SHAPES` when the arrays do not fit
-the kernel's ``n`` joints or each other (the caller then takes the general path, which
-broadcasts or says what is wrong), :data:`NOT_FINITE` for a NaN or infinity in an input,
+cheaper to pass than arrays; 0 sends every call to the general path), the joint arrays as given
+(one state ``(n,)`` or a batch ``(B, n)``, float64, any strides; a ``(1, n)`` input is shared by
+every state of the batch) and the output array, and returns a status: 0 done, :data:`SHAPES` when
+the arrays do not fit the kernel's ``n`` joints or each other (the caller then takes the general
+path, which broadcasts or says what is wrong), :data:`NOT_FINITE` for a NaN or infinity in an input,
 :data:`NOT_POSITIVE` when an articulated inertia is not positive.  The states run
 :data:`~motorcap.dynamics.emit.LANES` at a time through the kernel (a last partial group padded
 with copies of its last state), one state alone through the kernel of one lane, in a scratch
@@ -130,6 +130,8 @@ def _three(spec, a, b, c, out, extra, pivot):
 @njit([_I(_I, _R1, _R1, _R1, _W1), _I(_I, _R2, _R2, _R2, _W2)], nogil=True, cache=True)
 def rnea(spec, q, qd, qdd, out):
     """Newton-Euler: torques (..., n) of ``q, qd, qdd`` (..., n) into ``out`` (..., n)."""
+    if spec == 0:
+        return SHAPES
     return _three(carray(_ints(spec), _FIELDS), q, qd, qdd, out, q, False)
 
 
@@ -137,6 +139,8 @@ def rnea(spec, q, qd, qdd, out):
 def aba(spec, q, qd, tau, out):
     """Articulated bodies: accelerations (..., n) of ``q, qd, tau`` (..., n) with the spec's
     motor inertia into ``out`` (..., n)."""
+    if spec == 0:
+        return SHAPES
     S = carray(_ints(spec), _FIELDS)
     return _three(S, q, qd, tau, out, carray(_doubles(S[4]), (S[3],)), True)
 
@@ -145,6 +149,8 @@ def aba(spec, q, qd, tau, out):
 def gravity(spec, q, out):
     """Newton-Euler at rest (the spec's parameters without motor inertia and friction): g(q)
     (..., n) of ``q`` (..., n) into ``out``."""
+    if spec == 0:
+        return SHAPES
     S = carray(_ints(spec), _FIELDS)
     Q, Y, n = np.atleast_2d(q), np.atleast_2d(out), S[3]
     if q.ndim != out.ndim or Q.shape != Y.shape or Q.shape[1] != n:
@@ -158,6 +164,8 @@ def gravity(spec, q, out):
 @njit([_I(_I, _R1, _W2), _I(_I, _R2, _W3)], nogil=True, cache=True)
 def crba(spec, q, out):
     """Composite bodies: the mass matrix (..., n, n) of ``q`` (..., n) into ``out``."""
+    if spec == 0:
+        return SHAPES
     S = carray(_ints(spec), _FIELDS)
     Q, n = np.atleast_2d(q), S[3]
     Y = np.expand_dims(out, 0) if out.ndim == 2 else out

@@ -13,7 +13,7 @@ then hands each call straight to compiled code::
 
 The fast path takes float64 arrays of one state ``(n,)`` or a batch ``(B, n)`` (any strides; an
 input of one state is shared by a whole batch).  Anything else (lists, integers, other batch
-shapes that broadcast, a robot with mimic joints) takes the general path of
+shapes that broadcast, every call of a robot with mimic joints) takes the general path of
 :mod:`motorcap.dynamics.rigid_body` and gives the same numbers; so do NaNs and wrong shapes,
 where the general path says what is wrong (:class:`~motorcap.exceptions.InvalidParameterError`).
 The results are the public calls' to round-off (tested to 1e-13): a batch runs the very kernels
@@ -71,7 +71,8 @@ class Prepared:
             spec = np.array([one.fn.address, wide.fn.address, P.ctypes.data, chain.n,
                              arm.ctypes.data if algorithm == "aba" else 0], dtype=np.int64)
             held += [P, spec]
-            specs[name] = int(spec.ctypes.data)
+            # a chain with mimic joints runs on more joints than the robot has: the general path maps them
+            specs[name] = int(spec.ctypes.data) if chain.coupling is None else 0
         for array in held:
             array.setflags(write=False)
         for name, value in (*specs.items(), ("_held", tuple(held)), ("_n", chain.n)):
