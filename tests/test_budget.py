@@ -197,3 +197,22 @@ def test_the_gain_budgets_against_direct_evaluation(kind):
         assert row["budget_strict"] == pytest.approx(2 * x, rel=1e-12)
     kv = table[table["parameter"].str.startswith("Kv")]
     assert (kv["budget_paper"].dropna() == 0.0).all() and kv["budget_paper"].notna().any()
+
+
+def test_a_gain_law_other_than_one_over_the_gain_is_solved_by_root_finding():
+    """Should a controller's error not scale as 1/Kp (here |d| = a + b/x), the closed form is not
+    used: the factor is found by root finding, and the error there is the width."""
+    from motorcap.compare.budget import _gain_budget
+
+    ctrl = default_controller(motorcap.load_robot("puma560"), np.zeros(6))
+
+    def along(actual, c):
+        x = float(c.kp[0] / ctrl.kp[0])
+        return 1e-4 + 2e-4 / x
+
+    row = _gain_budget(along, ctrl, None, "kp", 1e-3)
+    x = row["budget_paper"]
+    assert along(None, dataclasses.replace(ctrl, kp=ctrl.kp * x)) == pytest.approx(1e-3, rel=1e-9)
+    assert x == pytest.approx(2e-4 / (1e-3 - 1e-4), rel=1e-9)
+    assert row["exact_error_at_budget_m"] == pytest.approx(1e-3, rel=1e-9)
+    assert row["sensitivity_m_per_unit"] == pytest.approx(-2e-4, rel=1e-4)  # d|d|/dx at 1

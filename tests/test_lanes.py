@@ -141,15 +141,24 @@ def test_a_small_batch_gives_the_batched_numbers():
 
 
 def test_fold_codes_are_folded_entry_by_entry(puma):
-    """The structure key, computed array by array, says per entry what :func:`emit.folded` says,
-    also for entries within 1e-15 of 0 and ±1 and for the names that fold only at 0."""
+    """The structure key, computed array by array, says per entry what the folding rule says
+    (0 and ±1 fold, rotations and axes within 1e-15 of them, gravity, motor inertia and friction
+    only at 0), also for entries within 1e-15 of 0 and ±1."""
+
+    def rule(name, x):
+        for c in ((0.0,) if name in ("a0", "arm", "visc", "cpos", "cneg") else (0.0, 1.0, -1.0)):
+            if x == c or (name in ("R", "u", "bR") and abs(x - c) < 1e-15):
+                return {0.0: 0, 1.0: 1, -1.0: 2}[c]
+        return 3
+
     rng = np.random.default_rng(4)
     src = emit.sources(puma.chain)
     nudged = {k: v + np.where(rng.random(np.shape(v)) < 0.3, rng.choice([-5e-16, 5e-16, 2e-15]), 0.0)
               for k, v in src.items()}
     for arrays in (src, nudged):
         for name, a in arrays.items():
-            want = [{0.0: 0, 1.0: 1, -1.0: 2}.get(emit.folded(name, float(x)), 3) for x in np.ravel(a)]
+            want = [rule(name, float(x)) for x in np.ravel(a)]
             assert emit.fold_codes(name, a).tolist() == want, name
+            assert [emit.folded(name, float(x)) for x in np.ravel(a)] == [(0.0, 1.0, -1.0, None)[w] for w in want]
     assert emit.fold_codes("R", np.array([1.0 - 4e-16, -1.0, 1e-16, 0.5])).tolist() == [1, 2, 0, 3]
     assert emit.fold_codes("arm", np.array([1.0, 0.0, -1.0])).tolist() == [3, 0, 3]

@@ -65,25 +65,25 @@ def sources(ch: Chain) -> dict[str, FloatArray]:
             "visc": ch.viscous, "cpos": ch.coulomb_pos, "cneg": ch.coulomb_neg}
 
 
-def folded(name: str, x: float) -> float | None:
-    """The constant a parameter entry folds into, or None when it stays a slot of ``P``."""
-    for c in (0.0,) if name in _ZERO_ONLY else (0.0, 1.0, -1.0):
-        if x == c or (name in _SNAPPED and abs(x - c) < _SNAP):
-            return c
-    return None
-
-
-_FOLD_CODE: dict[float | None, int] = {0.0: 0, 1.0: 1, -1.0: 2}
+_FOLD_CODE: dict[float, int] = {0.0: 0, 1.0: 1, -1.0: 2}
+_FOLDED = (0.0, 1.0, -1.0, None)  # by code
 
 
 def fold_codes(name: str, a: FloatArray) -> NDArray[np.uint8]:
-    """:func:`folded` of every entry of ``a`` at once, as codes: 0, 1, 2 for 0, 1, -1, 3 for a slot."""
+    """Where the entries of the parameter array ``name`` fold, as codes: 0, 1, 2 for the
+    constants 0, 1, -1, 3 for a slot of ``P``.  Exactly ±1 and 0 fold; rotation and axis entries
+    (:data:`_SNAPPED`) within 1e-15 of them too; :data:`_ZERO_ONLY` names only at 0."""
     x = np.ravel(np.asarray(a, dtype=np.float64))
     codes = np.full(x.shape, 3, dtype=np.uint8)
-    for c in ((-1.0, 1.0, 0.0) if name not in _ZERO_ONLY else (0.0,)):  # the first match of folded() wins
+    for c in ((0.0,) if name in _ZERO_ONLY else (0.0, 1.0, -1.0)):  # at most one matches
         hit = (x == c) | (np.abs(x - c) < _SNAP) if name in _SNAPPED else x == c
         codes[hit] = _FOLD_CODE[c]
     return codes
+
+
+def folded(name: str, x: float) -> float | None:
+    """The constant one parameter entry folds into, or None when it stays a slot of ``P``."""
+    return _FOLDED[int(fold_codes(name, np.array([x]))[0])]
 
 
 def structure(ch: Chain, src: dict[str, FloatArray]) -> bytes:

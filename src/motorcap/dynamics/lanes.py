@@ -30,7 +30,7 @@ import numpy as np
 from motorcap.dynamics.algorithms import TRACERS
 from motorcap.dynamics.chain import Chain
 from motorcap.dynamics.driver import drive
-from motorcap.dynamics.emit import HEADER, LANES, FloatArray, Slot, function, sources, structure, values
+from motorcap.dynamics.emit import FRICTION, HEADER, LANES, FloatArray, Slot, function, sources, structure, values
 from motorcap.dynamics.native import NativeKernel, cached
 from motorcap.dynamics.threads import on_threads, threads_deserved
 from motorcap.exceptions import ResourceLimitError
@@ -69,6 +69,12 @@ class Kernel:
         if names not in self._zeroed:
             self._zeroed[names] = values(list(self.slots), self._src, names)
         return self._zeroed[names]
+
+    def switched(self, gravity: bool, motor_inertia: bool, friction: bool) -> FloatArray:
+        """``params`` without gravity, motor inertia and/or friction (the switches of the public
+        calls, :func:`zeroed` of their slots)."""
+        return self.zeroed(*(() if gravity else ("a0",)), *(() if motor_inertia else ("arm",)),
+                           *(() if friction else FRICTION))
 
 
 _BY_STRUCTURE: dict[tuple[bytes, str, int], tuple[NativeKernel, tuple[Slot, ...], int, Path]] = {}
@@ -141,10 +147,7 @@ def evaluate(kernel: Kernel, inputs: list[FloatArray], params: FloatArray | None
             bounds[-1] = B
             parts = [(int(a), int(b)) for a, b in pairwise(bounds) if b > a]
         address, pa = kernel.fn.address, _address(P)
-        if len(parts) == 1:
-            drive(address, pa, xs, out, 0, B)
-        else:
-            on_threads(lambda ab: drive(address, pa, xs, out, ab[0], ab[1]), parts)
+        on_threads(lambda ab: drive(address, pa, xs, out, ab[0], ab[1]), parts)
     return out
 
 

@@ -31,7 +31,6 @@ from numpy.typing import ArrayLike
 from motorcap.dynamics import _small, rigid_body
 from motorcap.dynamics.chain import HasChain
 from motorcap.dynamics.lanes import lane_kernel
-from motorcap.dynamics.rigid_body import _switched
 from motorcap.dynamics.states import FloatArray
 from motorcap.exceptions import InvalidParameterError
 
@@ -67,7 +66,7 @@ class Prepared:
                                           ("_aba", "aba", (self.gravity, True, self.friction))):
             one, wide = lane_kernel(chain, algorithm, 1), lane_kernel(chain, algorithm)
             assert one.slots == wide.slots  # one parameter vector serves both
-            P = np.ascontiguousarray(_switched(wide, *switches), dtype=np.float64)
+            P = np.ascontiguousarray(wide.switched(*switches), dtype=np.float64)
             spec = np.array([one.fn.address, wide.fn.address, P.ctypes.data, chain.n,
                              arm.ctypes.data if algorithm == "aba" else 0], dtype=np.int64)
             held += [P, spec]

@@ -17,18 +17,11 @@ from numpy.typing import ArrayLike, NDArray
 
 from motorcap.dynamics.algorithms import friction
 from motorcap.dynamics.chain import HasChain
-from motorcap.dynamics.emit import FRICTION
-from motorcap.dynamics.lanes import Kernel, evaluate, lane_kernel
+from motorcap.dynamics.lanes import evaluate, lane_kernel
 from motorcap.dynamics.states import as_states, to_chain, to_dof
 from motorcap.exceptions import InvalidParameterError
 
 FloatArray = NDArray[np.float64]
-
-
-def _switched(kernel: Kernel, gravity: bool, motor_inertia: bool, friction: bool) -> FloatArray:
-    """The kernel's parameters without gravity, motor inertia and/or (Newton-Euler's) friction."""
-    return kernel.zeroed(*(() if gravity else ("a0",)), *(() if motor_inertia else ("arm",)),
-                         *(() if friction else FRICTION))
 
 
 def _rnea(robot: HasChain, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, gravity: bool,
@@ -36,7 +29,7 @@ def _rnea(robot: HasChain, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, gravity:
     batch, (Q, QD, QDD) = as_states(robot, q, qd, qdd, names=("q", "qd", "qdd"))
     k = lane_kernel(robot.chain, "rnea")
     tau = evaluate(k, [to_chain(robot, Q, True), to_chain(robot, QD, False), to_chain(robot, QDD, False)],
-                   _switched(k, gravity, motor_inertia, friction))
+                   k.switched(gravity, motor_inertia, friction))
     return to_dof(robot, tau).reshape(*batch, robot.chain.dof)
 
 
@@ -97,7 +90,7 @@ def mass_matrix(robot: HasChain, q: ArrayLike, *, motor_inertia: bool = True) ->
     c = robot.chain
     batch, (Q,) = as_states(robot, q, names=("q",))
     k = lane_kernel(c, "crba")
-    M = evaluate(k, [to_chain(robot, Q, True)], _switched(k, True, motor_inertia, True)).reshape(-1, c.n, c.n)
+    M = evaluate(k, [to_chain(robot, Q, True)], k.switched(True, motor_inertia, True)).reshape(-1, c.n, c.n)
     if robot.chain.coupling is not None:
         G = robot.chain.coupling[0]
         M = G.T @ M @ G
@@ -122,7 +115,7 @@ def forward_dynamics(robot: HasChain, q: ArrayLike, qd: ArrayLike, tau: ArrayLik
         return np.asarray(qdd.reshape(*batch, robot.chain.dof), dtype=np.float64)
     k = lane_kernel(c, "aba")
     out = evaluate(k, [Q, QD, TAU, (c.armature if motor_inertia else np.zeros(c.n))[None]],
-                   _switched(k, gravity, True, friction))
+                   k.switched(gravity, True, friction))
     qdd = out[:, :-1]
     bad = int(np.count_nonzero(~(out[:, -1] > 0)))
     if bad:
