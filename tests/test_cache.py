@@ -107,7 +107,62 @@ def test_cache_info_and_clear(fresh, puma, capsys):
         mp.setattr(caches, "package_numba_caches", lambda: [])
         assert main(["cache", "clear", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["removed_modules"] >= 1
-    assert not list(fresh.glob("lanes_*"))
+    assert not list(fresh.glob("lanes_*")) and not list(fresh.glob("index_*"))
+
+
+class _NoTracing(dict):
+    def __getitem__(self, name):
+        raise AssertionError(f"the {name} kernel was traced again")
+
+
+def test_a_warm_start_links_the_cached_kernel_without_tracing(fresh, puma, monkeypatch):
+    k = lanes.lane_kernel(puma.chain, "rnea")
+    assert len(list(fresh.glob("index_*.json"))) == 1
+    lanes.forget_kernels()
+    monkeypatch.setattr(lanes, "TRACERS", _NoTracing())
+    k2 = lanes.lane_kernel(puma.chain, "rnea")
+    assert k2.source == k.source and k2.slots == k.slots and k2.outputs == k.outputs
+    np.testing.assert_array_equal(k2.params, k.params)
+    np.testing.assert_allclose(_rnea(k2, np.full((3, 6), 0.3)), [TAU_AT_03] * 3, rtol=1e-12)
+
+
+@pytest.mark.parametrize("damage", ["garbage", "a list", "module outside", "module missing", "unknown slot",
+                                    "slot out of range", "no outputs", "a fifo"])
+def test_an_index_entry_that_does_not_fit_is_traced_again_and_rewritten(fresh, puma, damage):
+    k = lanes.lane_kernel(puma.chain, "rnea")
+    index = next(fresh.glob("index_*.json"))
+    good = json.loads(index.read_text())
+    bad = {"garbage": "{not json", "a list": "[1, 2]",
+           "module outside": json.dumps({**good, "module": "../lanes_0123456789abcdef0123.ll"}),
+           "module missing": json.dumps({**good, "module": "lanes_0123456789abcdef0123.ll"}),
+           "unknown slot": json.dumps({**good, "slots": [["nonsense", [0]], *good["slots"][1:]]}),
+           "slot out of range": json.dumps({**good, "slots": [["m", [99]], *good["slots"][1:]]}),
+           "no outputs": json.dumps({**good, "outputs": 0}), "a fifo": None}[damage]
+    index.unlink()
+    if bad is None:
+        os.mkfifo(index)
+    else:
+        index.write_text(bad)
+    lanes.forget_kernels()
+    traced = []
+    real = lanes.TRACERS["rnea"]
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setitem(lanes.TRACERS, "rnea", lambda *a: traced.append(1) or real(*a))
+        k2 = lanes.lane_kernel(puma.chain, "rnea")
+    assert traced == [1] and k2.source == k.source
+    np.testing.assert_allclose(_rnea(k2, np.full((1, 6), 0.3)), [TAU_AT_03], rtol=1e-12)
+    assert json.loads(index.read_text()) == good  # rewritten whole
+
+
+def test_an_index_written_by_other_kernel_code_is_not_used(fresh, puma, monkeypatch):
+    """A change to the code generator (a new motorcap, or a developer's edit) is never served
+    the kernels indexed by the old one."""
+    lanes.lane_kernel(puma.chain, "rnea")
+    lanes.forget_kernels()
+    monkeypatch.setattr(lanes, "_generator", lambda: "another generator")
+    monkeypatch.setattr(lanes, "TRACERS", _NoTracing())
+    with pytest.raises(AssertionError, match="traced again"):
+        lanes.lane_kernel(puma.chain, "rnea")
 
 
 def test_stale_numba_modules_of_an_earlier_motorcap_are_listed_and_cleared(fresh, puma, capsys):

@@ -7,10 +7,9 @@ physical discrepancy between a robot and its model; these are *exceptions*.)
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Sequence
 from pathlib import Path
-
-import numpy as np
 
 
 class MotorcapError(Exception):
@@ -132,6 +131,10 @@ def brief(exc: BaseException, limit: int = 300) -> str:
 
 def _short(value: object) -> str:
     """A compact, one-line rendering of a value for messages."""
+    np = sys.modules.get("numpy")  # a value can be numpy's only once numpy is loaded (``--help`` never loads it)
+    if np is None:
+        text = f"{value:.6g}" if isinstance(value, float) else repr(value)
+        return text if len(text) <= 80 else text[:77] + "..."
     if isinstance(value, np.generic):
         value = value.item()
     if isinstance(value, float):

@@ -5,8 +5,6 @@ from __future__ import annotations
 import contextlib
 from pathlib import Path
 
-from motorcap.dynamics import kernel_cache
-
 PACKAGE = Path(__file__).resolve().parents[1]
 
 
@@ -19,6 +17,8 @@ def clear_caches(package: bool = True) -> tuple[int, int]:
     """Remove the generated kernel modules and (``package``) the compiled code of motorcap's
     own kernels; returns how many of each.  A cache folder that is not the user's own is refused
     before anything is removed."""
+    from motorcap.dynamics import kernel_cache  # here: ``--help`` and every import of this module stay light
+
     kernel_cache.check_clearable()
     removed = 0
     for f in package_numba_caches() if package else []:

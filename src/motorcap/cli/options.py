@@ -13,15 +13,14 @@ Each command names its handler as ``module:function`` under :mod:`motorcap.cli.c
 from __future__ import annotations
 
 import argparse
-from typing import Any, NoReturn
-
-import numpy as np
+from typing import TYPE_CHECKING, Any, NoReturn
 
 from motorcap import __version__
-from motorcap.arrays import relative_errors
 from motorcap.cli.output import EXIT_USAGE, one_line
 from motorcap.exceptions import InvalidParameterError
-from motorcap.geometry import unit_direction
+
+if TYPE_CHECKING:
+    import numpy as np
 
 EE_HELP = ("end-effector link (default: the end of the arm: the deepest link before any gripper or hand joint, "
            "preferring a tool frame or flange; `motorcap info ROBOT` lists the candidates)")
@@ -37,6 +36,8 @@ class Parser(argparse.ArgumentParser):
 
 def parse_floats(text: str, name: str, count: int | None = None) -> np.ndarray:
     """Comma-separated numbers (``-0.3,1.1``); finite only; optionally exactly ``count``."""
+    import numpy as np  # here, so that building the parser (``--help``) never loads numpy
+
     try:
         values = np.array([float(x) for x in text.split(",")], dtype=np.float64)
     except ValueError:
@@ -67,12 +68,18 @@ def floats(name: str, count: int | None = None) -> Any:
 
 def relative_error(name: str) -> Any:
     """One relative mass error (> -1)."""
-    return _converter(name, lambda text: float(relative_errors(name, parse_floats(text, name, 1), 1)[0]))
+    def parse(text: str) -> float:
+        from motorcap.arrays import relative_errors
+
+        return float(relative_errors(name, parse_floats(text, name, 1), 1)[0])
+    return _converter(name, parse)
 
 
 def relative_error_list(name: str) -> Any:
     """Comma-separated relative mass errors, each > -1."""
     def parse(text: str) -> list[float]:
+        from motorcap.arrays import relative_errors
+
         values = [float(v) for v in parse_floats(text, name)]
         relative_errors(name, values, len(values))
         return values
@@ -81,6 +88,8 @@ def relative_error_list(name: str) -> Any:
 
 def _direction(text: str) -> Any:
     """``x``, ``-y``... (kept as text) or three numbers; checked to be a direction."""
+    from motorcap.geometry import unit_direction
+
     value: Any = parse_floats(text, "--direction", 3) if "," in text else text
     unit_direction(value)
     return value

@@ -11,21 +11,20 @@ import sys
 from collections.abc import Callable, Iterator
 from typing import Any
 
-import numpy as np
-
 EXIT_USAGE = 2
 SAID: list[str] = []  # lines for stderr once the command has succeeded
 
 
 def finite_json(obj: Any) -> Any:
     """JSON-ready copy: numpy to lists, non-finite floats to None."""
+    np = sys.modules.get("numpy")  # numpy's values exist only once it is loaded
     if isinstance(obj, dict):
         return {str(k): finite_json(v) for k, v in obj.items()}
     if isinstance(obj, list | tuple):
         return [finite_json(v) for v in obj]
-    if isinstance(obj, np.ndarray):
+    if np is not None and isinstance(obj, np.ndarray):
         return finite_json(obj.tolist())
-    if isinstance(obj, np.generic):
+    if np is not None and isinstance(obj, np.generic):
         return finite_json(obj.item())
     if isinstance(obj, float) and not math.isfinite(obj):
         return None

@@ -24,16 +24,16 @@ when exactly 0 (never ±1), so the same compiled code serves ``gravity=False``,
 from __future__ import annotations
 
 import struct
-from importlib import metadata
 
 import numpy as np
 from numpy.typing import NDArray
 
+from motorcap import __version__
 from motorcap.dynamics import symbolic as S
 from motorcap.dynamics.chain import Chain
 from motorcap.dynamics.symbolic import Graph, Mat, Sym, Vec
 
-VERSION = metadata.version("motorcap")
+VERSION = __version__
 LANES = 8  # states per call: one AVX-512 register of doubles, two AVX2 ones
 FloatArray = NDArray[np.float64]
 Slot = tuple[str, tuple[int, ...]]

@@ -8,14 +8,21 @@ motorcap runs code only from a folder owned by the user and writable by nobody e
 otherwise it falls back to a private temporary folder.  Each module records the motorcap
 version that wrote it; object code that fails its checksum or does not load is rebuilt once,
 with a :class:`CacheWarning`.
+
+An index (``index_<digest>.json``, :func:`read_index`) remembers, per structure and algorithm
+and per version of the code generator, which module is its kernel and the layout of its
+parameter vector, so a warm start links the cached object code without tracing the algorithm
+again (a tenth of a second per robot).
 """
 
 from __future__ import annotations
 
 import contextlib
 import hashlib
+import json
 import os
 import platform
+import re
 import shutil
 import stat
 import tempfile
@@ -182,6 +189,38 @@ def store(ir: str, symbol: str) -> tuple[Path, str, str]:
                         + "); set MOTORCAP_CACHE to a folder of your own")
 
 
+def read_index(key: str) -> tuple[Path, dict[str, Any]] | None:
+    """The module and the entry recorded under ``key`` (:func:`write_index`) in a safe cache
+    folder, or None when there is none, it is not a JSON object or it names no module of that
+    folder (the caller checks the rest and regenerates the kernel when it does not fit).  The
+    folder is the one :func:`store` writes to: the first safe one."""
+    for folder in (cache_dir(), _fallback_dir()):
+        if _private_folder(folder):
+            continue
+        path = folder / f"index_{key}.json"
+        if not regular_file(path):
+            return None
+        try:
+            entry = json.loads(path.read_bytes())
+        except (OSError, ValueError):
+            return None
+        module = entry.get("module") if isinstance(entry, dict) else None
+        if not isinstance(module, str) or not re.fullmatch(r"lanes_[0-9a-f]{20}\.ll", module):
+            return None
+        return folder / module, entry
+    return None
+
+
+def write_index(key: str, module: Path, entry: dict[str, Any]) -> None:
+    """Record ``entry`` (JSON) under ``key``, beside the module ``module`` it names; a cache that
+    cannot take it is left as it is."""
+    path = module.parent / f"index_{key}.json"
+    with contextlib.suppress(OSError, MotorcapError):
+        if os.path.lexists(path) and not regular_file(path):
+            _discard(path)  # a FIFO, a folder or a link where the entry belongs: never opened
+        atomic_write_text(path, json.dumps({**entry, "module": module.name}))
+
+
 def cache_entries() -> list[dict[str, Any]]:
     """The generated modules in the cache folders: path, motorcap version that wrote it, bytes
     (with the object code built from it), and whether it is ``stale`` (numba source written by an
@@ -220,4 +259,8 @@ def clear_cache() -> int:
     entries = cache_entries()
     for e in entries:
         _remove_module(Path(e["path"]))
+    for folder in dict.fromkeys((cache_dir(), _fallback_dir())):
+        if not unsafe_folder(folder):
+            for index in folder.glob("index_*.json"):
+                _discard(index)
     return len(entries)

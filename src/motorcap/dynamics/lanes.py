@@ -19,19 +19,23 @@ on the threads :func:`motorcap.dynamics.threads.threads_deserved` grants (the GI
 
 from __future__ import annotations
 
+import hashlib
+import sys
 import threading
 from collections import OrderedDict
 from dataclasses import dataclass, field
+from functools import cache
 from itertools import pairwise
 from pathlib import Path
 
 import numpy as np
 
+from motorcap.dynamics import kernel_cache
 from motorcap.dynamics.algorithms import TRACERS
 from motorcap.dynamics.chain import Chain
 from motorcap.dynamics.driver import drive
 from motorcap.dynamics.emit import FRICTION, HEADER, LANES, FloatArray, Slot, function, sources, structure, values
-from motorcap.dynamics.native import NativeKernel, cached
+from motorcap.dynamics.native import NativeKernel, cached, cached_module
 from motorcap.dynamics.threads import on_threads, threads_deserved
 from motorcap.exceptions import ResourceLimitError
 
@@ -120,11 +124,63 @@ def _new_kernel(chain: Chain, algorithm: str, lanes: int) -> Kernel:
     src = sources(chain)
     key = (structure(chain, src), algorithm, lanes)
     if key not in _BY_STRUCTURE:
-        g, P, n_in, outs = TRACERS[algorithm](chain, src)
-        fn, path = cached(HEADER + "\n\n" + function(algorithm, g, P, n_in, outs, lanes), algorithm)
-        _BY_STRUCTURE[key] = (fn, tuple(P.slots), len(outs), path)
+        _BY_STRUCTURE[key] = _indexed(key, src) or _generated(chain, src, algorithm, lanes, key)
     fn, slots, n_out, path = _BY_STRUCTURE[key]
     return Kernel(fn, values(list(slots), src), slots, INPUT_ROWS[algorithm], n_out, path, src)
+
+
+_Compiled = tuple[NativeKernel, tuple[Slot, ...], int, Path]
+
+
+@cache
+def _generator() -> str | None:
+    """A digest of the code that writes the kernels (None when its source cannot be read: then
+    every kernel is traced each time, as if the index were empty)."""
+    digest = hashlib.sha256(HEADER.encode())
+    for name in ("symbolic", "algorithms", "emit", "lanes", "chain"):
+        try:
+            digest.update(Path(sys.modules[f"motorcap.dynamics.{name}"].__file__ or "").read_bytes())
+        except (KeyError, OSError):
+            return None
+    return digest.hexdigest()
+
+
+def _index_key(key: tuple[bytes, str, int]) -> str | None:
+    generator = _generator()
+    if generator is None:
+        return None
+    text = b"|".join([generator.encode(), key[0], key[1].encode(), str(key[2]).encode()])
+    return hashlib.sha256(text).hexdigest()[:32]
+
+
+def _indexed(key: tuple[bytes, str, int], src: dict[str, FloatArray]) -> _Compiled | None:
+    """The kernel of ``key`` from the cache's index, without tracing: its module's object code
+    and the parameter layout recorded when it was generated; None when there is no entry, or it
+    does not fit ``src`` or its object code is gone."""
+    index = _index_key(key)
+    found = kernel_cache.read_index(index) if index else None
+    if found is None:
+        return None
+    path, entry = found
+    try:
+        slots = tuple((str(name), tuple(int(i) for i in at)) for name, at in entry["slots"])
+        n_out = int(entry["outputs"])
+        values(list(slots), src)  # every slot names an entry of this chain's arrays
+    except (KeyError, TypeError, ValueError, IndexError):
+        return None
+    fn = cached_module(path) if n_out >= 1 else None
+    return None if fn is None else (fn, slots, n_out, path)
+
+
+def _generated(chain: Chain, src: dict[str, FloatArray], algorithm: str, lanes: int,
+               key: tuple[bytes, str, int]) -> _Compiled:
+    """Trace ``algorithm`` on ``chain``, compile (or find in the cache) its module, and index it."""
+    g, P, n_in, outs = TRACERS[algorithm](chain, src)
+    fn, path = cached(HEADER + "\n\n" + function(algorithm, g, P, n_in, outs, lanes), algorithm)
+    index = _index_key(key)
+    if index:
+        kernel_cache.write_index(index, path, {"slots": [[n, list(i)] for n, i in P.slots], "outputs": len(outs)})
+    return fn, tuple(P.slots), len(outs), path
 
 
 def evaluate(kernel: Kernel, inputs: list[FloatArray], params: FloatArray | None = None) -> FloatArray:

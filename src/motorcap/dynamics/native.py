@@ -142,6 +142,19 @@ def load(obj: bytes, name: str) -> NativeKernel:
         return NativeKernel(name, address)
 
 
+def cached_module(path: Path) -> NativeKernel | None:
+    """The kernel of the module ``path`` already in the cache (:func:`cached` wrote it) from its
+    object code for this CPU; None when the module is not a plain file or its object code is
+    missing, fails its checksum or does not load."""
+    code = kernel_cache.read_object(path, host()) if kernel_cache.regular_file(path) else None
+    if code is None:
+        return None
+    try:
+        return load(code, path.stem)
+    except Exception:  # llvmlite raises RuntimeError and others: the caller regenerates it
+        return None
+
+
 def cached(ir: str, symbol: str) -> tuple[NativeKernel, Path]:
     """The kernel of the LLVM IR module ``ir`` (which defines ``symbol``) and the cache file of its
     IR: the object code for this CPU from the cache, or compiled and cached first; object code

@@ -5,7 +5,7 @@ from __future__ import annotations
 import importlib.util
 import os
 import tomllib
-from importlib import metadata, resources
+from importlib import resources
 from pathlib import Path
 
 from motorcap.exceptions import RobotFileError, UnknownNameError
@@ -51,6 +51,8 @@ def _package_data_root(package: str) -> Path | None:
         locations = list(spec.submodule_search_locations or []) if spec is not None else []
         return Path(locations[0]) if locations else None
     if package == "example-robot-data":
+        from importlib import metadata  # 0.08 s to import: only when that package's files are looked for
+
         try:
             dist = metadata.distribution(package)
             root = Path(str(dist.locate_file("cmeel.prefix/share/example-robot-data/robots")))
