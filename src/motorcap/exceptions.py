@@ -144,6 +144,6 @@ def _short(value: object) -> str:
     if isinstance(value, np.ndarray) and value.ndim == 1 and value.size <= 12 and value.dtype.kind in "fiu":
         return "[" + ", ".join(f"{float(v):.6g}" for v in value) + "]"
     if isinstance(value, np.ndarray):
-        return np.array2string(value, precision=4, separator=",", threshold=12).replace("\n", "")
+        return str(np.array2string(value, precision=4, separator=",", threshold=12)).replace("\n", "")
     text = repr(value)
     return text if len(text) <= 80 else text[:77] + "..."
