@@ -7,7 +7,9 @@ Each command is a fresh process (``python -m motorcap.cli ...``) on the PUMA 560
 pipe; the peer is ``python -c "import numpy, scipy, pandas"``, what any scientific Python
 command pays before it starts.  Rounds are interleaved (every command, then the peer, K times;
 5 by default) and the median is printed, with the ratio to the peer.  ``fit`` reads a trials
-table written once before.
+table written once before.  Python may write its bytecode caches here
+(``PYTHONDONTWRITEBYTECODE`` is dropped), as it does for an installed motorcap: otherwise an
+editable checkout compiles motorcap's modules from source at every start (0.1-0.15 s).
 """
 
 from __future__ import annotations
@@ -39,9 +41,12 @@ def commands(folder: Path) -> dict[str, list[str]]:
             }
 
 
+ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+
+
 def seconds(argv: list[str]) -> float:
     t = time.perf_counter()
-    subprocess.run(argv, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    subprocess.run(argv, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=ENV)
     return time.perf_counter() - t
 
 

@@ -43,6 +43,9 @@ LAZY = {"matplotlib", "xarray", "distributed", "dask", "scipy", "pandas", "tqdm"
 # configuration never do
 LAZY_OWN = {"motorcap.trials._servo_kernel", "motorcap.trials.warmup",
             "motorcap.dynamics._small", "motorcap.dynamics.prepared"}
+# what ``motorcap --help`` loads (the parser and the dispatcher) imports numpy, and motorcap's modules
+# that import it, only where a value is parsed or a cache cleared: --help never needs numpy (0.15 s)
+NUMPY_FREE = {"motorcap.cli.options", "motorcap.cli.caches"}
 
 
 def _modules() -> dict[str, Path]:
@@ -120,6 +123,8 @@ def test_no_function_level_imports():
         if module == "motorcap":  # the lazy facade (PEP 562) is the one place that imports on demand
             continue
         for target, line, top, _ in _imports(module):
+            if module in NUMPY_FREE and (target == "numpy" or target.startswith("motorcap.")):
+                continue
             if not top and target not in LAZY_OWN and (target.startswith("motorcap")
                                                        or target.split(".")[0] not in LAZY):
                 bad.append(f"{module}:{line} imports {target} inside a function")
@@ -155,14 +160,15 @@ def test_the_walker_sees_imports(name):
     assert any(t.startswith("motorcap.") for t, _, _, _ in _imports(name))
 
 
-@pytest.mark.parametrize("module", ["motorcap", "motorcap.cli.run"])
+@pytest.mark.parametrize("module", ["motorcap", "motorcap.cli.run", "--help"])
 def test_start_up_loads_no_numerical_code(module):
-    """``import motorcap`` and the CLI's dispatcher (all ``motorcap --help`` loads) import no
-    compiler or heavy library: each costs a few tenths of a second."""
+    """``import motorcap``, the CLI's dispatcher and ``motorcap --help`` itself (which builds every
+    parser) import no compiler or heavy library, not even numpy: each costs a tenth of a second or more."""
     import subprocess
     import sys
 
-    code = (f"import sys, {module}; heavy = {{'numba', 'llvmlite', 'scipy', 'pandas', 'matplotlib', 'xarray'}}; "
-            "print(sorted(heavy & {m.split('.')[0] for m in sys.modules}))")
+    load = "from motorcap.cli.run import main; main(['--help'])" if module == "--help" else f"import {module}"
+    code = (f"import sys; {load}; heavy = {{'numpy', 'numba', 'llvmlite', 'scipy', 'pandas', 'matplotlib', "
+            "'xarray'}; print(sorted(heavy & {m.split('.')[0] for m in sys.modules}))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
-    assert out.strip() == "[]"
+    assert out.strip().splitlines()[-1] == "[]"

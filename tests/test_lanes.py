@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from motorcap.dynamics import emit, lanes, native
+from motorcap.dynamics.kernel_cache import CacheWarning
 from motorcap.dynamics.symbolic import Graph
 
 
@@ -60,7 +61,8 @@ def test_cache_file_rewritten_when_corrupt(tmp_path, monkeypatch, puma):
     good = k.source.read_text()
     k.source.write_text("garbage")
     lanes.forget_kernels()
-    lanes.lane_kernel(puma.chain, "rnea")
+    with pytest.warns(CacheWarning, match="checksum"):  # its object code no longer matches it: rebuilt
+        lanes.lane_kernel(puma.chain, "rnea")
     assert k.source.read_text() == good
     assert not list((tmp_path / "kernels").glob(".*"))  # written atomically: no temporary left
 

@@ -340,6 +340,24 @@ def test_rotation_vector_against_scipy():
     assert rotation_vector(np.eye(3)).tolist() == [0.0, 0.0, 0.0]
 
 
+def test_small_motion_against_scipy():
+    """The joint-placement perturbation's rotation (Rodrigues' formula, series near 0) is scipy's
+    Rotation.from_rotvec to 1e-15, from 1e-12 rad through the series' edge (1e-4 rad) to π."""
+    from scipy.spatial.transform import Rotation
+
+    from motorcap.geometry import small_motion
+
+    rng = np.random.default_rng(11)
+    for angle in [0.0, 1e-12, 1e-6, 9.99e-5, 1e-4, 1.01e-4, 1e-3, 0.3, 2.0, np.pi]:
+        axis = rng.normal(size=3)
+        rv = angle * axis / np.linalg.norm(axis)
+        dp = rng.normal(size=3)
+        T = small_motion(dp, rv)
+        np.testing.assert_allclose(T[:3, :3], Rotation.from_rotvec(rv).as_matrix(), rtol=0, atol=1e-15)
+        np.testing.assert_array_equal(T[:3, 3], dp)
+        np.testing.assert_array_equal(T[3], [0, 0, 0, 1])
+
+
 def test_a_robot_pickles_to_the_same_robot(puma):
     """Pickled by its fields and rebuilt (what a drawing process or a Dask worker receives): the
     same configurations, frames and dynamics, still read-only."""

@@ -52,10 +52,17 @@ def xyz_rpy(xyz: ArrayLike, rpy: ArrayLike) -> FloatArray:
 
 
 def small_motion(dp: ArrayLike, drot: ArrayLike) -> FloatArray:
-    """A rigid perturbation: translation ``dp`` (3,) m and rotation vector ``drot`` (3,) rad."""
-    from scipy.spatial.transform import Rotation
-
-    return transform(Rotation.from_rotvec(np.array(drot, dtype=np.float64)).as_matrix(), dp)
+    """A rigid perturbation: translation ``dp`` (3,) m and rotation vector ``drot`` (3,) rad
+    (Rodrigues' formula; sin θ/θ and (1 - cos θ)/θ² by their series below θ = 1e-4 rad)."""
+    w = np.array(drot, dtype=np.float64)
+    theta2 = float(w @ w)
+    if theta2 < 1e-8:
+        a, b = 1.0 - theta2 / 6.0 * (1.0 - theta2 / 20.0), 0.5 - theta2 / 24.0 * (1.0 - theta2 / 30.0)
+    else:
+        theta = np.sqrt(theta2)
+        a, b = np.sin(theta) / theta, 0.5 * (np.sin(0.5 * theta) / (0.5 * theta)) ** 2  # no 1 - cos θ to cancel
+    K = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+    return transform(np.eye(3) + a * K + b * (K @ K), dp)
 
 
 # --- directions ---------------------------------------------------------------------------------

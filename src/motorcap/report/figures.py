@@ -27,7 +27,8 @@ from motorcap.units import INCH
 
 plt.rcParams.update({"svg.hashsalt": "motorcap", "figure.dpi": 100, "savefig.dpi": 110, "font.size": 9,
                      "axes.grid": True, "grid.alpha": 0.3,
-                     "axes.formatter.limits": (-3, 4)})  # tick labels of at most about 6 characters
+                     "axes.formatter.limits": (-3, 4),  # tick labels of at most about 6 characters
+                     "axes.titley": 1.0})  # titles placed, not moved clear of top labels (none here): a sixth quicker
 COLORS = ("#1b9e77", "#d95f02", "#7570b3", "#e7298a", "#66a61e", "#e6ab02")
 
 
