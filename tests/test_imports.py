@@ -18,7 +18,7 @@ import motorcap
 ROOT = Path(motorcap.__file__).parent
 LAYERS = (
     ("exceptions", "units"),
-    ("arrays", "geometry", "_io", "labelled", "tables", "distributed", "statistics"),
+    ("arrays", "geometry", "_io", "labelled", "tables", "distributed", "statistics", "roots"),
     ("dynamics",),
     ("robots",),
     ("control",),

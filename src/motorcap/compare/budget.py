@@ -34,6 +34,7 @@ from motorcap.constraint.error import quasi_static_error
 from motorcap.control.controller import Controller
 from motorcap.robots.errors import with_joint_placement_error
 from motorcap.robots.model import Robot
+from motorcap.roots import bracketed_root
 from motorcap.task import ReachingTask
 from motorcap.trials.limits import limit_check
 
@@ -190,8 +191,6 @@ def _budget(W: float, s: float) -> float:
 def _exact_budget(fn: Callable[[float], float], W: float, linear: float) -> float:
     """The x of smallest |x| with |fn(x)| = W, either sign, searched from the linear budget
     outwards (inf if neither sign reaches W within 64 times it)."""
-    from scipy.optimize import brentq  # 0.35 s to import: only when a budget is asked for
-
     best = np.inf
     for sign in (1.0, -1.0):
         hi = 0.5 * linear
@@ -199,7 +198,10 @@ def _exact_budget(fn: Callable[[float], float], W: float, linear: float) -> floa
             hi *= 2.0
         if abs(fn(sign * hi)) >= W:
             lo = 0.0 if hi <= 0.5 * linear else 0.5 * hi
-            x = sign * brentq(lambda x, sign=sign: abs(fn(sign * x)) - W, lo, hi, xtol=1e-15, rtol=1e-13)
+            def excess(x: float, sign: float = sign) -> float:
+                return abs(fn(sign * x)) - W
+
+            x = sign * bracketed_root(excess, lo, hi, xtol=1e-15, rtol=1e-13)
             best = x if abs(x) < abs(best) else best
     return best
 
@@ -245,10 +247,10 @@ def _gain_budget(along: Callable[..., float], controller: Controller, actual: Ro
         elif err(1e-6) <= limit:
             row[f"budget_{conv}"] = 1e-6
         else:
-            from scipy.optimize import brentq
+            def over(x: float, limit: float = limit) -> float:
+                return err(x) - limit
 
-            row[f"budget_{conv}"] = brentq(lambda x, limit=limit: err(x) - limit, 1e-6, 1.0, xtol=1e-14,
-                                           rtol=1e-12)
+            row[f"budget_{conv}"] = bracketed_root(over, 1e-6, 1.0, xtol=1e-14, rtol=1e-12)
     paper = float(row["budget_paper"])  # type: ignore[arg-type]
     if np.isfinite(paper) and paper > 1e-6:
         row["exact_error_at_budget_m"] = err(paper)
