@@ -97,14 +97,15 @@ def fig3_ranking(r: StudyResult) -> Figure:
     return fig
 
 
-def _fixed_layout(fig: Figure, title_lines: int = 0, left_in: float = 0.95) -> Figure:
-    """Margins and gaps in inches, set without measuring a text (``tight_layout`` draws the
-    whole figure once to measure them: a third of its time).  ``title_lines`` of figure title
-    above the panels; ``tests/test_report_layout.py`` checks that nothing collides or is cut."""
+def _fixed_layout(fig: Figure, title_lines: int = 0, left_in: float = 0.95, wgap: float = 0.85,
+                  bottom: float = 0.5) -> Figure:
+    """Margins and gaps in inches, set without drawing the figure (``tight_layout`` draws it
+    once more to measure them: a third of its time).  ``title_lines`` of figure title above the
+    panels; ``tests/test_report_layout.py`` checks that nothing collides or is cut."""
     w, h = fig.get_size_inches()
     spec = fig.axes[0].get_subplotspec()
     rows, cols = spec.get_gridspec().get_geometry() if spec is not None else (1, 1)
-    top, bottom, right, wgap, hgap = 0.3 + 0.2 * title_lines + 0.1, 0.5, 0.15, 0.85, 0.75
+    top, right, hgap = 0.3 + 0.2 * title_lines + 0.1, 0.15, 0.75 + (bottom - 0.5)
     axes_w = (w - left_in - right - (cols - 1) * wgap) / cols
     axes_h = (h - top - bottom - (rows - 1) * hgap) / rows
     fig.subplots_adjust(left=left_in / w, right=1 - right / w, bottom=bottom / h, top=1 - top / h,
@@ -322,8 +323,20 @@ def fig_budget_tornado(r: StudyResult, bars: int = 10) -> Figure:
         ax.set_title(f"D = {cond['distance_m'] / INCH:g} in, W = {cond['width_m'] / INCH:g} in, "
                      f"MT = {cond['mt_s']:.3g} s", fontsize=8)
     fig.suptitle("Which model errors matter: the error at G each one causes,\nat each distance's tightest condition")
-    fig.tight_layout()
-    return fig
+    names = [t.get_text() for ax in axes for t in ax.get_yticklabels()]
+    left = 1.05 * _text_width_in(names, 6) + 0.3  # the longest parameter name (measured alone), the ticks
+    return _fixed_layout(fig, 2, left_in=left, wgap=left + 0.25, bottom=0.65)
+
+
+def _text_width_in(texts: list[str], size: float) -> float:
+    """The width of the widest of ``texts`` at ``size`` points, in inches (the font's own metrics,
+    no figure drawn)."""
+    from matplotlib.font_manager import FontProperties
+    from matplotlib.textpath import text_to_path
+
+    prop = FontProperties(size=size)
+    return max((text_to_path.get_text_width_height_descent(t, prop, ismath=False)[0] for t in texts),
+               default=0.0) / 72.0
 
 
 def all_figures(r: StudyResult) -> dict[str, Callable[[], Figure]]:
