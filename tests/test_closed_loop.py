@@ -100,6 +100,25 @@ def test_same_seed_bit_identical_tables(puma, task):
     assert not np.array_equal(a["dx_m"], c["dx_m"])
 
 
+def test_the_table_does_not_depend_on_the_threads(puma, task, monkeypatch):
+    """Groups of trials are handed to threads as they free up (longest first): one thread or two,
+    and beside a busy process, the same bits."""
+    from motorcap.dynamics import threads
+    from motorcap.trials import closed_loop
+
+    s = ServoSettings(noise_rad=2e-5, seed=3)
+    speeds = speeds_grid(task, np.linspace(0.3, 1.3, 11))
+    monkeypatch.setattr(closed_loop, "threads_deserved", lambda *a, **k: 1)
+    one = closed_loop_trials(puma, task, [-0.01, -0.002], speeds, settings=s)
+    monkeypatch.setattr(closed_loop, "threads_deserved", lambda *a, **k: 2)
+    two = closed_loop_trials(puma, task, [-0.01, -0.002], speeds, settings=s)
+    assert one.to_csv(float_format="%.17g") == two.to_csv(float_format="%.17g")
+    monkeypatch.undo()
+    monkeypatch.setattr(threads, "idle_cpus", lambda: 1)  # another process holds a core
+    assert threads.threads_deserved(100, seconds_each=1e-3, pieces=True) == min(2, threads.allowed_threads())
+    assert threads.threads_deserved(100, seconds_each=1e-3) == 1
+
+
 def test_a_trial_does_not_depend_on_its_batch(puma, task):
     """Trials run in lock-step lanes; a trial's result is the same alone or among others."""
     speeds = speeds_grid(task, np.linspace(0.3, 1.3, 11))  # 22 trials: not whole lanes

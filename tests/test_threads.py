@@ -34,6 +34,39 @@ def test_work_on_threads_keeps_its_order_and_every_item():
     assert threads.on_threads(lambda x: x * x, [1, 2, 3]) == [1, 4, 9]
 
 
+def test_pieces_run_once_each_in_order_and_stop_on_an_interrupt():
+    import threading
+    import time
+
+    import pytest
+
+    done: list[int] = []
+    lock = threading.Lock()
+
+    def piece(p: int) -> None:
+        time.sleep(0.001 * (p % 3))
+        with lock:
+            done.append(p)
+
+    threads.in_pieces(piece, list(range(40, 0, -1)), 2)
+    assert sorted(done) == list(range(1, 41))
+    assert done[:2] in ([40, 39], [39, 40])  # handed out in the order given
+    threads.in_pieces(piece, [], 2)  # nothing to do
+
+    started: list[int] = []
+
+    def slow(p: int) -> None:
+        started.append(p)
+        if p == 0:
+            raise KeyboardInterrupt  # what a signal handler raises in the waiting thread, here from a piece
+        time.sleep(0.05)
+
+    with pytest.raises(KeyboardInterrupt):
+        threads.in_pieces(slow, list(range(100)), 2)
+    time.sleep(0.2)
+    assert len(started) < 10  # no further piece started
+
+
 def test_no_openmp_pool_is_started(puma):
     """Parallel work runs on motorcap's own threads: numba's OpenMP/TBB pool, whose idle workers
     spin, never starts."""

@@ -13,6 +13,9 @@ whose idle workers block.  How many threads a call gets:
 * otherwise at most the CPUs this process may run on (its affinity), not the machine's count,
   and no more than other runnable processes leave idle at the moment of the call (a parallel
   loop statically split over a core that another process holds waits for its slowest share);
+* work handed out piece by piece as threads free up (:func:`in_pieces`: the closed loop's
+  groups of trials) uses every allowed CPU even beside busy processes: a core they share
+  slows only the pieces it runs, so the call still gets the machine's share it is due;
 * should anything start an OpenMP pool, its idle workers sleep instead of spinning
   (``OMP_WAIT_POLICY=PASSIVE`` unless the user set it).
 """
@@ -21,7 +24,8 @@ from __future__ import annotations
 
 import os
 import sys
-from collections.abc import Callable
+import threading
+from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor, wait
 from typing import Any
 
@@ -91,6 +95,37 @@ def on_threads(fn: Callable[[Any], Any], items: list[Any], *, interruptible: boo
     return [first, *(f.result() for f in rest)]
 
 
+def in_pieces(fn: Callable[[int], Any], pieces: Sequence[int], threads: int) -> None:
+    """``fn(p)`` for every ``p`` of ``pieces``, handed out in that order to ``threads`` threads as
+    each finishes its last (``fn`` must release the GIL).  This thread waits in slices of 0.1 s,
+    so a signal's handler runs meanwhile; on its exception, or a piece's, no further piece
+    starts (the exception is raised here)."""
+    order = iter(pieces)
+    lock, stop = threading.Lock(), threading.Event()
+
+    def worker(_: int) -> None:
+        while not stop.is_set():
+            with lock:
+                p = next(order, None)
+            if p is None:
+                return
+            try:
+                fn(p)
+            except BaseException:
+                stop.set()  # a piece failed: no other starts
+                raise
+
+    futures = [_pool().submit(worker, i) for i in range(max(1, threads))]
+    try:
+        while wait(futures, timeout=0.1).not_done:
+            pass
+    except BaseException:
+        stop.set()
+        raise
+    for f in futures:
+        f.result()
+
+
 def in_parts(fn: Callable[[Any], Any], x: Any, seconds_each: float) -> list[Any]:
     """``fn`` over the parts of the batch ``x`` (split along its first axis) on
     :func:`threads_deserved` threads; for numpy work that releases the GIL (an SVD per matrix)."""
@@ -110,10 +145,11 @@ def idle_cpus() -> int:
     return max(1, cpus - max(0, running))
 
 
-def threads_deserved(items: int, seconds_each: float = KERNEL_S_PER_STATE) -> int:
+def threads_deserved(items: int, seconds_each: float = KERNEL_S_PER_STATE, pieces: bool = False) -> int:
     """The threads ``items`` of work deserve at ``seconds_each``: one for less than
     :data:`PARALLEL_MIN_WORK_S` of work or inside a Dask worker, else the CPUs that other
-    processes leave idle (never more than the items)."""
+    processes leave idle, or with ``pieces`` (handed out by :func:`in_pieces`) every allowed
+    CPU; never more than the items."""
     if items < 2 or items * seconds_each < PARALLEL_MIN_WORK_S or _in_dask_worker():
         return 1
-    return max(1, min(allowed_threads(), idle_cpus(), items))
+    return max(1, min(allowed_threads(), items if pieces else min(idle_cpus(), items)))

@@ -16,7 +16,7 @@ digital controller that only knows the *model*:
 Trials run in groups of ``LANES`` (``L``) in lock step: the dynamics of a group's states are
 one call of the robot's generated lane kernels (:mod:`motorcap.dynamics.lanes`), passed
 in as C function pointers so this loop compiles once for every robot.  Groups run in
-parallel (on threads, :func:`run_groups`); noise comes from a counter-based hash of (seed, trial, tick,
+parallel (handed to threads as they free up, :func:`run_groups`); noise comes from a counter-based hash of (seed, trial, tick,
 joint), so results never depend on the grouping or the thread schedule.  Per-lane
 state is stored joint-major, ``x[i, lane]``.
 """
@@ -507,8 +507,9 @@ def run_groups(aba, rnea, plant, model, servo, tr, out, first, step, L):
     :class:`motorcap.dynamics.native.NativeKernel`); ``plant`` (:class:`Plant`), ``model``
     (:class:`Model`), ``servo`` (:class:`Servo`) and ``trials`` (:class:`Trials`, B a multiple
     of the lane count ``L``) describe the experiment, ``out`` (:class:`Results`) receives it.
-    Groups are independent: callers run one call per thread (the GIL is released), so groups
-    sorted by length are shared evenly; the loop is one compiled function, typed once.
+    Groups are independent: the caller hands one group to each call (``first = g``, ``step`` the
+    group count) to threads as they free up, longest first (the GIL is released); the loop is
+    one compiled function, typed once.
     """
     for grp in range(first, tr.q_pre.shape[0] // L, step):
         g0 = grp * L

@@ -23,7 +23,7 @@ from motorcap.control.controller import Controller, ControllerKind, default_cont
 from motorcap.dynamics.emit import FRICTION
 from motorcap.dynamics.lanes import LANES, Kernel, lane_kernel
 from motorcap.dynamics.states import ro
-from motorcap.dynamics.threads import on_threads, threads_deserved
+from motorcap.dynamics.threads import in_pieces, threads_deserved
 from motorcap.exceptions import InvalidParameterError, ResourceLimitError
 from motorcap.geometry import along
 from motorcap.robots.model import Robot
@@ -193,10 +193,11 @@ def _simulate_structure(model: Robot, robots: list[Robot], kernels: list[Kernel]
                         record_every)
     model_in = K.Model(*ro(km.zeroed(*FRICTION), *frm))  # the servo adds the model's friction itself
     groups = Bp // LANES
-    workers = threads_deserved(groups, seconds_each=1e-3)  # a group: a millisecond or more
+    workers = threads_deserved(groups, seconds_each=1e-3, pieces=True)  # a group: a millisecond or more
     aba, rnea = kernels[0].fn.numba, km.fn.numba
-    on_threads(lambda t: K.run_groups(aba, rnea, plant, model_in, servo, ordered, results, t, workers, LANES),
-               list(range(workers)), interruptible=True)
+    longest_first = np.argsort(-ticks[order].reshape(groups, LANES).max(axis=1), kind="stable")
+    in_pieces(lambda g: K.run_groups(aba, rnea, plant, model_in, servo, ordered, results, g, groups, LANES),
+              [int(g) for g in longest_first], workers)  # one group each (step = groups), as threads free up
     return {**{name: v[back] for name, v in (out | ints).items()}, "peak_torque_ratio": peak[back, 0],
             "peak_applied_torque_ratio": peak[back, 1], "trajectory": traj[back]}
 
@@ -329,7 +330,7 @@ def closed_loop_work(model: Robot, paths: _Paths, runs: int, settings: ServoSett
     band = runs * float((2.0 * max(sub, settings.band_substeps) * band_ticks).sum())
     cost = np.sum(np.minimum(np.ceil(t_band * settings.rate_hz), ticks[:, None]), axis=0)  # per joint
     names = tuple(model.joint_names[i] for i in np.argsort(-cost) if cost[i] > 0.2 * cost.max(initial=0.0) > 0)[:3]
-    threads = threads_deserved(max(1, len(paths.T) * runs // LANES), seconds_each=1e-3)
+    threads = threads_deserved(max(1, len(paths.T) * runs // LANES), seconds_each=1e-3, pieces=True)
     return ClosedLoopWork(evaluations, band, evaluations * model.dof * SECONDS_PER_JOINT_EVALUATION / threads, names)
 
 
@@ -359,7 +360,7 @@ def _pilot(model: Robot, actual: Robot, ctrl: Controller, paths: _Paths, setting
     evaluations = float(res["evaluations"].sum()) * scale
     band = max(0.0, float(res["evaluations"].sum()) - per_rk4) * scale / (1 - 2 * float(settings.substeps or 1) /
                                                                            max(settings.band_substeps, 2))
-    threads = threads_deserved(max(1, len(paths.T) * runs // LANES), seconds_each=1e-3)
+    threads = threads_deserved(max(1, len(paths.T) * runs // LANES), seconds_each=1e-3, pieces=True)
     seconds = wall * runs * float(ticks.sum()) / (LANES * float(ticks[rows].max())) / threads  # per group
     if seconds <= work.seconds:
         return work
