@@ -43,10 +43,26 @@ def _end_with_parent(parent: int) -> None:
 
 
 def _import_matplotlib() -> None:
+    """Import matplotlib and draw a throw-away figure of what the real ones use (text at their
+    sizes, an image with a colour bar, hatched contours): its font lookups and first-use set-up,
+    half a second, are then done while the numbers are computed.  Caches only: the real
+    figures are the same bytes."""
+    import io
+
     import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(2.0, 1.5))
+    image = ax.imshow([[0.0, 1.0], [1.0, 0.0]], extent=(0.0, 1.0, 0.0, 1.0), aspect="auto")
+    fig.colorbar(image, ax=ax, extend="both")
+    ax.contourf([0.0, 1.0], [0.0, 1.0], [[0.0, 1.0], [1.0, 0.0]], levels=[0.5, 1.5], colors="none", hatches=["//"])
+    ax.set_title("x\n(y)", fontsize=9)
+    ax.set_xlabel("x (rad)")
+    fig.suptitle("z", fontsize=10)
+    fig.savefig(io.BytesIO(), format="png")
+    plt.close(fig)
 
 
 def start_drawing() -> None:
