@@ -4,6 +4,7 @@ energy conservation, saturation, reproducibility, bad input; measured trials."""
 from __future__ import annotations
 
 import dataclasses
+import time
 
 import numpy as np
 import pandas as pd
@@ -350,7 +351,9 @@ def test_the_work_estimate_measures_the_friction_band_before_the_run():
     ctrl = default_controller(tiago, task.q_goal)
     settings = choose_servo(tiago, ctrl, task.q_goal, ServoSettings(), [tiago]).settings
     paths = _paths(task, speeds, settings)
+    t0 = time.perf_counter()
     table = closed_loop_trials(tiago, task, [0.0], speeds, controller=ctrl, settings=settings)
+    wall = time.perf_counter() - t0
     actual = 2 * table["plant_evaluations"].sum()  # the trials and their δ = 0 twins
     analytic = closed_loop_work(tiago, paths, 2, settings)
     heard: list[str] = []
@@ -359,6 +362,9 @@ def test_the_work_estimate_measures_the_friction_band_before_the_run():
         work = _check_size(tiago, tiago, ctrl, paths, 2, settings, heard.append)
     assert analytic.evaluations < 0.5 * actual  # the reference alone underestimates it ...
     assert 0.5 < work.evaluations / actual < 2.0  # ... the pilot does not
+    # nor the time by the pilot's own (its lanes mix trials in and out of the band: it once said 6x);
+    # wide bounds: this machine's speed and the other test process's load vary by 2x
+    assert 0.2 < work.seconds / wall < 4.0, (work.seconds, wall)
     assert work.band > 0.5 * work.evaluations
     assert len(heard) == 1 and "Coulomb friction band" in heard[0] and "plant evaluations" in heard[0]
     assert NOTICE_S == 10.0

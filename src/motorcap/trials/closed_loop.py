@@ -10,7 +10,6 @@ passes G.  All trials run in one batched numba call.
 from __future__ import annotations
 
 import dataclasses
-import time
 from collections.abc import Callable, Sequence
 from typing import NamedTuple
 
@@ -279,6 +278,12 @@ def _paths(task: ReachingTask, speeds: pd.DataFrame, settings: ServoSettings) ->
 
 SECONDS_PER_JOINT_EVALUATION = 5e-8  # one plant evaluation (ABA) of one joint of one trial, one thread
 # (measured on the project's 2-core x86_64 machine: benchmarks/bench_closed_loop.py)
+BAND_COST = 1.4  # an evaluation in a friction band (a Rosenbrock stage: a linear solve besides) in RK4 ones
+# (measured: TIAGo's closed loop, 87 % of it in the band, against the xArm7's, nearly none)
+
+
+def _seconds(model: Robot, evaluations: float, band: float, threads: int) -> float:
+    return (evaluations + (BAND_COST - 1.0) * band) * model.dof * SECONDS_PER_JOINT_EVALUATION / threads
 
 
 class ClosedLoopWork(NamedTuple):
@@ -331,7 +336,7 @@ def closed_loop_work(model: Robot, paths: _Paths, runs: int, settings: ServoSett
     cost = np.sum(np.minimum(np.ceil(t_band * settings.rate_hz), ticks[:, None]), axis=0)  # per joint
     names = tuple(model.joint_names[i] for i in np.argsort(-cost) if cost[i] > 0.2 * cost.max(initial=0.0) > 0)[:3]
     threads = threads_deserved(max(1, len(paths.T) * runs // LANES), seconds_each=1e-3, pieces=True)
-    return ClosedLoopWork(evaluations, band, evaluations * model.dof * SECONDS_PER_JOINT_EVALUATION / threads, names)
+    return ClosedLoopWork(evaluations, band, _seconds(model, evaluations, band, threads), names)
 
 
 MAX_CLOSED_LOOP_S = 3600.0
@@ -343,17 +348,18 @@ NOTICE_S = 10.0  # a closed loop estimated longer is announced before it starts
 def _pilot(model: Robot, actual: Robot, ctrl: Controller, paths: _Paths, settings: ServoSettings,
            work: ClosedLoopWork, runs: int) -> ClosedLoopWork:
     """The work measured on a pilot: one group of lanes (the shortest and the median trial of
-    each distance), run on one thread and timed; stick-slip of a joint its gains cannot free
-    puts a trial in its friction band throughout, which the reference alone does not show."""
+    each distance), run and its plant evaluations counted; stick-slip of a joint its gains
+    cannot free puts a trial in its friction band throughout, which the reference alone does
+    not show.  The seconds follow from the evaluations as :func:`closed_loop_work`'s do, not from
+    the pilot's own time: its lanes mix trials in and out of the band, which the run's groups
+    (trials of like length) do not, and it took six times longer per trial (the xArm7)."""
     assert settings.rate_hz is not None
     rows = np.unique(np.concatenate([[g[np.argmin(paths.T[g])], g[np.argsort(paths.T[g])[len(g) // 2]]]
                                      for g in (np.flatnonzero(paths.idx == i) for i in np.unique(paths.idx))]))
     rows = rows[:LANES]
     start = _static_start(model, actual, ctrl, paths.q_pre[rows])
-    t0 = time.perf_counter()
     res = simulate(model, actual, ctrl, paths.q_pre[rows], paths.theta[rows], paths.rho[rows], paths.accel[rows],
                    paths.t_read[rows], paths.t_stop[rows], settings, start=start)  # one group: one thread
-    wall = time.perf_counter() - t0
     ticks = np.ceil(paths.t_stop * settings.rate_hz)
     scale = runs * float(ticks.sum()) / float(ticks[rows].sum())
     per_rk4 = 4.0 * float(settings.substeps or 1) * float(ticks[rows].sum())
@@ -361,10 +367,11 @@ def _pilot(model: Robot, actual: Robot, ctrl: Controller, paths: _Paths, setting
     band = max(0.0, float(res["evaluations"].sum()) - per_rk4) * scale / (1 - 2 * float(settings.substeps or 1) /
                                                                            max(settings.band_substeps, 2))
     threads = threads_deserved(max(1, len(paths.T) * runs // LANES), seconds_each=1e-3, pieces=True)
-    seconds = wall * runs * float(ticks.sum()) / (LANES * float(ticks[rows].max())) / threads  # per group
+    band = min(band, evaluations)
+    seconds = _seconds(model, evaluations, band, threads)
     if seconds <= work.seconds:
         return work
-    return ClosedLoopWork(evaluations, min(band, evaluations), seconds, _slowest(model, res))
+    return ClosedLoopWork(evaluations, band, seconds, _slowest(model, res))
 
 
 def _slowest(model: Robot, res: dict[str, np.ndarray]) -> tuple[str, ...]:
