@@ -253,7 +253,7 @@ def _human_commands(sub: Any) -> None:
     s.add_argument("csv", nargs="?", metavar="CSV", help="per-condition or per-trial human data")
     s.add_argument("--dataset", metavar="NAME", help="a built-in dataset (fitts1954-1oz)")
     s.add_argument("--json", action="store_true", help="machine-readable output")
-    s.set_defaults(handler="human:cmd_fitts")
+    s.set_defaults(handler="fitts:cmd_fitts")
 
     s = sub.add_parser("feasibility", help="can the robot reproduce the human's movements? (paper Fig. 9)")
     robot_args(s, "target configuration G", task=True)

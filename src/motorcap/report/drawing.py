@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import io
 import multiprocessing as mp
 import os
 import signal
@@ -47,8 +48,6 @@ def _import_matplotlib() -> None:
     sizes, an image with a colour bar, hatched contours): its font lookups and first-use set-up,
     half a second, are then done while the numbers are computed.  Caches only: the real
     figures are the same bytes."""
-    import io
-
     import matplotlib
 
     matplotlib.use("Agg")

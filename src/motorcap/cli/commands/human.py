@@ -17,16 +17,9 @@ from motorcap.compare.transfer import feasibility
 from motorcap.control.controller import controller_with_gains
 from motorcap.exceptions import InvalidParameterError
 from motorcap.human.datasets import human_conditions
-from motorcap.human.fitts import analyse_fitts
 from motorcap.report.budget import budget_summary, format_budget
-from motorcap.report.human import feasibility_summary, fitts_summary, format_feasibility, format_fitts, format_ranking
+from motorcap.report.human import feasibility_summary, format_feasibility, format_ranking
 from motorcap.units import INCH
-
-
-def cmd_fitts(args: argparse.Namespace) -> None:
-    conditions, source = human_conditions(args.csv, args.dataset)
-    analysis = analyse_fitts(conditions, source)
-    print_json(fitts_summary(analysis, source)) if args.json else print(format_fitts(analysis))
 
 
 def cmd_feasibility(args: argparse.Namespace) -> None:
