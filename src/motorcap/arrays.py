@@ -39,3 +39,10 @@ def relative_errors(name: str, delta: ArrayLike, n: int) -> FloatArray:
     if np.any(d <= -1.0):
         raise InvalidParameterError(name, delta, "must be > -1 (-100 % would remove the mass)")
     return d
+
+
+def inverse_abs(c: ArrayLike) -> FloatArray:
+    """``1 / |c|`` with ``inf`` where ``c == 0`` (pI_p from a quadratic coefficient), shape of ``c``."""
+    c = np.abs(np.asarray(c, dtype=np.float64))
+    with np.errstate(divide="ignore"):
+        return np.where(c > 0, 1.0 / np.where(c > 0, c, 1.0), np.inf)

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from motorcap.constraint.error import inverse_abs
+from motorcap.arrays import inverse_abs
 from motorcap.exceptions import TableError
 from motorcap.statistics import t_quantile
 from motorcap.trials.schema import ERROR_COLUMNS, FIT_AXES, GROUP_COLUMNS, analytic_columns, validate_trials

@@ -245,7 +245,7 @@ def _trial_commands(sub: Any) -> None:
     s.add_argument("--keep-saturated", action="store_true",
                    help="fit closed-loop trials that saturated their torques too (left out by default)")
     s.add_argument("--json", action="store_true", help="machine-readable output")
-    s.set_defaults(handler="trials:cmd_fit")
+    s.set_defaults(handler="fit:cmd_fit")
 
 
 def _human_commands(sub: Any) -> None:

@@ -36,6 +36,7 @@ def __dir__() -> list[str]:
 
 
 if TYPE_CHECKING:
+    from motorcap.arrays import inverse_abs
     from motorcap.constraint.conditioning import (
         SINGULAR_CONDITION,
         generic_position_rank,
@@ -47,7 +48,6 @@ if TYPE_CHECKING:
         ErrorTerms,
         PseudoIndex,
         error_terms,
-        inverse_abs,
         pseudo_index,
         quasi_static_error,
     )

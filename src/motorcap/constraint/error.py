@@ -17,6 +17,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from motorcap.arrays import inverse_abs
 from motorcap.constraint.conditioning import position_jacobian, regular_condition
 from motorcap.control.controller import Controller
 from motorcap.dynamics.kinematics import same_kinematics
@@ -100,13 +101,6 @@ class PseudoIndex(NamedTuple):
     pIp: FloatArray
     terms: ErrorTerms  # at ρ = 1
     condition_number: FloatArray  # (...) of the position Jacobian on the robot's generic rank
-
-
-def inverse_abs(c: ArrayLike) -> FloatArray:
-    """``1 / |c|`` with ``inf`` where ``c == 0``."""
-    c = np.abs(np.asarray(c, dtype=np.float64))
-    with np.errstate(divide="ignore"):
-        return np.where(c > 0, 1.0 / np.where(c > 0, c, 1.0), np.inf)
 
 
 def pseudo_index(model: Robot, actual: Robot, controller: Controller, q: ArrayLike, qd0: ArrayLike, *,

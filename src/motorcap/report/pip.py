@@ -6,7 +6,8 @@ from typing import Any
 
 import numpy as np
 
-from motorcap.constraint.error import PseudoIndex, inverse_abs
+from motorcap.arrays import inverse_abs
+from motorcap.constraint.error import PseudoIndex
 from motorcap.control.controller import Controller
 from motorcap.geometry import AXES, along
 

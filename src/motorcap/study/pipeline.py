@@ -15,12 +15,12 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from motorcap.arrays import inverse_abs
 from motorcap.capability.fit import SpeedAccuracyFit, fit_speed_accuracy
 from motorcap.compare.budget import model_budget
 from motorcap.compare.ranking import RankEntry, rank_robots
 from motorcap.compare.transfer import feasibility, robot_fitts
 from motorcap.constraint.conditioning import position_condition_number
-from motorcap.constraint.error import inverse_abs
 from motorcap.control.controller import Controller, controller_with_gains, default_controller
 from motorcap.exceptions import InvalidParameterError
 from motorcap.experiment.files import read_plan

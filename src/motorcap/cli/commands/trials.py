@@ -7,17 +7,13 @@ import argparse
 from typing import Any
 
 from motorcap._io import atomic_write_text
-from motorcap.capability.fit import fit_speed_accuracy
 from motorcap.cli.common import configuration, controller, gains, load, task_choice
-from motorcap.cli.output import print_json, progress_bar, say
-from motorcap.exceptions import InvalidParameterError
+from motorcap.cli.output import announce, print_json, progress_bar, say
 from motorcap.human.datasets import load_dataset
-from motorcap.report.fit import fit_summary, format_fit
 from motorcap.tables import read_csv
 from motorcap.task import tmt_sweep
 from motorcap.trials.agreement import agreement_counts, agreement_sentence
 from motorcap.trials.closed_loop import run_closed_loop
-from motorcap.trials.io import read_trials
 from motorcap.trials.measured import errors_from_joint_log
 from motorcap.trials.quasi_static import fitts_grid, quasi_static_trials, speeds_grid
 from motorcap.trials.servo import ServoSettings
@@ -47,7 +43,7 @@ def cmd_trials(args: argparse.Namespace) -> None:
         warmup.finish(args.started, robot)  # the servo loop compiled meanwhile (cli/early.py)
         with progress_bar("closed loop", "trial") as bar:
             run = run_closed_loop(robot, task, args.mass_errors, speeds, ctrl, settings, progress=bar,
-                                  notice=lambda text: say(f"{robot.name}: {text}"))
+                                  notice=lambda text: announce(f"{robot.name}: {text}"))
         for note in run.notes:
             say(f"{robot.name}: chose {note}")
         table = run.table
@@ -76,23 +72,3 @@ def cmd_convert_log(args: argparse.Namespace) -> None:
         f"wrote {len(table)} measured trials to {args.out}")
 
 
-def cmd_fit(args: argparse.Namespace) -> None:
-    table = read_trials(args.file)
-    if "saturated" in table.columns and not args.keep_saturated:
-        sat = table["saturated"].astype(str).str.lower().isin(("true", "1"))
-        if sat.all():
-            raise InvalidParameterError("--keep-saturated", False, f"every trial of {args.file} saturated its "
-                                        "torques, where d = a + c rho^2 does not hold; pass --keep-saturated to fit "
-                                        "them anyway, or slower trials")
-        if sat.any():
-            say(f"left out {int(sat.sum())} trials that saturated their torques (d = a + c rho^2 does not hold "
-                "there); --keep-saturated keeps them")
-            table = table[~sat].reset_index(drop=True)
-    fit = fit_speed_accuracy(table, linear_term=args.linear_term, source=str(args.file))
-    p = len(fit.model.parameters)
-    thin = fit.params[fit.params["n"] <= p]
-    if not thin.empty:
-        groups = int((thin["axis"] == thin["axis"].iloc[0]).sum())
-        say(f"warning: {groups} group(s) have no more trials than the fit's {p} parameters: "
-            "the curve passes through them, so no R², standard error or interval can be given; measure more speeds")
-    print_json(fit_summary(fit, str(args.file))) if args.json else print(format_fit(fit))

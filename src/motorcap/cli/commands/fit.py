@@ -1,0 +1,34 @@
+"""``motorcap fit``: the speed-accuracy fit of a trials table (a module of its own, so that it
+loads no robot, dynamics or closed-loop code)."""
+
+from __future__ import annotations
+
+import argparse
+
+from motorcap.capability.fit import fit_speed_accuracy
+from motorcap.cli.output import print_json, say
+from motorcap.exceptions import InvalidParameterError
+from motorcap.report.fit import fit_summary, format_fit
+from motorcap.trials.io import read_trials
+
+
+def cmd_fit(args: argparse.Namespace) -> None:
+    table = read_trials(args.file)
+    if "saturated" in table.columns and not args.keep_saturated:
+        sat = table["saturated"].astype(str).str.lower().isin(("true", "1"))
+        if sat.all():
+            raise InvalidParameterError("--keep-saturated", False, f"every trial of {args.file} saturated its "
+                                        "torques, where d = a + c rho^2 does not hold; pass --keep-saturated to fit "
+                                        "them anyway, or slower trials")
+        if sat.any():
+            say(f"left out {int(sat.sum())} trials that saturated their torques (d = a + c rho^2 does not hold "
+                "there); --keep-saturated keeps them")
+            table = table[~sat].reset_index(drop=True)
+    fit = fit_speed_accuracy(table, linear_term=args.linear_term, source=str(args.file))
+    p = len(fit.model.parameters)
+    thin = fit.params[fit.params["n"] <= p]
+    if not thin.empty:
+        groups = int((thin["axis"] == thin["axis"].iloc[0]).sum())
+        say(f"warning: {groups} group(s) have no more trials than the fit's {p} parameters: "
+            "the curve passes through them, so no R², standard error or interval can be given; measure more speeds")
+    print_json(fit_summary(fit, str(args.file))) if args.json else print(format_fit(fit))
