@@ -228,6 +228,25 @@ def test_cli_closed_loop(tmp_path, capsys):
     assert "too low" in capsys.readouterr().err and not (tmp_path / "x.csv").exists()
 
 
+def test_a_long_closed_loop_is_announced_before_it_runs(tmp_path, capsys, monkeypatch):
+    """The estimate is on stderr before the first trial runs (not with the lines kept for the end)."""
+    from motorcap.trials import closed_loop
+
+    monkeypatch.setattr(closed_loop, "NOTICE_S", 0.0)
+    heard_first: list[str] = []
+    real = closed_loop._simulate_in_parts
+
+    def run(*args, **kwargs):
+        heard_first.append(capsys.readouterr().err)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(closed_loop, "_simulate_in_parts", run)
+    assert main(["trials", "puma560", "--mode", "closed-loop", "--distances-in", "2", "--tmt", "0.5:1.0:0.5",
+                 "--mass-errors=-0.01", "--out", str(tmp_path / "cl.csv")]) == 0
+    assert "puma560: the closed loop will take about" in heard_first[0]
+    assert "the closed loop will take" not in capsys.readouterr().err  # said once
+
+
 @pytest.mark.parametrize("mode", ["closed-loop", "quasi-static"])
 def test_cli_starts_the_servo_warmup_only_for_a_closed_loop_and_waits_for_it(tmp_path, monkeypatch, mode):
     import subprocess
@@ -367,4 +386,4 @@ def test_the_work_estimate_measures_the_friction_band_before_the_run():
     assert 0.2 < work.seconds / wall < 4.0, (work.seconds, wall)
     assert work.band > 0.5 * work.evaluations
     assert len(heard) == 1 and "Coulomb friction band" in heard[0] and "plant evaluations" in heard[0]
-    assert NOTICE_S == 10.0
+    assert NOTICE_S == 5.0

@@ -51,6 +51,12 @@ def say(text: str) -> None:
     SAID.append(f"motorcap: {text}")
 
 
+def announce(text: str) -> None:
+    """Tell the user now, before long work starts (how long it will take, and why): one line on
+    stderr at once, not with the lines :func:`say` keeps for the end."""
+    print(one_line(f"motorcap: {text}"), file=sys.stderr, flush=True)
+
+
 def quiet() -> bool:
     """No progress bars: stderr is not a terminal, or this is CI."""
     return not sys.stderr.isatty() or bool(os.environ.get("CI"))

@@ -342,7 +342,9 @@ def closed_loop_work(model: Robot, paths: _Paths, runs: int, settings: ServoSett
 MAX_CLOSED_LOOP_S = 3600.0
 
 
-NOTICE_S = 10.0  # a closed loop estimated longer is announced before it starts
+NOTICE_S = 5.0  # a closed loop estimated longer is announced before it starts (the estimate can be
+# 1.5x short on a slow hour of a shared machine: every run that may pass 10 s is announced)
+PILOT_S = 10.0  # an arm with Coulomb friction whose band might take longer is measured on a pilot first
 
 
 def _pilot(model: Robot, actual: Robot, ctrl: Controller, paths: _Paths, settings: ServoSettings,
@@ -396,7 +398,7 @@ def _check_size(model: Robot, actual: Robot, ctrl: Controller, paths: _Paths, ru
                                      "use fewer movement times, mass errors or distances, a lower --servo-rate or "
                                      "fewer --substeps")
         if (not pilot and np.any(np.maximum(c.coulomb_pos, -c.coulomb_neg) > 0)
-                and work.seconds * band_factor > NOTICE_S and len(paths.T) * runs > 4 * LANES):
+                and work.seconds * band_factor > PILOT_S and len(paths.T) * runs > 4 * LANES):
             work = _pilot(model, actual, ctrl, paths, settings, work, runs)
     if notice is not None and work.seconds > NOTICE_S:
         notice(f"the closed loop will take {work.describe()}")
