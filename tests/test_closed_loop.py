@@ -245,6 +245,12 @@ def test_a_long_closed_loop_is_announced_before_it_runs(tmp_path, capsys, monkey
                  "--mass-errors=-0.01", "--out", str(tmp_path / "cl.csv")]) == 0
     assert "puma560: the closed loop will take about" in heard_first[0]
     assert "the closed loop will take" not in capsys.readouterr().err  # said once
+    from motorcap.trials.closed_loop import ClosedLoopWork
+
+    stiff = ClosedLoopWork(3.5e7, 0.0, 12.0, (), 7).describe()  # what the xArm7's says: why it takes long
+    assert stiff.startswith("about 12 s (3.5e+07 plant evaluations)") and "7 RK4 steps per servo tick" in stiff
+    band = ClosedLoopWork(2.7e7, 2.3e7, 9.0, ("arm_3_joint",), 1).describe()
+    assert "85 % of it integrates the Coulomb friction band of arm_3_joint" in band and "RK4" not in band
 
 
 @pytest.mark.parametrize("mode", ["closed-loop", "quasi-static"])

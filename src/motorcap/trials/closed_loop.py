@@ -291,18 +291,22 @@ class ClosedLoopWork(NamedTuple):
     (ABA, all trials and their δ = 0 twins), of which ``band`` fall in Coulomb friction bands
     (joints moving slower than their friction's smoothing allows RK4 to follow), and
     ``seconds`` the wall time that makes on the CPUs free now; ``band_joints`` (names) the joints
-    whose bands cost most."""
+    whose bands cost most; ``substeps`` the RK4 steps per servo tick the plant's stiffness needs."""
 
     evaluations: float
     band: float
     seconds: float
     band_joints: tuple[str, ...]
+    substeps: int = 1
 
     def describe(self) -> str:
         why = ""
         if self.band > 0.5 * self.evaluations:
             why = (f"; {100 * self.band / self.evaluations:.0f} % of it integrates the Coulomb friction band of "
                    f"{', '.join(self.band_joints)} (joints slow or stuck in their friction in this task)")
+        if self.substeps > 1 and not why:
+            why = (f"; {self.substeps} RK4 steps per servo tick, which the joints' own viscous damping needs "
+                   "(a stiff plant)")
         return f"about {self.seconds:.0f} s ({self.evaluations:.3g} plant evaluations){why}"
 
 
@@ -336,7 +340,7 @@ def closed_loop_work(model: Robot, paths: _Paths, runs: int, settings: ServoSett
     cost = np.sum(np.minimum(np.ceil(t_band * settings.rate_hz), ticks[:, None]), axis=0)  # per joint
     names = tuple(model.joint_names[i] for i in np.argsort(-cost) if cost[i] > 0.2 * cost.max(initial=0.0) > 0)[:3]
     threads = threads_deserved(max(1, len(paths.T) * runs // LANES), seconds_each=1e-3, pieces=True)
-    return ClosedLoopWork(evaluations, band, _seconds(model, evaluations, band, threads), names)
+    return ClosedLoopWork(evaluations, band, _seconds(model, evaluations, band, threads), names, int(sub))
 
 
 MAX_CLOSED_LOOP_S = 3600.0
@@ -373,7 +377,7 @@ def _pilot(model: Robot, actual: Robot, ctrl: Controller, paths: _Paths, setting
     seconds = _seconds(model, evaluations, band, threads)
     if seconds <= work.seconds:
         return work
-    return ClosedLoopWork(evaluations, band, seconds, _slowest(model, res))
+    return ClosedLoopWork(evaluations, band, seconds, _slowest(model, res), int(settings.substeps or 1))
 
 
 def _slowest(model: Robot, res: dict[str, np.ndarray]) -> tuple[str, ...]:
