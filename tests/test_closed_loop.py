@@ -384,6 +384,7 @@ def test_the_work_estimate_measures_the_friction_band_before_the_run():
     heard: list[str] = []
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr("motorcap.trials.closed_loop.NOTICE_S", 1e-3)
+        mp.setattr("motorcap.trials.closed_loop.PILOT_S", 1e-3)  # this reduced grid is short: pilot it anyway
         work = _check_size(tiago, tiago, ctrl, paths, 2, settings, heard.append)
     assert analytic.evaluations < 0.5 * actual  # the reference alone underestimates it ...
     assert 0.5 < work.evaluations / actual < 2.0  # ... the pilot does not
