@@ -358,6 +358,38 @@ def test_small_motion_against_scipy():
         np.testing.assert_array_equal(T[3], [0, 0, 0, 1])
 
 
+def test_transform_check_judges_as_numpy_allclose():
+    """A joint placement is accepted exactly when numpy.allclose says R Rᵀ = I (atol 1e-9), det R > 0
+    and the last row is [0, 0, 0, 1]: perturbations from 1e-12 to 1e-3, reflections, NaN."""
+    from motorcap.exceptions import InvalidParameterError
+    from motorcap.robots.model import _check_transform
+
+    def numpy_says(T):
+        R = T[:3, :3]
+        return bool(np.allclose(R @ R.T, np.eye(3), atol=1e-9) and np.linalg.det(R) > 0
+                    and np.allclose(T[3], [0, 0, 0, 1]))
+
+    rng = np.random.default_rng(5)
+    verdicts = set()
+    for k in range(4000):
+        T = np.eye(4)
+        scale = 10 ** rng.uniform(-12, -3)
+        T[:3, :3] += rng.normal(size=(3, 3)) * scale * (k % 2)
+        T[3] += rng.normal(size=4) * scale * ((k // 2) % 2)
+        if k % 97 == 0:
+            T[rng.integers(4), rng.integers(4)] = np.nan
+        if k % 89 == 0:
+            T[:3, :3] = np.diag([1.0, 1.0, -1.0])
+        try:
+            _check_transform(T, "placement")
+            accepted = True
+        except InvalidParameterError:
+            accepted = False
+        assert accepted == numpy_says(T), T
+        verdicts.add(accepted)
+    assert verdicts == {True, False}
+
+
 def test_a_robot_pickles_to_the_same_robot(puma):
     """Pickled by its fields and rebuilt (what a drawing process or a Dask worker receives): the
     same configurations, frames and dynamics, still read-only."""

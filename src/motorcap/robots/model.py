@@ -44,11 +44,21 @@ JointKind = Literal["revolute", "prismatic"]
 
 MAX_MIMIC_MULTIPLIER = 1e3  # |q_follower / q_leader| of a mimic joint, composed along a chain
 
+_EYE3 = np.eye(3)
+_ROTATION_TOL = 1e-9 + 1e-5 * _EYE3  # numpy.allclose(R Rᵀ, I, atol=1e-9), entry by entry
+_LAST_ROW = np.array([0.0, 0.0, 0.0, 1.0])
+_LAST_ROW_TOL = 1e-8 + 1e-5 * _LAST_ROW  # numpy.allclose's defaults
+
+
 def _check_transform(T: FloatArray, name: str) -> None:
+    """A proper rigid transform (4, 4), as ``numpy.allclose`` would judge it, without its overhead
+    (a robot is checked transform by transform each time a model error makes a new one)."""
     R = T[:3, :3]
-    if not (np.allclose(R @ R.T, np.eye(3), atol=1e-9) and np.linalg.det(R) > 0):
+    (a, b, c), (d, e, f), (g, h, i) = R.tolist()
+    det = a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+    if not (np.all(np.abs(R @ R.T - _EYE3) <= _ROTATION_TOL) and det > 0):
         raise InvalidParameterError(name, T, "rotation part is not a proper rotation matrix")
-    if not np.allclose(T[3], [0.0, 0.0, 0.0, 1.0]):
+    if not np.all(np.abs(T[3] - _LAST_ROW) <= _LAST_ROW_TOL):
         raise InvalidParameterError(name, T, "last row of a homogeneous transform must be [0, 0, 0, 1]")
 
 
