@@ -53,8 +53,15 @@ def say(text: str) -> None:
 
 def announce(text: str) -> None:
     """Tell the user now, before long work starts (how long it will take, and why): one line on
-    stderr at once, not with the lines :func:`say` keeps for the end."""
-    print(one_line(f"motorcap: {text}"), file=sys.stderr, flush=True)
+    stderr at once, not with the lines :func:`say` keeps for the end (above a progress bar, if
+    one is drawn: tqdm clears and redraws it)."""
+    line = one_line(f"motorcap: {text}")
+    tqdm = sys.modules.get("tqdm")
+    if tqdm is not None:
+        tqdm.tqdm.write(line, file=sys.stderr)
+        sys.stderr.flush()
+    else:
+        print(line, file=sys.stderr, flush=True)
 
 
 def quiet() -> bool:
