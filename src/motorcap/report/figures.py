@@ -97,6 +97,17 @@ def fig3_ranking(r: StudyResult) -> Figure:
     return fig
 
 
+def _sparse_log_minor(axis: Any) -> None:
+    """Minor ticks at 2 and 5 of each decade on a log axis spanning more than two decades (the
+    default's eight a decade are unlabelled there, and each tick costs its figure time to make
+    and draw); narrower axes keep the default, whose minor ticks carry the labels."""
+    from matplotlib.ticker import LogLocator
+
+    lo, hi = sorted(axis.get_view_interval())
+    if lo > 0 and hi / lo > 100.0:
+        axis.set_minor_locator(LogLocator(base=10.0, subs=(2.0, 5.0)))
+
+
 def _fixed_layout(fig: Figure, title_lines: int = 0, left_in: float = 0.95, wgap: float = 0.85,
                   bottom: float = 0.5) -> Figure:
     """Margins and gaps in inches, set without drawing the figure (``tight_layout`` draws it
@@ -202,6 +213,7 @@ def fig9_robot_vs_human(r: StudyResult) -> Figure:
         ax.margins(x=0.15)  # room for the labels inside the frame
         lo, hi = ax.get_ylim()
         ax.set_ylim(lo, hi * 3)
+        _sparse_log_minor(ax.yaxis)
         ax.set_title(f"D = {D / INCH:g} in")
         ax.set_xlabel("D/MT (in/s)")
         ax.set_ylabel("error (in)")
@@ -319,6 +331,7 @@ def fig_budget_tornado(r: StudyResult, bars: int = 10) -> Figure:
         ax.axvline(w_um, color="red", ls="--", lw=1, label="the width W")
         ax.set_xscale("log")
         ax.set_xlim(floor, 2 * max(float(um.max()), w_um) if um.size else 2 * w_um)  # the W line inside
+        _sparse_log_minor(ax.xaxis)
         ax.set_xlabel("|d| along the motion (µm);\ndashed: the width W")
         ax.set_title(f"D = {cond['distance_m'] / INCH:g} in, W = {cond['width_m'] / INCH:g} in, "
                      f"MT = {cond['mt_s']:.3g} s", fontsize=8)
