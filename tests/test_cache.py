@@ -292,3 +292,29 @@ def test_cache_clear_refuses_another_users_folder(tmp_path, monkeypatch, capsys)
     err = capsys.readouterr().err
     assert "another user" in err and len(err.strip().splitlines()) == 1
     assert victim.exists() and not removed  # refused before anything was removed
+
+
+def test_cached_object_code_that_does_not_load_is_rebuilt_once(fresh, puma, monkeypatch):
+    """Object code that passes its checksum but that the JIT refuses: one warning, the object
+    discarded and rebuilt, the right numbers (the same on the index's path and the tracing one)."""
+    from motorcap.dynamics import native
+
+    k = lanes.lane_kernel(puma.chain, "rnea")
+    lanes.forget_kernels()
+    real, refused = native.load, []
+
+    def refuse_once(code, name):
+        if not refused:
+            refused.append(name)
+            raise RuntimeError("the JIT refused it")
+        return real(code, name)
+
+    monkeypatch.setattr(native, "load", refuse_once)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        k2 = lanes.lane_kernel(puma.chain, "rnea")
+    said = [str(w.message) for w in caught if issubclass(w.category, kernel_cache.CacheWarning)]
+    assert len(said) == 1 and "could not be loaded" in said[0] and refused == [k.source.stem]
+    assert k2.source == k.source and len(list(fresh.glob(f"{k.source.stem}.*.o"))) == 1
+    np.testing.assert_allclose(_rnea(k2, np.full((1, 6), 0.3)), [TAU_AT_03], rtol=1e-12)
+

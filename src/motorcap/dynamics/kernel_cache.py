@@ -156,6 +156,11 @@ def _discard(path: Path) -> None:
             path.unlink()
 
 
+def discard_object(path: Path, host: str) -> None:
+    """Remove the object code for ``host`` cached beside the module ``path`` (it did not load)."""
+    _discard(_object_path(path, host))
+
+
 def write_object(path: Path, host: str, code: bytes) -> None:
     """Cache the object code ``code`` for the CPU ``host`` beside the module ``path`` (with its
     binding checksum); a cache that cannot take it is left as it is (the code is compiled on each

@@ -145,28 +145,29 @@ def load(obj: bytes, name: str) -> NativeKernel:
 def cached_module(path: Path) -> NativeKernel | None:
     """The kernel of the module ``path`` already in the cache (:func:`cached` wrote it) from its
     object code for this CPU; None when the module is not a plain file or its object code is
-    missing, fails its checksum or does not load."""
+    missing or fails its checksum, or does not load (then with a
+    :class:`~motorcap.dynamics.kernel_cache.CacheWarning`, the object code discarded: the caller
+    rebuilds it)."""
     code = kernel_cache.read_object(path, host()) if kernel_cache.regular_file(path) else None
     if code is None:
         return None
     try:
         return load(code, path.stem)
-    except Exception:  # llvmlite raises RuntimeError and others: the caller regenerates it
+    except Exception as exc:  # llvmlite raises RuntimeError and others
+        warnings.warn(f"the cached kernel of {path} could not be loaded ({type(exc).__name__}: {exc}); "
+                      "rebuilt it", kernel_cache.CacheWarning, stacklevel=3)
+        kernel_cache.discard_object(path, host())
         return None
 
 
 def cached(ir: str, symbol: str) -> tuple[NativeKernel, Path]:
     """The kernel of the LLVM IR module ``ir`` (which defines ``symbol``) and the cache file of its
-    IR: the object code for this CPU from the cache, or compiled and cached first; object code
-    that does not load is rebuilt, with a :class:`~motorcap.dynamics.kernel_cache.CacheWarning`."""
+    IR: the object code for this CPU from the cache (:func:`cached_module`), or compiled and
+    cached first."""
     path, name, ir = kernel_cache.store(ir, symbol)
-    code = kernel_cache.read_object(path, host())
-    if code is not None:
-        try:
-            return load(code, name), path
-        except Exception as exc:  # llvmlite raises RuntimeError and others
-            warnings.warn(f"the cached kernel of {path} could not be loaded ({type(exc).__name__}: {exc}); "
-                          "rebuilt it", kernel_cache.CacheWarning, stacklevel=2)
+    fn = cached_module(path)
+    if fn is not None:
+        return fn, path
     code = compile_ir(ir)
     kernel_cache.write_object(path, host(), code)
     return load(code, name), path
