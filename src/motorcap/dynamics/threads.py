@@ -76,18 +76,10 @@ def _pool() -> ThreadPoolExecutor:
     return _POOL[pid]
 
 
-def on_threads(fn: Callable[[Any], Any], items: list[Any], *, interruptible: bool = False) -> list[Any]:
+def on_threads(fn: Callable[[Any], Any], items: list[Any]) -> list[Any]:
     """``[fn(x) for x in items]``: the first item on this thread, the others on the process's
     pool of :func:`allowed_threads` threads (``fn`` must release the GIL: numba ``nogil``).
-
-    ``interruptible`` (long calls): every item runs on the pool while this thread waits in
-    slices of 0.1 s, so that a signal's handler (Ctrl-C, SIGTERM) runs within that time even
-    while compiled code computes; the computation it abandons finishes unseen."""
-    if interruptible and items:
-        futures = [_pool().submit(fn, x) for x in items]
-        while wait(futures, timeout=0.1).not_done:
-            pass
-        return [f.result() for f in futures]
+    Long work that a signal must be able to interrupt goes through :func:`in_pieces`."""
     if len(items) <= 1:
         return [fn(x) for x in items]
     rest = [_pool().submit(fn, x) for x in items[1:]]

@@ -192,7 +192,7 @@ def _simulate_structure(model: Robot, robots: list[Robot], kernels: list[Kernel]
                         record_every)
     model_in = K.Model(*ro(km.zeroed(*FRICTION), *frm))  # the servo adds the model's friction itself
     groups = Bp // LANES
-    workers = threads_deserved(groups, seconds_each=1e-3, pieces=True)  # a group: a millisecond or more
+    workers = _run_threads(groups)
     aba, rnea = kernels[0].fn.numba, km.fn.numba
     longest_first = np.argsort(-ticks[order].reshape(groups, LANES).max(axis=1), kind="stable")
     in_pieces(lambda g: K.run_groups(aba, rnea, plant, model_in, servo, ordered, results, g, groups, LANES),
@@ -282,6 +282,12 @@ BAND_COST = 1.4  # an evaluation in a friction band (a Rosenbrock stage: a linea
 # (measured: TIAGo's closed loop, 87 % of it in the band, against the xArm7's, nearly none)
 
 
+def _run_threads(groups: int) -> int:
+    """The threads a run of ``groups`` groups of lanes gets (a group: a millisecond or more, handed
+    out as threads free up), in the run and in its estimate alike."""
+    return threads_deserved(max(1, groups), seconds_each=1e-3, pieces=True)
+
+
 def _seconds(model: Robot, evaluations: float, band: float, threads: int) -> float:
     return (evaluations + (BAND_COST - 1.0) * band) * model.dof * SECONDS_PER_JOINT_EVALUATION / threads
 
@@ -339,7 +345,7 @@ def closed_loop_work(model: Robot, paths: _Paths, runs: int, settings: ServoSett
     band = runs * float((2.0 * max(sub, settings.band_substeps) * band_ticks).sum())
     cost = np.sum(np.minimum(np.ceil(t_band * settings.rate_hz), ticks[:, None]), axis=0)  # per joint
     names = tuple(model.joint_names[i] for i in np.argsort(-cost) if cost[i] > 0.2 * cost.max(initial=0.0) > 0)[:3]
-    threads = threads_deserved(max(1, len(paths.T) * runs // LANES), seconds_each=1e-3, pieces=True)
+    threads = _run_threads(len(paths.T) * runs // LANES)
     return ClosedLoopWork(evaluations, band, _seconds(model, evaluations, band, threads), names, int(sub))
 
 
@@ -372,7 +378,7 @@ def _pilot(model: Robot, actual: Robot, ctrl: Controller, paths: _Paths, setting
     evaluations = float(res["evaluations"].sum()) * scale
     band = max(0.0, float(res["evaluations"].sum()) - per_rk4) * scale / (1 - 2 * float(settings.substeps or 1) /
                                                                            max(settings.band_substeps, 2))
-    threads = threads_deserved(max(1, len(paths.T) * runs // LANES), seconds_each=1e-3, pieces=True)
+    threads = _run_threads(len(paths.T) * runs // LANES)
     band = min(band, evaluations)
     seconds = _seconds(model, evaluations, band, threads)
     if seconds <= work.seconds:
