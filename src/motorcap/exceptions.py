@@ -132,18 +132,16 @@ def brief(exc: BaseException, limit: int = 300) -> str:
 def _short(value: object) -> str:
     """A compact, one-line rendering of a value for messages."""
     np = sys.modules.get("numpy")  # a value can be numpy's only once numpy is loaded (``--help`` never loads it)
-    if np is None:
-        text = f"{value:.6g}" if isinstance(value, float) else repr(value)
-        return text if len(text) <= 80 else text[:77] + "..."
-    if isinstance(value, np.generic):
+    if np is not None and isinstance(value, np.generic):
         value = value.item()
     if isinstance(value, float):
         return f"{value:.6g}"
-    if isinstance(value, list | tuple) and all(isinstance(v, int | float | np.generic) for v in value):
-        value = np.asarray(value, dtype=float)
-    if isinstance(value, np.ndarray) and value.ndim == 1 and value.size <= 12 and value.dtype.kind in "fiu":
-        return "[" + ", ".join(f"{float(v):.6g}" for v in value) + "]"
-    if isinstance(value, np.ndarray):
-        return str(np.array2string(value, precision=4, separator=",", threshold=12)).replace("\n", "")
+    if np is not None:
+        if isinstance(value, list | tuple) and all(isinstance(v, int | float | np.generic) for v in value):
+            value = np.asarray(value, dtype=float)
+        if isinstance(value, np.ndarray) and value.ndim == 1 and value.size <= 12 and value.dtype.kind in "fiu":
+            return "[" + ", ".join(f"{float(v):.6g}" for v in value) + "]"
+        if isinstance(value, np.ndarray):
+            return str(np.array2string(value, precision=4, separator=",", threshold=12)).replace("\n", "")
     text = repr(value)
     return text if len(text) <= 80 else text[:77] + "..."
