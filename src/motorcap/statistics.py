@@ -47,6 +47,7 @@ def _t_solve(alpha: float, central: float, dof: float) -> float:
     t = _cornish_fisher(-_NORMAL.inv_cdf(alpha), dof, 2)  # a start
     inside = alpha > 0.25  # solve for the smaller of the two probabilities
     lo, hi = 0.0, math.inf  # P(T > lo) > alpha > P(T > hi)
+    log_norm = _log_gamma_ratio(0.5 * dof) - 0.5 * math.log(dof * math.pi)  # of the density
     for _ in range(200):
         t2 = t * t
         x, y = dof / (dof + t2), t2 / (dof + t2)
@@ -58,8 +59,7 @@ def _t_solve(alpha: float, central: float, dof: float) -> float:
             lo = t
         else:
             hi = t
-        density = math.exp(_log_gamma_ratio(0.5 * dof) - 0.5 * math.log(dof * math.pi)
-                           - 0.5 * (dof + 1.0) * math.log1p(t2 / dof))
+        density = math.exp(log_norm - 0.5 * (dof + 1.0) * math.log1p(t2 / dof))
         new = t + excess / (density if not inside else 2.0 * density)
         if not lo < new < hi:  # outside the bracket: bisect it (or widen it)
             new = 0.5 * (lo + hi) if math.isfinite(hi) else 2.0 * max(t, 1.0)
