@@ -13,11 +13,11 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import pandas as pd
 
 from motorcap.arrays import inverse_abs
 from motorcap.exceptions import TableError
 from motorcap.statistics import t_quantile
+from motorcap.tables import Table, TableLike, numbers
 from motorcap.trials.schema import ERROR_COLUMNS, FIT_AXES, GROUP_COLUMNS, analytic_columns, validate_trials
 
 
@@ -48,12 +48,13 @@ class SpeedAccuracyFit:
     standard errors ``se_*`` and 95 % confidence half-widths ``ci95_*``, ``r2``,
     ``rmse_m``, ``pIp_per_m_s2`` (fitted), and where the table came from a model
     ``analytic_c_m_s2``, ``analytic_pIp_per_m_s2``, ``pIp_rel_diff``.
-    ``residuals``: the trials table's rows with ``residual_{axis}_m`` columns.
+    ``residuals``: the trials table's rows with ``residual_{axis}_m`` columns.  Both are
+    :class:`~motorcap.tables.Table` (``.to_pandas()`` gives a DataFrame).
     """
 
     model: SpeedAccuracyModel
-    params: pd.DataFrame
-    residuals: pd.DataFrame
+    params: Table
+    residuals: Table
 
 
 def ols(X: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
@@ -77,19 +78,18 @@ def ols(X: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarra
     return beta, se, resid, r2
 
 
-def fit_speed_accuracy(table: pd.DataFrame, *, linear_term: bool = False,
+def fit_speed_accuracy(table: TableLike, *, linear_term: bool = False,
                        group_by: Sequence[str] = GROUP_COLUMNS, axes: Sequence[str] = FIT_AXES,
                        source: str = "trials table") -> SpeedAccuracyFit:
-    """Fit each group of ``table`` (trials schema) on each axis; see :class:`SpeedAccuracyFit`."""
+    """Fit each group of ``table`` (trials schema; a :class:`~motorcap.tables.Table` or
+    DataFrame) on each axis; see :class:`SpeedAccuracyFit`."""
     model = SpeedAccuracyModel(linear_term)
     table = validate_trials(table, source)
     keys = [g for g in group_by if g in table.columns]
     rows = []
-    residuals = table.copy()
-    grouped = table.groupby(keys, sort=True, dropna=False) if keys else [((), table)]
-    for key, g in grouped:
-        key = key if isinstance(key, tuple) else (key,)
-        rho = g["rho_per_s"].to_numpy(dtype=float)
+    residuals = {axis: np.full(len(table), np.nan) for axis in axes}
+    for key, index in table.groups(keys):
+        rho = table["rho_per_s"][index]
         p = len(model.parameters)
         if np.unique(rho).size < p:
             raise TableError(source, f"group {dict(zip(keys, key, strict=True))} has {np.unique(rho).size} distinct "
@@ -97,22 +97,31 @@ def fit_speed_accuracy(table: pd.DataFrame, *, linear_term: bool = False,
         X = model.design(rho)
         tcrit = t_quantile(0.975, len(rho) - p) if len(rho) > p else np.nan
         for axis in axes:
-            y = g[ERROR_COLUMNS[axis]].to_numpy(dtype=float)
+            y = table[ERROR_COLUMNS[axis]][index]
             beta, se, resid, r2 = ols(X, y)
-            est = dict(zip(model.parameters, beta, strict=True))
-            err = dict(zip(model.parameters, se, strict=True))
+            est = dict(zip(model.parameters, beta.tolist(), strict=True))
+            err = dict(zip(model.parameters, se.tolist(), strict=True))
             row: dict[str, Any] = {str(k): v for k, v in zip(keys, key, strict=True)}
             row.update(axis=axis, n=len(y), a_m=est["a"], b_m_s=est.get("b", 0.0), c_m_s2=est["c"],
                        se_a_m=err["a"], se_b_m_s=err.get("b", np.nan), se_c_m_s2=err["c"],
                        ci95_a_m=tcrit * err["a"], ci95_c_m_s2=tcrit * err["c"], r2=r2,
                        rmse_m=float(np.sqrt(np.mean(resid**2))), pIp_per_m_s2=float(inverse_abs(est["c"])))
             ca, _, cc = analytic_columns(axis)
-            if cc in g.columns:
-                c_an = float(g[cc].iloc[0])
-                row.update(analytic_a_m=float(g[ca].iloc[0]), analytic_c_m_s2=c_an,
+            if cc in table.columns:
+                c_an = float(numbers(table[cc][index[:1]])[0])
+                row.update(analytic_a_m=float(numbers(table[ca][index[:1]])[0]), analytic_c_m_s2=c_an,
                            analytic_pIp_per_m_s2=float(inverse_abs(c_an)))
                 an = float(inverse_abs(c_an))
                 row["pIp_rel_diff"] = float(row["pIp_per_m_s2"]) / an - 1.0 if np.isfinite(an) else np.nan
             rows.append(row)
-            residuals.loc[g.index, f"residual_{axis}_m"] = resid
-    return SpeedAccuracyFit(model, pd.DataFrame(rows), residuals)
+            residuals[axis][index] = resid
+    columns = {name: _values([row[name] for row in rows]) for name in rows[0]} if rows else {}
+    return SpeedAccuracyFit(model, Table(columns),
+                            table.with_columns({f"residual_{axis}_m": r for axis, r in residuals.items()}))
+
+
+def _values(column: list[Any]) -> np.ndarray:
+    """A column of Python values as an array: text (with None) as objects, numbers as numpy types them."""
+    if any(isinstance(v, str) or v is None for v in column):
+        return np.array(column, dtype=object)
+    return np.asarray(column)

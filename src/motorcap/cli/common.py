@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -16,11 +15,9 @@ from motorcap.exceptions import InvalidParameterError
 from motorcap.geometry import unit_direction
 from motorcap.robots import load_robot
 from motorcap.robots.model import Robot
+from motorcap.tables import Table
 from motorcap.task import ReachingTask, TaskChoice, choose_task
 from motorcap.units import INCH
-
-if TYPE_CHECKING:
-    import pandas as pd
 
 
 def configuration(robot: Robot, text: str) -> np.ndarray:
@@ -64,7 +61,7 @@ def task_choice(args: argparse.Namespace, robot: Robot) -> TaskChoice:
     return choice
 
 
-def human_task(args: argparse.Namespace, robot: Robot, conditions: pd.DataFrame) -> tuple[ReachingTask, pd.DataFrame]:
+def human_task(args: argparse.Namespace, robot: Robot, conditions: Table) -> tuple[ReachingTask, Table]:
     """The reaching task for human ``conditions`` (``distance_m`` ...) and the conditions at its
     distances.  A robot with a named ``qg`` and no task options gets the human's distances; the
     conditions at distances the task does not have are left out, and said."""
@@ -72,7 +69,7 @@ def human_task(args: argparse.Namespace, robot: Robot, conditions: pd.DataFrame)
         # the human's distances, in inches to 12 digits (as if given on the command line)
         args.distances_in = np.array([float(f"{d / INCH:.12g}") for d in sorted(set(conditions["distance_m"]))])
     task = task_choice(args, robot).task
-    kept = np.isin(np.round(conditions["distance_m"].to_numpy(), 9), np.round(task.distances_m, 9))
+    kept = np.isin(np.round(conditions["distance_m"], 9), np.round(task.distances_m, 9))
     if not kept.all():
         dropped = sorted({float(d) / INCH for d in conditions["distance_m"][~kept]})
         say(f"{robot.name}: human conditions at {', '.join(f'{d:g}' for d in dropped)} in left out "
@@ -80,7 +77,7 @@ def human_task(args: argparse.Namespace, robot: Robot, conditions: pd.DataFrame)
     if not kept.any():
         raise InvalidParameterError("--distances-in", args.distances_in,
                                     "no human condition is at one of the task's distances")
-    return task, conditions[kept].reset_index(drop=True)
+    return task, conditions.take(kept)
 
 
 def per_joint(name: str, values: np.ndarray | None, robot: Robot) -> tuple[float, ...] | None:

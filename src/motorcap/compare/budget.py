@@ -23,10 +23,9 @@ import dataclasses
 from collections.abc import Callable
 from functools import partial
 from math import erf, sqrt
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
 
 from motorcap.compare.transfer import CONVENTIONS
 from motorcap.constraint.conditioning import position_jacobian
@@ -35,8 +34,12 @@ from motorcap.control.controller import Controller
 from motorcap.robots.errors import with_joint_placement_error
 from motorcap.robots.model import Robot
 from motorcap.roots import bracketed_root
+from motorcap.tables import TableLike
 from motorcap.task import ReachingTask
 from motorcap.trials.limits import limit_check
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 COLUMNS = ["distance_m", "width_m", "mt_s", "parameter", "kind", "unit", "sensitivity_m_per_unit",
            "budget_paper", "budget_strict", "linear_budget", "exact_error_at_budget_m", "binding_limit"]
@@ -89,7 +92,7 @@ def _parameters(model: Robot) -> list[Parameter]:
     return out
 
 
-def model_budget(model: Robot, task: ReachingTask, conditions: pd.DataFrame, controller: Controller,
+def model_budget(model: Robot, task: ReachingTask, conditions: TableLike, controller: Controller,
                  mass_error: float = -0.01) -> pd.DataFrame:
     """One row per condition (``distance_m, width_m, mt_s``, at the task's distances) and model
     parameter: its sensitivity ``s`` (m of error along the task's direction per unit of error:
@@ -100,10 +103,12 @@ def model_budget(model: Robot, task: ReachingTask, conditions: pd.DataFrame, con
     ``Kv``, all joints scaled together): the lowest factor that keeps the error of
     ``mass_error`` within W.  ``binding_limit`` names a joint limit the motion exceeds (then
     the robot cannot, whatever the model)."""
+    import pandas as pd
+
     u = task.direction
     q = task.q_goal
     J = position_jacobian(model, q)  # (3, n)
-    D, W, MT = (conditions[c].to_numpy(dtype=float) for c in ("distance_m", "width_m", "mt_s"))
+    D, W, MT = (np.asarray(conditions[c], dtype=np.float64) for c in ("distance_m", "width_m", "mt_s"))
     ks = np.array([int(np.flatnonzero(np.isclose(task.distances_m, d))[0]) for d in D], dtype=int)
     qd = task.theta_diff[ks] / MT[:, None]  # (C, n): the joint velocity at G of each condition
     bases = [{"distance_m": D[c], "width_m": W[c], "mt_s": MT[c],
@@ -264,6 +269,8 @@ def random_mass_errors(table: pd.DataFrame, mass_sd: float | None = None) -> pd.
     ``σ |s|``, ``s`` the links' sensitivities (mass and inertia added): ``sd_for_95_m`` the σ
     at which 95 % of such robots are within W (paper convention), and with ``mass_sd`` the
     probability of feasibility under both conventions, ``erf(W / (f √2 σ |s|))``."""
+    import pandas as pd
+
     parts = table[table["parameter"].str.startswith(("mass of ", "inertia tensor of "))]
     rows = []
     for key, g in parts.groupby(["distance_m", "width_m", "mt_s"], sort=False):

@@ -9,9 +9,9 @@ inside a target of width W centred on the goal).  Every verdict names its conven
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
 from numpy.typing import ArrayLike
 
 from motorcap.constraint.error import pseudo_index
@@ -20,55 +20,57 @@ from motorcap.control.controller import Controller, default_controller
 from motorcap.exceptions import InvalidParameterError
 from motorcap.geometry import along
 from motorcap.robots.model import Robot
+from motorcap.tables import Table, TableLike
 from motorcap.task import ReachingTask, reaching_task
 from motorcap.trials.closed_loop import closed_loop_trials
 from motorcap.trials.limits import limit_check
-from motorcap.trials.quasi_static import fitts_grid, quasi_static_trials
+from motorcap.trials.quasi_static import fitts_grid, quasi_static_table
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 CONVENTIONS = {"paper": 1.0, "strict": 2.0}  # factor on |d| compared with W
 
 
-def feasibility(model: Robot, conditions: pd.DataFrame, *, mass_error: float = -0.01, q_goal: np.ndarray | None = None,
+def feasibility(model: Robot, conditions: TableLike, *, mass_error: float = -0.01, q_goal: np.ndarray | None = None,
                 controller: Controller | None = None, direction: ArrayLike | str = "x", mode: str = "quasi-static",
-                trials: pd.DataFrame | None = None, task: ReachingTask | None = None) -> pd.DataFrame:
-    """Per human condition (``distance_m, width_m, mt_s``): the robot's error at the human's
-    speed D/MT, ``robot_ip_bits_per_s`` (I_p^r with ε = |d|) against ``human_ip_bits_per_s``,
-    verdicts under both conventions, and ``binding_limit`` where the motion exceeds the
-    robot's limits (then the verdict is ``cannot``).  The task is ``task`` if given (its
-    distances must cover the conditions'), else built at ``q_goal`` (default ``qg``) along
-    ``direction`` for the conditions' distances."""
+                trials: TableLike | None = None, task: ReachingTask | None = None) -> Table:
+    """Per human condition (a table with ``distance_m, width_m, mt_s``): the robot's error at the
+    human's speed D/MT, ``robot_ip_bits_per_s`` (I_p^r with ε = |d|) against
+    ``human_ip_bits_per_s``, verdicts under both conventions, and ``binding_limit`` where the
+    motion exceeds the robot's limits (then the verdict is ``cannot``).  The task is ``task`` if
+    given (its distances must cover the conditions'), else built at ``q_goal`` (default ``qg``)
+    along ``direction`` for the conditions' distances."""
+    D, W, MT = (np.asarray(conditions[c], dtype=np.float64) for c in ("distance_m", "width_m", "mt_s"))
     if task is None:
         q_goal = model.configuration("qg") if q_goal is None else q_goal
-        task = reaching_task(model, q_goal, np.unique(conditions["distance_m"].to_numpy()), direction)
+        task = reaching_task(model, q_goal, np.unique(D), direction)
     ctrl = controller or default_controller(model, task.q_goal)
     if trials is None:
         grid = fitts_grid(task, conditions)
         if mode == "closed-loop":
             trials = closed_loop_trials(model, task, [mass_error], grid, controller=ctrl)
         elif mode == "quasi-static":
-            trials = quasi_static_trials(model, task, [mass_error], grid, controller=ctrl)
+            trials = quasi_static_table(model, task, [mass_error], grid, controller=ctrl)
         else:
             raise InvalidParameterError("mode", mode, "must be quasi-static or closed-loop")
     actual = model.with_mass_error(mass_error)
-    out = conditions[["distance_m", "width_m", "mt_s"]].reset_index(drop=True).copy()
-    err = np.abs(trials["d_along_m"].to_numpy())
-    D, W, MT = out["distance_m"].to_numpy(), out["width_m"].to_numpy(), out["mt_s"].to_numpy()
-    out["speed_m_per_s"] = D / MT
-    out["robot_error_m"] = err
-    out["human_ip_bits_per_s"] = index_of_performance(D, W, MT)
-    out["robot_ip_bits_per_s"] = index_of_performance(D, err, MT)
+    err = np.abs(np.asarray(trials["d_along_m"], dtype=np.float64))
     binding = []
     for i, d in enumerate(D):
         k = int(np.flatnonzero(np.isclose(task.distances_m, d))[0])
         _, names = limit_check(actual, task, k, np.array([1.0 / MT[i]]))
         binding.append(names[0])
-    out["binding_limit"] = binding
+    bound = np.array(binding, dtype=object) != ""
+    out: dict[str, Any] = {"distance_m": D, "width_m": W, "mt_s": MT, "speed_m_per_s": D / MT, "robot_error_m": err,
+                           "human_ip_bits_per_s": index_of_performance(D, W, MT),
+                           "robot_ip_bits_per_s": index_of_performance(D, err, MT),
+                           "binding_limit": np.array(binding, dtype=object)}
     for conv, factor in CONVENTIONS.items():
         ok = factor * err <= W
-        out[f"feasible_{conv}"] = ok & (out["binding_limit"] == "")
-        out[f"verdict_{conv}"] = np.where(out["binding_limit"] != "", "cannot",
-                                          np.where(ok, "can", "cannot: error exceeds tolerance"))
-    return out
+        out[f"feasible_{conv}"] = ok & ~bound
+        out[f"verdict_{conv}"] = np.where(bound, "cannot", np.where(ok, "can", "cannot: error exceeds tolerance"))
+    return Table(out)
 
 
 def speed_band_for_tolerance(a: ArrayLike, c: ArrayLike, eps: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
@@ -100,6 +102,8 @@ def robot_fitts(model: Robot, task: ReachingTask, widths_m: Sequence[float], *, 
     """The robot's minimum movement time for each (D, W): the fastest ρ keeping the error
     along the task direction within tolerance (ε = W, or W/2 strict), capped by the
     velocity and torque limits.  Columns ``distance_m, width_m, id_bits, t_min_s, binding``."""
+    import pandas as pd
+
     ctrl = controller or default_controller(model, task.q_goal)
     actual = model.with_mass_error(mass_error)
     pi = pseudo_index(model, actual, ctrl, np.broadcast_to(task.q_goal, task.theta_diff.shape), task.theta_diff)

@@ -9,29 +9,23 @@ from __future__ import annotations
 from importlib import resources
 from pathlib import Path
 
-import pandas as pd
-
 from motorcap.exceptions import InvalidParameterError, UnknownNameError
 from motorcap.human.fitts import read_human
-from motorcap.tables import read_csv
+from motorcap.tables import Table, read_table
 from motorcap.units import INCH
 
 DATASETS = {"fitts1954-1oz": "fitts1954_tapping_1oz.csv"}
 
 
-def load_dataset(name: str) -> pd.DataFrame:
+def load_dataset(name: str) -> Table:
     """A built-in dataset as a table in SI: ``width_m``, ``distance_m``, ``mt_s``, ``error_rate``
-    (fraction), plus the original ``width_in``, ``amplitude_in``, ``mt_ms``, ``error_pct``."""
+    (fraction), after the original ``width_in``, ``amplitude_in``, ``mt_ms``, ``error_pct``."""
     if name not in DATASETS:
         raise UnknownNameError("dataset", name, sorted(DATASETS))
-    with resources.files("motorcap.human.data").joinpath(DATASETS[name]).open("r", encoding="utf-8") as fh:
-        raw = pd.read_csv(fh, comment="#")
-    out = raw.copy()
-    out["width_m"] = raw["width_in"] * INCH
-    out["distance_m"] = raw["amplitude_in"] * INCH
-    out["mt_s"] = raw["mt_ms"] / 1000.0
-    out["error_rate"] = raw["error_pct"] / 100.0
-    return out
+    with resources.as_file(resources.files("motorcap.human.data").joinpath(DATASETS[name])) as path:
+        raw = read_table(path)
+    return raw.with_columns({"width_m": raw["width_in"] * INCH, "distance_m": raw["amplitude_in"] * INCH,
+                             "mt_s": raw["mt_ms"] / 1000.0, "error_rate": raw["error_pct"] / 100.0})
 
 
 DEFAULT_DATASET = "fitts1954-1oz"
@@ -39,13 +33,13 @@ DEFAULT_DATASET = "fitts1954-1oz"
 
 MAX_HUMAN_ROWS = 1_000_000  # human trials or conditions in one file
 
-def human_conditions(csv: str | Path | None = None, dataset: str | None = None) -> tuple[pd.DataFrame, str]:
+def human_conditions(csv: str | Path | None = None, dataset: str | None = None) -> tuple[Table, str]:
     """The human conditions (:func:`motorcap.human.fitts.read_human`) of a CSV file or a built-in
     dataset (default :data:`DEFAULT_DATASET`), and where they came from."""
     if csv and dataset:
         raise InvalidParameterError("--human/--dataset", (csv, dataset), "give one of them")
     if csv:
-        return read_human(read_csv(csv, max_rows=MAX_HUMAN_ROWS), str(csv)), str(csv)
+        return read_human(read_table(csv, max_rows=MAX_HUMAN_ROWS), str(csv)), str(csv)
     name = dataset or DEFAULT_DATASET
     raw = load_dataset(name)
-    return read_human(raw[["width_in", "amplitude_in", "mt_ms", "error_pct"]], name), name
+    return read_human(raw.select(["width_in", "amplitude_in", "mt_ms", "error_pct"]), name), name

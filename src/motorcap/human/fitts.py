@@ -21,29 +21,30 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import pandas as pd
 
 from motorcap.constraint.indices import index_of_difficulty as fitts_index
 from motorcap.exceptions import TableError
 from motorcap.statistics import line_fit, normal_quantile
+from motorcap.tables import Table, TableLike, numbers
 from motorcap.tables import length_values as _length
 
 ID_FORMS = ("fitts", "shannon", "effective")
 MIN_ERROR_RATE = 0.000049  # MacKenzie's floor for "no errors"
 
 
-def read_human(table: pd.DataFrame, source: str = "human data") -> pd.DataFrame:
-    """Conditions in SI (``distance_m, width_m, mt_s, error_rate, we_m, de_m, n_trials``)
-    from a per-condition or per-trial table with unit-tagged columns (``distance_in``/
-    ``amplitude_in``, ``width_mm``, ``mt_ms`` or ``mt_s``, ``error_pct`` or ``error_rate``,
-    ``endpoint_in``...)."""
+def read_human(table: TableLike, source: str = "human data") -> Table:
+    """Conditions in SI (``distance_m, width_m, mt_s, n_trials, error_rate, de_m, we_m``; per
+    trial ``distance_m, width_m, mt_s, n_trials, endpoint_mean_m, endpoint_sd_m, we_m, de_m,
+    error_rate``) from a per-condition or per-trial table (a :class:`~motorcap.tables.Table` or
+    DataFrame) with unit-tagged columns (``distance_in``/``amplitude_in``, ``width_mm``,
+    ``mt_ms`` or ``mt_s``, ``error_pct`` or ``error_rate``, ``endpoint_in``...)."""
     D = _length(table, ("distance", "amplitude"), source)
     W = _length(table, ("width",), source)
     mt_cols = [c for c in ("mt_s", "mt_ms") if c in table.columns]
     if len(mt_cols) != 1:
         raise TableError(source, "need exactly one movement-time column, mt_s or mt_ms" if not mt_cols
                          else "mixed units: mt_s, mt_ms; give one")
-    mt = pd.to_numeric(table[mt_cols[0]], errors="coerce").to_numpy(dtype=float)
+    mt = numbers(table[mt_cols[0]])
     if not np.all(np.isfinite(mt)):
         raise TableError(source, f"column {mt_cols[0]}: values must be finite numbers")
     mt = mt / 1000.0 if mt_cols[0] == "mt_ms" else mt
@@ -57,48 +58,42 @@ def read_human(table: pd.DataFrame, source: str = "human data") -> pd.DataFrame:
         raise TableError(source, "mixed units: error_rate, error_pct; give one")
     err = None
     if err_cols:
-        err = pd.to_numeric(table[err_cols[0]], errors="coerce").to_numpy(dtype=float)
+        err = numbers(table[err_cols[0]])
         err = err / 100.0 if err_cols[0] == "error_pct" else err
         if not np.all((err >= 0) & (err < 1)):
             raise TableError(source, f"{err_cols[0]} must be in [0, 100 %)")
     endpoint = _length(table, ("endpoint",), source, required=False)
-    raw = pd.DataFrame({"distance_m": D, "width_m": W, "mt_s": mt})
     if endpoint is not None:
-        raw["endpoint_m"] = endpoint
-        groups = raw.groupby(["distance_m", "width_m"], sort=True)
-        cond = groups.agg(mt_s=("mt_s", "mean"), n_trials=("mt_s", "size"),
-                          endpoint_mean_m=("endpoint_m", "mean"),
-                          endpoint_sd_m=("endpoint_m", lambda x: float(np.std(x, ddof=1)) if len(x) > 1 else np.nan))
-        cond = cond.reset_index()
-        if cond["endpoint_sd_m"].isna().any():
+        trials = Table({"distance_m": D, "width_m": W})
+        keys, rows = zip(*trials.groups(["distance_m", "width_m"]), strict=True)
+        if min(len(r) for r in rows) < 2:
             raise TableError(source, "per-trial data need at least two trials per (distance, width) condition")
-        cond["we_m"] = 4.133 * cond["endpoint_sd_m"]
-        cond["de_m"] = cond["distance_m"] + cond["endpoint_mean_m"]
-        cond["error_rate"] = np.nan
-        return cond
-    raw["n_trials"] = np.nan
-    raw["error_rate"] = np.nan if err is None else err
-    raw["de_m"] = raw["distance_m"]
-    if err is not None:
-        p = np.maximum(err, MIN_ERROR_RATE)
-        raw["we_m"] = raw["width_m"] * 2.066 / normal_quantile(1 - p / 2)
-    else:
-        raw["we_m"] = np.nan
-    return raw
+        mean = np.array([endpoint[r].mean() for r in rows])
+        sd = np.array([np.std(endpoint[r], ddof=1) for r in rows])
+        Dc = np.array([k[0] for k in keys])
+        return Table({"distance_m": Dc, "width_m": np.array([k[1] for k in keys]),
+                      "mt_s": np.array([mt[r].mean() for r in rows]),
+                      "n_trials": np.array([len(r) for r in rows], dtype=np.int64),
+                      "endpoint_mean_m": mean, "endpoint_sd_m": sd, "we_m": 4.133 * sd, "de_m": Dc + mean,
+                      "error_rate": np.full(len(rows), np.nan)})
+    nan = np.full(len(mt), np.nan)
+    we = nan if err is None else W * 2.066 / normal_quantile(1 - np.maximum(err, MIN_ERROR_RATE) / 2)
+    return Table({"distance_m": D, "width_m": W, "mt_s": mt, "n_trials": nan,
+                  "error_rate": nan if err is None else err, "de_m": D, "we_m": we})
 
 
-def index_of_difficulty(conditions: pd.DataFrame, form: str) -> np.ndarray:
-    """ID (bits) of each condition in the given form (see the module docstring)."""
-    D, W = conditions["distance_m"].to_numpy(), conditions["width_m"].to_numpy()
+def index_of_difficulty(conditions: TableLike, form: str) -> np.ndarray:
+    """ID (bits) of each condition (m,) in the given form (see the module docstring)."""
+    D, W = np.asarray(conditions["distance_m"]), np.asarray(conditions["width_m"])
     if form == "fitts":
         return fitts_index(D, W)
     if form == "shannon":
         return np.asarray(np.log2(D / W + 1))
     if form == "effective":
-        we = conditions["we_m"].to_numpy()
+        we = np.asarray(conditions["we_m"])
         if np.isnan(we).any():
             raise TableError("human data", "the effective form needs endpoints (per-trial data) or error rates")
-        return np.asarray(np.log2(conditions["de_m"].to_numpy() / we + 1))
+        return np.asarray(np.log2(np.asarray(conditions["de_m"]) / we + 1))
     raise TableError("ID form", f"unknown form {form!r}; valid: {', '.join(ID_FORMS)}")
 
 
@@ -129,7 +124,7 @@ class SpeedAccuracyLine:
 
 @dataclass(frozen=True)
 class FittsAnalysis:
-    conditions: pd.DataFrame
+    conditions: Table
     fits: dict[str, FittsFit]
     speed_accuracy: SpeedAccuracyLine | None
 
@@ -138,11 +133,12 @@ def _line(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
     return line_fit(x, y)
 
 
-def analyse_fitts(conditions: pd.DataFrame, source: str = "human data") -> FittsAnalysis:
-    """Regressions in every ID form the data allow, and Eq. 7 (needs effective widths)."""
+def analyse_fitts(conditions: Table, source: str = "human data") -> FittsAnalysis:
+    """Regressions in every ID form the data allow, and Eq. 7 (needs effective widths), of the
+    conditions :func:`read_human` gives."""
     fits = {}
-    mt = conditions["mt_s"].to_numpy()
-    forms = [f for f in ID_FORMS if f != "effective" or not conditions["we_m"].isna().any()]
+    mt = conditions["mt_s"]
+    forms = [f for f in ID_FORMS if f != "effective" or not np.isnan(conditions["we_m"]).any()]
     for form in forms:
         ids = index_of_difficulty(conditions, form)
         if np.unique(np.round(ids, 12)).size < 2:
@@ -153,6 +149,6 @@ def analyse_fitts(conditions: pd.DataFrame, source: str = "human data") -> Fitts
         fits[form] = FittsFit(form, a, b, r2, ids, ip, float(ip.mean()), 1.0 / b if b != 0 else np.inf)
     line = None
     if "effective" in forms:
-        a, b, r2 = _line(conditions["distance_m"].to_numpy() / mt, conditions["we_m"].to_numpy())
+        a, b, r2 = _line(conditions["distance_m"] / mt, conditions["we_m"])
         line = SpeedAccuracyLine(a, b, r2)
     return FittsAnalysis(conditions, fits, line)

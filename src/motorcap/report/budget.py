@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
 
 from motorcap.units import INCH
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 
 def _amount(value: float, kind: str, unit: str) -> str:

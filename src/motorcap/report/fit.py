@@ -5,14 +5,13 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-import pandas as pd
 
 from motorcap.capability.fit import SpeedAccuracyFit
 from motorcap.units import INCH
 
 
 def fit_summary(fit: SpeedAccuracyFit, source: str) -> dict[str, Any]:
-    records = fit.params.replace({np.inf: None}).to_dict(orient="records")
+    records = fit.params.records()
     return {"source": source, "model": "d = a + b rho + c rho^2" if fit.model.linear_term else "d = a + c rho^2",
             "units": {"rho": "1/s", "a_m": "m", "b_m_s": "m·s", "c_m_s2": "m·s²", "pIp_per_m_s2": "1/(m·s²)"},
             "groups": records}
@@ -28,7 +27,7 @@ def format_fit(fit: SpeedAccuracyFit) -> str:
             f"{'analytic':>12s} {'rel diff':>9s} {'R²':>10s}")
     lines = [f"model: {'d = a + b rho + c rho^2' if fit.model.linear_term else 'd = a + c rho^2'} (rho = 1/T_mt in "
              "1/s; 95 % intervals from Student's t)", head, "-" * len(head)]
-    for _, r in p.iterrows():
+    for r in p.records():
         an = r.get("analytic_pIp_per_m_s2", np.nan)
         rel = r.get("pIp_rel_diff", np.nan)
         b = f" {_n(r.get('b_m_s'), '.4e'):>11s}" if fit.model.linear_term else ""
@@ -47,7 +46,7 @@ def _n(x: Any, fmt: str) -> str:
         v = float(x)
     except (TypeError, ValueError):
         return "-"
-    if pd.isna(v):
+    if np.isnan(v):
         return "-"
     if np.isinf(v):
         return "inf"

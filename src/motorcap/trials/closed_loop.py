@@ -11,10 +11,9 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable, Sequence
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
-import pandas as pd
 from numpy.typing import ArrayLike
 
 from motorcap.constraint.error import quasi_static_error
@@ -37,6 +36,9 @@ from motorcap.trials.servo import (
     choose_servo,
     servo_time_constant,
 )
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 
 def _static_start(model: Robot, actual: Robot, controller: Controller, q_ref: FloatArray) -> FloatArray:
@@ -224,6 +226,8 @@ def closed_loop_trials(model: Robot, task: ReachingTask, mass_errors: Sequence[f
     called as the trials run (then they run in parts, with identical results); ``notice(text)``
     hears the estimated time before a long run starts (:func:`closed_loop_work`).
     """
+    import pandas as pd
+
     settings = settings or ServoSettings()
     ctrl = controller or default_controller(model, task.q_goal, controller_kind)
     actuals = [model.with_mass_error(float(delta)) for delta in mass_errors]

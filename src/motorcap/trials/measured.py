@@ -15,22 +15,28 @@ A joint log (:func:`errors_from_joint_log`) has ``t_s``, ``q_des_1..q_des_n`` an
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
-import pandas as pd
 from numpy.typing import ArrayLike
 
 from motorcap.exceptions import TableError
-from motorcap.robots.model import Robot
-from motorcap.tables import LENGTH_UNITS, numeric_column, one_unit
+from motorcap.tables import LENGTH_UNITS, Table, TableLike, as_table, numeric_column, one_unit, text_values
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from motorcap.robots.model import Robot
 
 
-def normalize_measured(table: pd.DataFrame, source: str = "measured trials") -> pd.DataFrame:
-    """A measured table in the trials schema (SI): ``distance_m``, ``t_mt_s``, ``rho_per_s``,
-    ``dx_m, dy_m, dz_m`` (the non-SI source columns are replaced); ``mode = measured``
-    unless given."""
-    out = table.copy()
+def normalize_measured(table: TableLike, source: str = "measured trials") -> Table:
+    """A measured table (a :class:`~motorcap.tables.Table` or DataFrame) in the trials schema
+    (SI): ``distance_m``, ``t_mt_s``, ``rho_per_s``, ``dx_m, dy_m, dz_m`` (the non-SI source
+    columns are replaced); ``mode = measured`` unless given."""
+    table = as_table(table)
+    new: dict[str, np.ndarray] = {}
     u = one_unit(table, "distance", source)
-    out["distance_m"] = numeric_column(table, f"distance_{u}", source) * LENGTH_UNITS[str(u)]
+    new["distance_m"] = numeric_column(table, f"distance_{u}", source) * LENGTH_UNITS[str(u)]
     speed = [c for c in ("t_mt_s", "mt_ms", "rho_per_s") if c in table.columns]
     if not speed:
         raise TableError(source, "missing a speed column: t_mt_s, mt_ms or rho_per_s")
@@ -49,23 +55,24 @@ def normalize_measured(table: pd.DataFrame, source: str = "measured trials") -> 
             r = int(off[0])
             raise TableError(source, f"row {r + 1}: rho_per_s = {rho[r]:g} but 1/t_mt_s = {1 / t_mt[r]:g}; "
                                      "give one of the two columns, or make them agree")
-    out["t_mt_s"] = t_mt
-    out["rho_per_s"] = 1.0 / t_mt
+    new["t_mt_s"] = t_mt
+    new["rho_per_s"] = 1.0 / t_mt
     units = {one_unit(table, f"d{a}", source) for a in "xyz"}
     if len(units) > 1:
         raise TableError(source, f"mixed units across dx, dy, dz: {sorted(str(v) for v in units)}")
     ue = units.pop()
     for a in "xyz":
-        out[f"d{a}_m"] = numeric_column(table, f"d{a}_{ue}", source) * LENGTH_UNITS[str(ue)]
+        new[f"d{a}_m"] = numeric_column(table, f"d{a}_{ue}", source) * LENGTH_UNITS[str(ue)]
     uw = one_unit(table, "width", source, required=False)
     if uw is not None:
-        out["width_m"] = numeric_column(table, f"width_{uw}", source) * LENGTH_UNITS[uw]
-    out["speed_m_per_s"] = out["distance_m"] / out["t_mt_s"]
-    source_units = [f"{stem}_{u}" for stem in ("distance", "dx", "dy", "dz", "width") for u in ("mm", "in")]
-    out = out.drop(columns=[c for c in (*source_units, "mt_ms") if c in out.columns])
+        new["width_m"] = numeric_column(table, f"width_{uw}", source) * LENGTH_UNITS[uw]
+    new["speed_m_per_s"] = new["distance_m"] / new["t_mt_s"]
+    out = table.with_columns(new)
+    source_units = {f"{stem}_{u}" for stem in ("distance", "dx", "dy", "dz", "width") for u in ("mm", "in")}
+    out = out.select([c for c in out.columns if c not in source_units and c != "mt_ms"])
     if "mode" not in out.columns:
-        out["mode"] = "measured"
-    bad = sorted(set(out["mode"].astype(str)) - {"measured"})
+        out = out.with_columns({"mode": "measured"})
+    bad = sorted(set(text_values(out["mode"])) - {"measured"})
     if bad:
         raise TableError(source, f"column mode says {bad[0]!r}, but this is a measured table (unit-tagged columns); "
                                  "set mode to measured or drop the column")
@@ -76,6 +83,8 @@ def errors_from_joint_log(robot: Robot, log: pd.DataFrame, q_goal: ArrayLike, *,
                           tolerance_rad: float = 1e-3) -> pd.DataFrame:
     """One measured trial per ``trial`` of the log: the Cartesian error when the desired
     joint trajectory passes ``q_goal`` (interpolated), ``d = FK(q_meas) - FK(q_des)``."""
+    import pandas as pd
+
     n = robot.dof
     q_goal = np.asarray(q_goal, dtype=np.float64)
     need = ["t_s", *[f"q_des_{i + 1}" for i in range(n)], *[f"q_meas_{i + 1}" for i in range(n)]]
@@ -111,7 +120,7 @@ def errors_from_joint_log(robot: Robot, log: pd.DataFrame, q_goal: ArrayLike, *,
         d = robot.forward_kinematics(q_meas).position - robot.forward_kinematics(q_des).position
         meta = normalize_measured(g.iloc[:1].assign(dx_m=d[0], dy_m=d[1], dz_m=d[2]).drop(
             columns=[c for c in g.columns if c.startswith("q_") or c == "t_s"]), source)
-        row = meta.iloc[0].to_dict()
+        row = meta.records()[0]
         row.update(trial=trial, t_at_goal_s=float(t[k] + s[k] * (t[k + 1] - t[k])))
         rows.append(row)
     out = pd.DataFrame(rows)

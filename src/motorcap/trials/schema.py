@@ -31,9 +31,9 @@ from __future__ import annotations
 from collections.abc import Iterable
 
 import numpy as np
-import pandas as pd
 
 from motorcap.exceptions import TableError
+from motorcap.tables import Table, TableLike, as_table, numbers, numeric_column, text_values
 
 CORE_COLUMNS = ("trial", "robot", "mode", "controller", "mass_error", "distance_m", "width_m", "t_mt_s",
                 "rho_per_s", "speed_m_per_s", "dx_m", "dy_m", "dz_m", "d_along_m", "direction_x",
@@ -47,57 +47,54 @@ def analytic_columns(axis: str) -> tuple[str, str, str]:
     return f"analytic_a_{axis}_m", f"analytic_b_{axis}_m_s", f"analytic_c_{axis}_m_s2"
 
 
-def validate_trials(table: pd.DataFrame, source: str = "trials table",
-                    required: Iterable[str] = ("distance_m", "rho_per_s", "dx_m", "dy_m", "dz_m")) -> pd.DataFrame:
-    """Check a trials table: required columns present, numeric, finite, ρ and D > 0.
+def validate_trials(table: TableLike, source: str = "trials table",
+                    required: Iterable[str] = ("distance_m", "rho_per_s", "dx_m", "dy_m", "dz_m")) -> Table:
+    """Check a trials table (a :class:`~motorcap.tables.Table` or DataFrame): required columns
+    present, numeric, finite, ρ and D > 0.
 
-    Returns the table with missing optional core columns filled (robot/mode/... as
-    ``"unknown"``/NaN, ``d_along_m`` from x when no direction is given).
+    Returns the table with the required columns as floats and missing optional core columns
+    filled (robot/mode/... as ``"unknown"``/NaN, ``d_along_m`` from x when no direction is given).
     """
+    table = as_table(table)
+    required = tuple(required)
     missing = [c for c in required if c not in table.columns]
     if missing:
         raise TableError(source, f"missing column(s) {', '.join(missing)}; a trials table needs "
                                  f"{', '.join(required)} (see motorcap.trials.schema)")
-    if table.empty:
+    if len(table) == 0:
         raise TableError(source, "no rows")
-    out = table.copy()
-    for c in required:
-        values = pd.to_numeric(out[c], errors="coerce")
-        bad = ~np.isfinite(values.to_numpy(dtype=float))
-        if bad.any():
-            row = int(np.flatnonzero(bad)[0])
-            raise TableError(source, f"column {c} row {row + 1}: {out[c].iloc[row]!r} is not a finite number")
-        out[c] = values.astype(float)
+    values = {c: numeric_column(table, c, source) for c in required}
     for c in ("distance_m", "rho_per_s"):
-        if (out[c] <= 0).any():
-            row = int(np.flatnonzero(out[c].to_numpy() <= 0)[0])
-            raise TableError(source, f"column {c} row {row + 1}: must be > 0, got {out[c].iloc[row]}")
+        if c in values and (values[c] <= 0).any():
+            row = int(np.flatnonzero(values[c] <= 0)[0])
+            raise TableError(source, f"column {c} row {row + 1}: must be > 0, got {values[c][row]}")
     for c, limit, what in (("distance_m", 1e3, "1 km"), ("rho_per_s", 1e6, "1e6 1/s"), ("dx_m", 1e3, "1 km"),
                            ("dy_m", 1e3, "1 km"), ("dz_m", 1e3, "1 km")):
-        if c in required and (out[c].abs() > limit).any():
-            row = int(np.flatnonzero(out[c].abs().to_numpy() > limit)[0])
-            raise TableError(source, f"column {c} row {row + 1}: {out[c].iloc[row]:g} is beyond {what}; not a "
+        if c in values and (np.abs(values[c]) > limit).any():
+            row = int(np.flatnonzero(np.abs(values[c]) > limit)[0])
+            raise TableError(source, f"column {c} row {row + 1}: {values[c][row]:g} is beyond {what}; not a "
                                      "reaching trial (check the unit in the column name)")
+    out = table.with_columns(values)
     if "t_mt_s" in out.columns:
-        t = pd.to_numeric(out["t_mt_s"], errors="coerce").to_numpy(dtype=float)
-        off = np.flatnonzero(~np.isclose(t * out["rho_per_s"].to_numpy(), 1.0, rtol=1e-9, atol=0))
+        t, rho = numbers(out["t_mt_s"]), numbers(out["rho_per_s"])
+        off = np.flatnonzero(~np.isclose(t * rho, 1.0, rtol=1e-9, atol=0))
         if off.size:
             r = int(off[0])
-            raise TableError(source, f"row {r + 1}: rho_per_s = {out['rho_per_s'].iloc[r]:g} but t_mt_s = "
+            raise TableError(source, f"row {r + 1}: rho_per_s = {rho[r]:g} but t_mt_s = "
                                      f"{t[r]:g}; they must agree (rho = 1/T_mt), or give only one")
     if "mode" in out.columns:
-        bad = sorted(set(out["mode"].astype(str)) - {"quasi-static", "closed-loop", "measured"})
+        bad = sorted(set(text_values(out["mode"])) - {"quasi-static", "closed-loop", "measured"})
         if bad:
             raise TableError(source, f"column mode has {bad[0]!r}; valid: quasi-static, closed-loop, measured")
-    for c, default in (("robot", "unknown"), ("mode", "measured"), ("controller", "unknown")):
-        if c not in out.columns:
-            out[c] = default
-    if "mass_error" not in out.columns:
-        out["mass_error"] = np.nan
+    defaults: dict[str, object] = {c: v for c, v in (("robot", "unknown"), ("mode", "measured"),
+                                                     ("controller", "unknown"), ("mass_error", np.nan))
+                                   if c not in out.columns}
+    out = out.with_columns(defaults) if defaults else out
     if "d_along_m" not in out.columns:
+        d = np.stack([out[c] for c in ("dx_m", "dy_m", "dz_m")], axis=-1)
         if {"direction_x", "direction_y", "direction_z"} <= set(out.columns):
-            u = out[["direction_x", "direction_y", "direction_z"]].to_numpy(dtype=float)
-            out["d_along_m"] = np.einsum("ij,ij->i", out[["dx_m", "dy_m", "dz_m"]].to_numpy(dtype=float), u)
+            u = np.stack([numbers(out[c]) for c in ("direction_x", "direction_y", "direction_z")], axis=-1)
+            out = out.with_columns({"d_along_m": np.einsum("ij,ij->i", d, u)})
         else:
-            out["d_along_m"] = out["dx_m"]
+            out = out.with_columns({"d_along_m": out["dx_m"]})
     return out

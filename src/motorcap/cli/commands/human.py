@@ -6,7 +6,6 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
-import pandas as pd
 
 from motorcap._io import atomic_write_text
 from motorcap.cli.common import controller, gains, human_task, load, task_choice
@@ -19,6 +18,7 @@ from motorcap.exceptions import InvalidParameterError
 from motorcap.human.datasets import human_conditions
 from motorcap.report.budget import budget_summary, format_budget
 from motorcap.report.human import feasibility_summary, format_feasibility, format_ranking
+from motorcap.tables import Table
 from motorcap.units import INCH
 
 
@@ -52,7 +52,7 @@ def cmd_budget(args: argparse.Namespace) -> None:
         if not (np.isfinite(W) and W > 0 and np.isfinite(T) and T > 0):
             raise InvalidParameterError("--width-in/--tmt-s", (W, T), "must be finite and > 0 (in, s)")
         task = task_choice(args, robot).task
-        conditions = pd.DataFrame({"distance_m": task.distances_m, "width_m": W * INCH, "mt_s": T})
+        conditions = Table({"distance_m": task.distances_m, "width_m": W * INCH, "mt_s": T})
     else:
         task, conditions = human_task(args, robot, human_conditions(args.human, args.dataset)[0])
     ctrl = controller(args, robot, task.q_goal)
@@ -88,7 +88,7 @@ def cmd_compare(args: argparse.Namespace) -> None:
                                              task.theta_diff[k], task.direction))
     table = rank_robots(entries)
     if args.json:
-        print_json({"ranking": table.to_dict(orient="records"),
+        print_json({"ranking": table.records(),
                     "units": {"pIp_per_m_s2": "1/(m·s²) with rho = 1/T_mt", "c_m_s2": "m·s²", "a_m": "m"}})
     else:
         print(format_ranking(table))

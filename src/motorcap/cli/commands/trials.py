@@ -10,12 +10,12 @@ from motorcap._io import atomic_write_text
 from motorcap.cli.common import configuration, controller, gains, load, task_choice
 from motorcap.cli.output import announce, print_json, progress_bar, say
 from motorcap.human.datasets import load_dataset
-from motorcap.tables import read_csv
+from motorcap.tables import Table, read_csv
 from motorcap.task import tmt_sweep
 from motorcap.trials.agreement import agreement_counts, agreement_sentence
 from motorcap.trials.closed_loop import run_closed_loop
 from motorcap.trials.measured import errors_from_joint_log
-from motorcap.trials.quasi_static import fitts_grid, quasi_static_trials, speeds_grid
+from motorcap.trials.quasi_static import fitts_grid, quasi_static_table, speeds_grid
 from motorcap.trials.servo import ServoSettings
 
 
@@ -34,7 +34,7 @@ def cmd_trials(args: argparse.Namespace) -> None:
                                "q_goal": task.q_goal.tolist(), "direction": task.direction.tolist(),
                                "chosen": list(choice.chosen), "choice_notes": list(choice.notes)}
     if args.mode == "quasi-static":
-        table = quasi_static_trials(robot, task, args.mass_errors, speeds, controller=ctrl)
+        table = quasi_static_table(robot, task, args.mass_errors, speeds, controller=ctrl)
     else:
         settings = ServoSettings(rate_hz=args.servo_rate, substeps=args.substeps, accel_per_s2=args.accel,
                                  quantization_rad=args.quantization, noise_rad=args.noise, seed=args.seed)
@@ -46,12 +46,12 @@ def cmd_trials(args: argparse.Namespace) -> None:
                                   notice=lambda text: announce(f"{robot.name}: {text}"))
         for note in run.notes:
             say(f"{robot.name}: chose {note}")
-        table = run.table
-        counts = agreement_counts(table)
+        table = Table.from_pandas(run.table)
+        counts = agreement_counts(run.table)
         summary.update(servo_rate_hz=run.settings.rate_hz, substeps=run.settings.substeps,
                        servo_notes=list(run.notes), closed_loop=counts, verdict=agreement_sentence(counts))
     summary["trials"] = len(table)
-    atomic_write_text(args.out, table.to_csv(index=False, float_format="%.17g"))
+    atomic_write_text(args.out, table.to_csv(float_format="%.17g"))
     if args.json:
         print_json(summary)
         return
@@ -67,7 +67,7 @@ def cmd_convert_log(args: argparse.Namespace) -> None:
     robot = load(args)
     q_goal = configuration(robot, args.q)
     table = errors_from_joint_log(robot, read_csv(args.log), q_goal, source=str(args.log))
-    atomic_write_text(args.out, table.to_csv(index=False, float_format="%.17g"))
+    atomic_write_text(args.out, Table.from_pandas(table).to_csv(float_format="%.17g"))
     print_json({"out": str(args.out), "trials": len(table)}) if args.json else print(
         f"wrote {len(table)} measured trials to {args.out}")
 
