@@ -125,7 +125,7 @@ def test_a_trial_does_not_depend_on_its_batch(puma, task):
     speeds = speeds_grid(task, np.linspace(0.3, 1.3, 11))  # 22 trials: not whole lanes
     together = closed_loop_trials(puma, task, [-0.01], speeds)
     for i in (0, 13, 21):
-        alone = closed_loop_trials(puma, task, [-0.01], speeds.iloc[[i]])
+        alone = closed_loop_trials(puma, task, [-0.01], speeds.take([i]))
         assert np.array_equal(joint_errors(alone)[0], joint_errors(together)[i])
 
 

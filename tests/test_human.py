@@ -23,7 +23,7 @@ from tests.conftest import file_error
 
 @pytest.fixture(scope="module")
 def fitts():
-    raw = load_dataset("fitts1954-1oz")
+    raw = load_dataset("fitts1954-1oz").to_pandas()  # a DataFrame in, as a user might give
     return raw, analyse_fitts(read_human(raw[["width_in", "amplitude_in", "mt_ms", "error_pct"]]))
 
 
@@ -68,7 +68,7 @@ def test_effective_width_from_endpoints():
         for x in e:
             rows.append({"distance_in": D, "width_in": W, "mt_ms": 400 + 50 * D, "endpoint_in": x})
     table = pd.DataFrame(rows)
-    cond = read_human(table)
+    cond = read_human(table).to_pandas()
     for (D, W), g in table.groupby(["distance_in", "width_in"]):
         c = cond[np.isclose(cond["distance_m"], D * INCH) & np.isclose(cond["width_m"], W * INCH)].iloc[0]
         assert c["we_m"] == pytest.approx(4.133 * np.std(g["endpoint_in"], ddof=1) * INCH, rel=1e-12)
@@ -78,8 +78,8 @@ def test_effective_width_from_endpoints():
 
 def test_feasibility_reproduces_the_paper(puma):
     raw = load_dataset("fitts1954-1oz")
-    cond = read_human(raw[["width_in", "amplitude_in", "mt_ms", "error_pct"]])
-    table = feasibility(puma, cond)
+    cond = read_human(raw.select(["width_in", "amplitude_in", "mt_ms", "error_pct"]))
+    table = feasibility(puma, cond).to_pandas()
     assert table["feasible_paper"].all() and table["feasible_strict"].all()
     assert (table["robot_ip_bits_per_s"] > table["human_ip_bits_per_s"]).all()
     assert (table["robot_error_m"] < 0.1 * table["width_m"]).all()
@@ -92,7 +92,7 @@ def test_feasibility_names_binding_limit(puma):
 
     weak = puma.replace(joints=tuple(dataclasses.replace(j, velocity_limit=0.5) for j in puma.joints))
     cond = pd.DataFrame({"distance_m": [16 * INCH], "width_m": [0.25 * INCH], "mt_s": [0.4]})
-    table = feasibility(weak, cond)
+    table = feasibility(weak, cond).to_pandas()
     assert table["verdict_paper"].iloc[0] == "cannot" and "velocity of j2" in table["binding_limit"].iloc[0]
 
 
@@ -132,7 +132,7 @@ def test_ranking(puma):
     ctrl = default_controller(puma, q)
     entries = [RankEntry(f"d{d}", puma, puma.with_mass_error(d), ctrl, q, task.theta_diff[0])
                for d in (-0.01, -0.002, -0.006)]
-    table = rank_robots(entries)
+    table = rank_robots(entries).to_pandas()
     assert table["label"].tolist() == ["d-0.002", "d-0.006", "d-0.01"]
     assert table["pIp_per_m_s2"].iloc[0] == pytest.approx(5 * table["pIp_per_m_s2"].iloc[2])
 
@@ -174,7 +174,7 @@ def test_unknown_dataset(capsys):
 
 def test_feasibility_closed_loop_mode(puma):
     raw = load_dataset("fitts1954-1oz")
-    cond = read_human(raw[["width_in", "amplitude_in", "mt_ms", "error_pct"]]).iloc[:4]
+    cond = read_human(raw.select(["width_in", "amplitude_in", "mt_ms", "error_pct"])).take(np.arange(4))
     qs = feasibility(puma, cond)
     cl = feasibility(puma, cond, mode="closed-loop")
     assert cl["feasible_paper"].all()

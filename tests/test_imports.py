@@ -172,3 +172,34 @@ def test_start_up_loads_no_numerical_code(module):
             "'xarray'}; print(sorted(heavy & {m.split('.')[0] for m in sys.modules}))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip().splitlines()[-1] == "[]"
+
+
+ONE_CONFIGURATION = {"info": ["info", "puma560"], "pip": ["pip", "puma560", "--q", "qg", "--qdot0=0,-0.3,0.5,0,-0.2,0"], "fitts": ["fitts"],
+                     "trials": ["trials", "puma560", "--out", "{dir}/t.csv"], "fit": ["fit", "{dir}/t.csv"],
+                     "feasibility": ["feasibility", "puma560"], "compare": ["compare", "puma560", "ur5"]}
+
+
+@pytest.fixture(scope="module")
+def trials_file(tmp_path_factory):
+    from motorcap.cli.run import main
+
+    folder = tmp_path_factory.mktemp("one")
+    assert main(["trials", "puma560", "--out", str(folder / "t.csv")]) == 0
+    return folder
+
+
+@pytest.mark.parametrize("command", sorted(ONE_CONFIGURATION))
+def test_commands_on_one_configuration_load_no_heavy_library(command, trials_file, tmp_path):
+    """The commands on one configuration compute with numpy and motorcap's tables: pandas (0.3 s to
+    import), scipy, matplotlib and numba never load, and those without a robot not even llvmlite
+    (the others link their cached dynamics kernels with it)."""
+    import subprocess
+    import sys
+
+    argv = [a.replace("{dir}", str(trials_file if command == "fit" else tmp_path)) for a in ONE_CONFIGURATION[command]]
+    robotless = ", 'llvmlite'" if command in ("fit", "fitts") else ""
+    code = (f"import sys; from motorcap.cli.run import main; code = main({argv!r}); "
+            f"heavy = {{'numba', 'scipy', 'pandas', 'matplotlib', 'xarray', 'pinocchio'{robotless}}}; "
+            "print(code, sorted(heavy & {m.split('.')[0] for m in sys.modules}))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip().splitlines()[-1] == "0 []"

@@ -47,7 +47,7 @@ def test_grid_size(study):
 
 def test_fit_recovers_analytic(study):
     _, _, fit = study
-    p = fit.params
+    p = fit.params.to_pandas()
     assert len(p) == 3 * 4 * 4
     np.testing.assert_allclose(p["c_m_s2"], p["analytic_c_m_s2"], rtol=1e-8)
     np.testing.assert_allclose(p["pIp_per_m_s2"], p["analytic_pIp_per_m_s2"], rtol=1e-8)
@@ -60,7 +60,7 @@ def test_fit_recovers_analytic(study):
 
 def test_pip_scales_as_inverse_mass_error(study):
     _, _, fit = study
-    p = fit.params.set_index(["mass_error", "distance_m", "axis"])["analytic_pIp_per_m_s2"]
+    p = fit.params.to_pandas().set_index(["mass_error", "distance_m", "axis"])["analytic_pIp_per_m_s2"]
     for D in np.array([2, 4, 8, 16]) * INCH:
         for axis in ("x", "y", "z"):
             base = p[(-0.01, D, axis)]
@@ -98,7 +98,7 @@ def test_viscous_term_is_linear_and_fitted_with_linear_term(puma):
                                rtol=0, atol=1e-12 * np.abs(d).max())
     table = pd.DataFrame({"distance_m": 0.1016, "rho_per_s": rho, "dx_m": d[:, 0], "dy_m": d[:, 1],
                           "dz_m": d[:, 2]})
-    fit = fit_speed_accuracy(table, linear_term=True, axes=("x",)).params.iloc[0]
+    fit = fit_speed_accuracy(table, linear_term=True, axes=("x",)).params.records()[0]
     assert fit["b_m_s"] == pytest.approx(pi.linear[0], rel=1e-7)
     assert fit["c_m_s2"] == pytest.approx(pi.quadratic[0], rel=1e-7)
 

@@ -175,7 +175,7 @@ def test_quick_study_values_match_api(quick_result):
     from motorcap.constraint.error import pseudo_index
 
     r = quick_result
-    p = r.fit.params
+    p = r.fit.params.to_pandas()
     row = p[(p["axis"] == "x") & (p["mass_error"] == -0.01) & (p["mode"] == "quasi-static")].iloc[0]
     pi = pseudo_index(r.robot, r.robot.with_mass_error(-0.01), r.controller, r.task.q_goal, r.task.theta_diff[0])
     assert row["analytic_pIp_per_m_s2"] == pytest.approx(pi.pIp[0], rel=1e-14)

@@ -74,7 +74,7 @@ class Table:
     repeats a scalar over the rows.  ``table["x"]``, ``"x" in table``, ``len(table)`` (rows) and
     ``table.columns`` read as a DataFrame's do; a change returns a new table."""
 
-    data: Mapping[str, np.ndarray]
+    data: Mapping[str, Any]  # name -> values; stored as read-only (m,) arrays
 
     def __post_init__(self) -> None:
         lengths = {np.shape(v)[0] for v in self.data.values() if np.ndim(v) == 1}
@@ -96,7 +96,8 @@ class Table:
         return next(iter(self.data.values())).shape[0] if self.data else 0
 
     def __getitem__(self, name: str) -> np.ndarray:
-        return self.data[name]
+        values: np.ndarray = self.data[name]
+        return values
 
     def __contains__(self, name: object) -> bool:
         return name in self.data
@@ -190,7 +191,7 @@ def _cells(values: np.ndarray, float_format: str | None) -> list[str]:
 
 
 def _from_series(series: Any) -> np.ndarray:
-    a = series.to_numpy()
+    a: np.ndarray = series.to_numpy()
     if a.dtype.kind in "biuf":
         return a
     return np.array([None if _is_missing(x) else (x if isinstance(x, str | int | bool) else str(x))
@@ -200,6 +201,8 @@ def _from_series(series: Any) -> np.ndarray:
 def _typed(cells: list[str]) -> np.ndarray:
     """A column of CSV cells typed as pandas types it: integers (when none is missing), floats,
     booleans (when none is missing), else text with None where missing."""
+    if not cells:  # a header without rows: text columns, as in pandas
+        return np.array([], dtype=object)
     present = [c for c in cells if c not in MISSING]
     complete = len(present) == len(cells)
     if present and all(_INTEGER.fullmatch(c) for c in present):

@@ -34,6 +34,7 @@ from motorcap.arrays import frozen_array
 from motorcap.control.controller import Controller
 from motorcap.exceptions import InvalidParameterError, ResourceLimitError, TableError
 from motorcap.robots.model import Robot
+from motorcap.tables import TableLike, as_table
 from motorcap.task import ReachingTask
 from motorcap.units import INCH
 
@@ -260,7 +261,7 @@ def move_duration(robot: Robot, q0: FloatArray, q1: FloatArray, accel_limits: Fl
     return _on_grid(T, rate)
 
 
-def build_plan(robot: Robot, robot_name: str, task: ReachingTask, speeds: pd.DataFrame, controller: Controller, *,
+def build_plan(robot: Robot, robot_name: str, task: ReachingTask, speeds: TableLike, controller: Controller, *,
                servo_rate_hz: float, substeps: int, rate_hz: float = DEFAULT_RATE_HZ,
                dwell_s: float = DEFAULT_DWELL_S, home: ArrayLike | None = None, repeats: int = 1,
                limit_margin: float = DEFAULT_LIMIT_MARGIN, accel_limits: ArrayLike | None = None) -> Plan:
@@ -282,9 +283,9 @@ def build_plan(robot: Robot, robot_name: str, task: ReachingTask, speeds: pd.Dat
     if acc is not None and (acc.shape != (robot.dof,) or np.any(~(acc > 0))):
         raise InvalidParameterError("--accel-limits", accel_limits, f"need {robot.dof} limits > 0 (rad/s²)")
     rows = [(c, r) for c in range(len(speeds)) for r in range(repeats)]
-    idx = speeds["distance_index"].to_numpy(dtype=int)
-    T_mt = speeds["t_mt_s"].to_numpy(dtype=float)
-    width = speeds["width_m"].to_numpy(dtype=float)
+    idx = np.asarray(speeds["distance_index"], dtype=np.int64)
+    T_mt = np.asarray(speeds["t_mt_s"], dtype=np.float64)
+    width = np.asarray(speeds["width_m"], dtype=np.float64)
     home_q = task.q_pre[idx[0]] if home is None else np.asarray(home, dtype=np.float64)
     _check_positions(robot, home_q, "--home")
     m = task.margin
@@ -338,15 +339,16 @@ def build_plan(robot: Robot, robot_name: str, task: ReachingTask, speeds: pd.Dat
     return plan
 
 
-def within_limits(robot: Robot, task: ReachingTask, speeds: pd.DataFrame, controller: Controller, *,
+def within_limits(robot: Robot, task: ReachingTask, speeds: TableLike, controller: Controller, *,
                   rate_hz: float = DEFAULT_RATE_HZ, limit_margin: float = DEFAULT_LIMIT_MARGIN,
                   accel_limits: ArrayLike | None = None) -> list[str | None]:
     """For each row of ``speeds``, why its trial alone leaves the limits that
     :func:`build_plan` checks (the words of its refusal), or None when it fits."""
     out: list[str | None] = []
+    speeds = as_table(speeds)
     for k in range(len(speeds)):
         try:
-            build_plan(robot, robot.name, task, speeds.iloc[[k]], controller, servo_rate_hz=1000.0, substeps=1,
+            build_plan(robot, robot.name, task, speeds.take([k]), controller, servo_rate_hz=1000.0, substeps=1,
                        rate_hz=rate_hz, dwell_s=0.0, limit_margin=limit_margin, accel_limits=accel_limits)
         except InvalidParameterError as exc:
             out.append(exc.reason)

@@ -25,7 +25,7 @@ import numpy as np
 from motorcap.constraint.indices import index_of_difficulty as fitts_index
 from motorcap.exceptions import TableError
 from motorcap.statistics import line_fit, normal_quantile
-from motorcap.tables import Table, TableLike, numbers
+from motorcap.tables import Table, TableLike, as_table, numbers
 from motorcap.tables import length_values as _length
 
 ID_FORMS = ("fitts", "shannon", "effective")
@@ -133,9 +133,10 @@ def _line(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
     return line_fit(x, y)
 
 
-def analyse_fitts(conditions: Table, source: str = "human data") -> FittsAnalysis:
+def analyse_fitts(conditions: TableLike, source: str = "human data") -> FittsAnalysis:
     """Regressions in every ID form the data allow, and Eq. 7 (needs effective widths), of the
-    conditions :func:`read_human` gives."""
+    conditions :func:`read_human` gives (a :class:`~motorcap.tables.Table` or DataFrame)."""
+    conditions = as_table(conditions)
     fits = {}
     mt = conditions["mt_s"]
     forms = [f for f in ID_FORMS if f != "effective" or not np.isnan(conditions["we_m"]).any()]

@@ -40,7 +40,7 @@ def _sweep(r: StudyResult, mode: str = "quasi-static") -> pd.DataFrame:
 
 
 def _params(r: StudyResult, axis: str = "along") -> pd.DataFrame:
-    p = r.fit.params
+    p = r.fit.params.to_pandas()
     return p[(p["axis"] == axis) & (p["mode"] == "quasi-static")]
 
 

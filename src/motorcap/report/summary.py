@@ -55,7 +55,7 @@ def conclusion(r: StudyResult) -> dict[str, Any]:
 
 
 def summary(r: StudyResult, figures: list[str]) -> dict[str, Any]:
-    p = r.fit.params
+    p = r.fit.params.to_pandas()
     qs = p[p["mode"] == "quasi-static"]
     pip = _records(qs, ["mass_error", "distance_m", "axis", "pIp_per_m_s2", "analytic_pIp_per_m_s2", "pIp_rel_diff",
                         "c_m_s2", "analytic_c_m_s2", "a_m", "analytic_a_m", "r2", "n"])

@@ -24,7 +24,7 @@ from motorcap.units import INCH
 
 
 def _tables(r: StudyResult) -> dict[str, pd.DataFrame]:
-    p = r.fit.params
+    p = r.fit.params.to_pandas()
     p = p[(p["axis"] == "along") & (p["mode"] == "quasi-static")]
     tables = {"pip": pd.DataFrame({
         "δ": p["mass_error"].map(lambda x: f"{x:+.1%}"), "D in": p["distance_m"] / INCH,

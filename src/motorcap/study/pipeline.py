@@ -33,7 +33,7 @@ from motorcap.human.fitts import FittsAnalysis, analyse_fitts
 from motorcap.robots import load_robot
 from motorcap.robots.model import Robot
 from motorcap.study.spec import Study
-from motorcap.tables import read_csv
+from motorcap.tables import Table, read_csv
 from motorcap.task import ReachingTask, TaskChoice, choose_task, tmt_sweep
 from motorcap.trials import warmup
 from motorcap.trials.closed_loop import run_closed_loop
@@ -82,7 +82,7 @@ class StudyResult:
     budget: pd.DataFrame | None = None  # the model-accuracy budget at the human conditions (compare.budget)
 
 
-def _human(study: Study) -> pd.DataFrame | None:
+def _human(study: Study) -> Table | None:
     """The study's human conditions, or None when it has none."""
     if not (study.human_csv or study.human_dataset):
         return None
@@ -136,7 +136,7 @@ def _ranking(study: Study, robot: Robot, task: ReachingTask, ctrl: Controller) -
             for delta in study.mass_errors:
                 entries.append(RankEntry(f"{other.name} {ck} δ={delta:+.1%}", other, other.with_mass_error(delta), c,
                                          other_task.q_goal, other_task.theta_diff[0], other_task.direction))
-    return rank_robots(entries, rho=1.0 / study.tmt_s[0]), notes
+    return rank_robots(entries, rho=1.0 / study.tmt_s[0]).to_pandas(), notes
 
 
 def _run(study: Study, progress: Callable[[str], Any], compiling: Any) -> StudyResult:
@@ -172,8 +172,8 @@ def _run(study: Study, progress: Callable[[str], Any], compiling: Any) -> StudyR
     fitts_trials = None
     usable = None  # the human conditions whose distance is one of the task's
     if conditions is not None:
-        usable = conditions[np.isin(np.round(conditions["distance_m"], 9), np.round(task.distances_m, 9))]
-        if not usable.empty:
+        usable = conditions.take(np.isin(np.round(conditions["distance_m"], 9), np.round(task.distances_m, 9)))
+        if len(usable):
             fitts_trials = quasi_static_trials(robot, task, study.mass_errors, fitts_grid(task, usable),
                                                controller=ctrl).assign(speeds="fitts")
             parts.append(fitts_trials)
@@ -181,17 +181,17 @@ def _run(study: Study, progress: Callable[[str], Any], compiling: Any) -> StudyR
     feas = None
     if usable is not None and fitts_trials is not None:
         first = fitts_trials[fitts_trials["mass_error"] == study.mass_errors[0]].reset_index(drop=True)
-        feas = feasibility(robot, usable.reset_index(drop=True), mass_error=study.mass_errors[0], task=task,
-                           controller=ctrl, trials=first)
+        feas = feasibility(robot, usable, mass_error=study.mass_errors[0], task=task, controller=ctrl,
+                           trials=first).to_pandas()
     progress("feasibility")
     budget = None
-    if usable is not None and not usable.empty:
-        budget = model_budget(robot, task, usable.reset_index(drop=True), ctrl, mass_error=study.mass_errors[0])
+    if usable is not None and len(usable):
+        budget = model_budget(robot, task, usable, ctrl, mass_error=study.mass_errors[0])
     progress("model budget")
     rf = None
     if conditions is not None:
-        rf = robot_fitts(robot, task, sorted(set(conditions["width_m"].round(12))), mass_error=study.mass_errors[0],
-                         controller=ctrl)
+        rf = robot_fitts(robot, task, sorted(set(np.round(conditions["width_m"], 12).tolist())),
+                         mass_error=study.mass_errors[0], controller=ctrl)
     progress("robot Fitts law")
     ranking, ranking_notes = _ranking(study, robot, task, ctrl)
     progress("ranking")
@@ -212,7 +212,8 @@ def _run(study: Study, progress: Callable[[str], Any], compiling: Any) -> StudyR
     trials = pd.concat(parts, ignore_index=True)
     trials["trial"] = np.arange(len(trials))
     choices = [*choice.notes, *choice.warnings, *servo_notes, *ranking_notes]
-    return StudyResult(study, robot, task, ctrl, trials, fit, human, conditions, feas, rf, ranking,
+    return StudyResult(study, robot, task, ctrl, trials, fit, human,
+                       None if conditions is None else conditions.to_pandas(), feas, rf, ranking,
                        float(position_condition_number(robot, task.q_goal)), tuple(choices), measured, budget)
 
 
@@ -232,8 +233,8 @@ def _measured(study: Study, robot: Robot, task: ReachingTask, ctrl: Controller, 
     else:
         assert study.measured_trials is not None
         raw = read_csv(study.measured_trials)
-        table = raw if "plan_trial" in raw.columns else normalize_measured(raw, study.measured_trials)
-        table = validate_trials(table, study.measured_trials)
+        trials = raw if "plan_trial" in raw.columns else normalize_measured(raw, study.measured_trials)
+        table = validate_trials(trials, study.measured_trials).to_pandas()
     ident = None
     if plan is not None and "plan_trial" in table.columns:
         ident = identify(robot, plan, table, friction=study.measured_friction,  # type: ignore[arg-type]
@@ -251,7 +252,8 @@ def _measured_pip(robot: Robot, task: ReachingTask, ctrl: Controller, table: pd.
     for D, g in table.groupby("distance_m"):
         if g["rho_per_s"].nunique() < 3:
             continue
-        p = fit_speed_accuracy(g.assign(mass_error=np.nan), group_by=("distance_m",), axes=("along",)).params.iloc[0]
+        p = fit_speed_accuracy(g.assign(mass_error=np.nan), group_by=("distance_m",),
+                               axes=("along",)).params.records()[0]
         c, h = abs(float(p["c_m_s2"])), float(p["ci95_c_m_s2"])
         k = int(np.argmin(np.abs(task.distances_m - float(D))))  # type: ignore[arg-type]
         qs = quasi_static_trials(robot, task, [delta], pd.DataFrame({"distance_index": [k], "t_mt_s": [1.0],

@@ -25,6 +25,7 @@ from motorcap.dynamics.threads import in_pieces, threads_deserved
 from motorcap.exceptions import InvalidParameterError, ResourceLimitError
 from motorcap.geometry import along
 from motorcap.robots.model import Robot
+from motorcap.tables import TableLike
 from motorcap.task import ReachingTask
 from motorcap.trials.agreement import with_agreement
 from motorcap.trials.quasi_static import quasi_static_trials
@@ -203,7 +204,7 @@ def _simulate_structure(model: Robot, robots: list[Robot], kernels: list[Kernel]
             "peak_applied_torque_ratio": peak[back, 1], "trajectory": traj[back]}
 
 
-def closed_loop_trials(model: Robot, task: ReachingTask, mass_errors: Sequence[float], speeds: pd.DataFrame, *,
+def closed_loop_trials(model: Robot, task: ReachingTask, mass_errors: Sequence[float], speeds: TableLike, *,
                        controller: Controller | None = None, controller_kind: ControllerKind = "pd-feedforward",
                        settings: ServoSettings | None = None,
                        progress: Callable[[int, int], object] | None = None,
@@ -266,11 +267,11 @@ class _Paths(NamedTuple):
     theta: FloatArray
 
 
-def _paths(task: ReachingTask, speeds: pd.DataFrame, settings: ServoSettings) -> _Paths:
+def _paths(task: ReachingTask, speeds: TableLike, settings: ServoSettings) -> _Paths:
     """The reference path runs s = 0 at q_pre, margin at S (cruise reached), 1 + margin at G."""
     assert settings.rate_hz is not None
-    idx = speeds["distance_index"].to_numpy(dtype=int)
-    T = speeds["t_mt_s"].to_numpy(dtype=float)
+    idx = np.asarray(speeds["distance_index"], dtype=np.int64)
+    T = np.asarray(speeds["t_mt_s"], dtype=np.float64)
     rho = 1.0 / T
     accel = _path_accel(task, idx, rho, settings)
     s_pre = task.margin  # path from q_pre to S
@@ -512,7 +513,7 @@ def _simulate_in_parts(model: Robot, actuals: list[Robot], ctrl: Controller, til
 
 
 def errors_at_goal(model: Robot, actuals: Sequence[Robot], controller: Controller, task: ReachingTask,
-                   speeds: pd.DataFrame, settings: ServoSettings) -> FloatArray:
+                   speeds: TableLike, settings: ServoSettings) -> FloatArray:
     """The closed-loop end-effector error at G (A, N, 3) m, ``d = p_actual - p_reference``, of
     every speed row (N) for every actual robot (A) under the model's ``controller``: the same
     trials as :func:`closed_loop_trials` (start at the servo's rest, no noise), for robots that
@@ -544,7 +545,7 @@ class ClosedLoopRun(NamedTuple):
     notes: tuple[str, ...]
 
 
-def run_closed_loop(model: Robot, task: ReachingTask, mass_errors: Sequence[float], speeds: pd.DataFrame,
+def run_closed_loop(model: Robot, task: ReachingTask, mass_errors: Sequence[float], speeds: TableLike,
                     controller: Controller, settings: ServoSettings,
                     progress: Callable[[int, int], object] | None = None,
                     notice: Callable[[str], object] | None = None) -> ClosedLoopRun:

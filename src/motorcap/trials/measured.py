@@ -67,7 +67,7 @@ def normalize_measured(table: TableLike, source: str = "measured trials") -> Tab
     if uw is not None:
         new["width_m"] = numeric_column(table, f"width_{uw}", source) * LENGTH_UNITS[uw]
     new["speed_m_per_s"] = new["distance_m"] / new["t_mt_s"]
-    out = table.with_columns(new)
+    out: Table = table.with_columns(new)
     source_units = {f"{stem}_{u}" for stem in ("distance", "dx", "dy", "dz", "width") for u in ("mm", "in")}
     out = out.select([c for c in out.columns if c not in source_units and c != "mt_ms"])
     if "mode" not in out.columns:

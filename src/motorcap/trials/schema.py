@@ -74,7 +74,7 @@ def validate_trials(table: TableLike, source: str = "trials table",
             row = int(np.flatnonzero(np.abs(values[c]) > limit)[0])
             raise TableError(source, f"column {c} row {row + 1}: {values[c][row]:g} is beyond {what}; not a "
                                      "reaching trial (check the unit in the column name)")
-    out = table.with_columns(values)
+    out: Table = table.with_columns(values)
     if "t_mt_s" in out.columns:
         t, rho = numbers(out["t_mt_s"]), numbers(out["rho_per_s"])
         off = np.flatnonzero(~np.isclose(t * rho, 1.0, rtol=1e-9, atol=0))

@@ -12,7 +12,6 @@ import dataclasses
 from typing import Any
 
 import numpy as np
-import pandas as pd
 
 from motorcap._io import atomic_write_text
 from motorcap.cli.common import configuration, controller, human_task, load, per_joint, robot_spec_name, task_choice
@@ -27,7 +26,7 @@ from motorcap.experiment.plan import Plan, build_plan, with_predictions, within_
 from motorcap.human.datasets import DEFAULT_DATASET, human_conditions
 from motorcap.robots import load_robot
 from motorcap.robots.model import Robot
-from motorcap.tables import read_csv
+from motorcap.tables import Table, read_csv
 from motorcap.task import ReachingTask, tmt_sweep
 from motorcap.trials.closed_loop import run_closed_loop
 from motorcap.trials.quasi_static import fitts_grid, quasi_static_trials, speeds_grid
@@ -94,13 +93,13 @@ SLOWER = (1.5, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0, 16.0)  # the human's movement time
 ENOUGH = 0.75  # of the conditions must fit the limits
 
 
-def _feasible_speeds(robot: Robot, task: ReachingTask, speeds: pd.DataFrame, ctrl: Controller,
-                     args: argparse.Namespace, accel: tuple[float, ...] | None) -> pd.DataFrame:
+def _feasible_speeds(robot: Robot, task: ReachingTask, speeds: Table, ctrl: Controller,
+                     args: argparse.Namespace, accel: tuple[float, ...] | None) -> Table:
     """The default speeds (Fitts' conditions) the arm can run within its limits; the others are
     left out and said.  When fewer than :data:`ENOUGH` of them fit, the conditions' movement
     times are stretched by the smallest of :data:`SLOWER` at which that many do (said too).
     Speeds the user asks for are refused instead, by :func:`build_plan`."""
-    def check(table: pd.DataFrame) -> list[str | None]:
+    def check(table: Table) -> list[str | None]:
         return within_limits(robot, task, table, ctrl, rate_hz=args.rate, limit_margin=args.limit_margin,
                              accel_limits=accel)
 
@@ -108,7 +107,7 @@ def _feasible_speeds(robot: Robot, task: ReachingTask, speeds: pd.DataFrame, ctr
     if sum(p is None for p in problems) < ENOUGH * len(problems):
         first = next(p for p in problems if p is not None)
         for factor in SLOWER:
-            slower = speeds.assign(t_mt_s=speeds["t_mt_s"] * factor)
+            slower = speeds.with_columns({"t_mt_s": speeds["t_mt_s"] * factor})
             problems = check(slower)
             if sum(p is None for p in problems) >= ENOUGH * len(problems):
                 say(f"{robot.name}: its limits allow few of the human's speeds ({str(first).split('; ')[0]}), so the "
@@ -121,10 +120,10 @@ def _feasible_speeds(robot: Robot, task: ReachingTask, speeds: pd.DataFrame, ctr
     keep = [p is None for p in problems]
     for k, p in enumerate(problems):
         if p is not None:
-            D, T = task.distances_m[int(speeds["distance_index"].iloc[k])], float(speeds["t_mt_s"].iloc[k])
+            D, T = task.distances_m[int(speeds["distance_index"][k])], float(speeds["t_mt_s"][k])
             say(f"{robot.name}: left out the condition D = {D / INCH:.4g} in, MT = {T:.4g} s: "
                 f"{p.split(': ', 1)[-1].split('; ')[0]}")
-    return speeds[keep].reset_index(drop=True)
+    return speeds.take(keep)
 
 
 def _plan_robot(args: argparse.Namespace, plan: Plan) -> Robot:

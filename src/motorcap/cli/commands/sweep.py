@@ -27,7 +27,7 @@ def _sweep_spec(args: argparse.Namespace) -> SweepSpec:
     conditions, _ = human_conditions(args.human, args.dataset)
     task = task_choice(args, robot).task
     distances = task.distances_m
-    rows = conditions[["distance_m", "width_m", "mt_s"]].to_numpy(dtype=np.float64)
+    rows = np.stack([conditions[c] for c in ("distance_m", "width_m", "mt_s")], axis=-1)
     cond = tuple((float(D), float(W), float(MT)) for D, W, MT in rows if np.isclose(distances, D).any())
     kp, kv = gains(args, robot)
     return SweepSpec(robot_spec_name(args.robot), tuple(float(x) for x in task.q_goal),
