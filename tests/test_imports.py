@@ -174,7 +174,8 @@ def test_start_up_loads_no_numerical_code(module):
     assert out.strip().splitlines()[-1] == "[]"
 
 
-ONE_CONFIGURATION = {"info": ["info", "puma560"], "pip": ["pip", "puma560", "--q", "qg", "--qdot0=0,-0.3,0.5,0,-0.2,0"], "fitts": ["fitts"],
+ONE_CONFIGURATION = {"info": ["info", "puma560"], "pip": ["pip", "puma560", "--q", "qg", "--qdot0=0,-0.3,0.5,0,-0.2,0"],
+                     "fitts": ["fitts"],
                      "trials": ["trials", "puma560", "--out", "{dir}/t.csv"], "fit": ["fit", "{dir}/t.csv"],
                      "feasibility": ["feasibility", "puma560"], "compare": ["compare", "puma560", "ur5"]}
 
