@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -405,3 +406,26 @@ def test_a_robot_pickles_to_the_same_robot(puma):
         np.testing.assert_array_equal(back.inverse_dynamics(q, q, q), robot.inverse_dynamics(q, q, q))
         with pytest.raises(TypeError):
             back.configurations["qz"] = q
+
+
+def test_example_robot_data_is_found_where_its_metadata_says():
+    """The cmeel wheel's robot folder is found without importlib.metadata (0.06 s to import), at
+    the place the distribution's own record locates it."""
+    from importlib import metadata
+
+    from motorcap.robots import _package_data_root
+
+    expected = metadata.distribution("example-robot-data").locate_file("cmeel.prefix/share/example-robot-data/robots")
+    assert _package_data_root("example-robot-data") == Path(str(expected))
+
+
+def test_spread_points_cover_the_cube_evenly():
+    from motorcap.task import spread_points
+
+    p = spread_points(32, 9)
+    assert p.shape == (32, 9) and np.all((p >= 0) & (p < 1))
+    np.testing.assert_array_equal(p, spread_points(32, 9))
+    for j in range(9):  # every coordinate puts 4 to 12 of its 32 values in each quarter of its range
+        counts = np.histogram(p[:, j], bins=4, range=(0, 1))[0]
+        assert np.all((counts >= 4) & (counts <= 12)), (j, counts)
+    assert np.linalg.matrix_rank(p - p.mean(axis=0)) == 9

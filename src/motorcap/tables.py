@@ -162,11 +162,10 @@ class Table:
         """CSV text (``\\n`` line ends), byte for byte what pandas' ``to_csv(index=False,
         float_format=float_format)`` writes: missing values empty, floats by ``float_format``
         (``%.17g``) or else shortest round trip, text quoted where it needs to be."""
-        out = io.StringIO()
-        writer = csv.writer(out, lineterminator="\n")
-        writer.writerow(self.columns)
-        writer.writerows(zip(*(_cells(v, float_format) for v in self.data.values()), strict=True))
-        return out.getvalue()
+        columns = [_cells(v, float_format) for v in self.data.values()]
+        rows = map(",".join, zip(*columns, strict=True)) if len(columns) != 1 else (
+            '""' if cell == "" else cell for cell in columns[0])  # csv quotes a row's one empty field
+        return "\n".join([",".join(map(_quoted, self.columns)), *rows]) + "\n"
 
 
 def _codes(values: np.ndarray) -> tuple[np.ndarray, list[Any]]:
@@ -186,8 +185,15 @@ def _cells(values: np.ndarray, float_format: str | None) -> list[str]:
         fmt = float_format or "%r"
         return ["" if x != x else fmt % x for x in values.tolist()]
     if values.dtype.kind == "O":
-        return ["" if x is None else str(x) for x in values.tolist()]
+        return ["" if x is None else _quoted(str(x)) for x in values.tolist()]
     return [str(x) for x in values.tolist()]
+
+
+def _quoted(text: str) -> str:
+    """A CSV field as the csv module writes it (``QUOTE_MINIMAL``)."""
+    if any(c in text for c in ',"\r\n'):
+        return '"' + text.replace('"', '""') + '"'
+    return text
 
 
 def _from_series(series: Any) -> np.ndarray:

@@ -360,10 +360,20 @@ def _moves_in_a_plane(robot: Robot) -> bool:
 _PLANES: dict[int, tuple[object, FloatArray | None]] = {}  # by chain identity
 
 
+def spread_points(count: int, dims: int) -> FloatArray:
+    """``count`` points (count, dims) spread evenly over the unit cube, the same at every call:
+    Roberts' R-sequence (the generalised golden ratio), which needs no random generator."""
+    phi = 2.0
+    for _ in range(64):  # the positive root of x^(d+1) = x + 1
+        phi = (1.0 + phi) ** (1.0 / (dims + 1))
+    alpha = phi ** -np.arange(1.0, dims + 1)
+    return np.asarray((0.5 + np.arange(1, count + 1)[:, None] * alpha) % 1.0, dtype=np.float64)
+
+
 def plane_normal(robot: Robot) -> FloatArray | None:
     """The unit normal (3,) of the plane the end-effector moves in, or None when it moves in 3-D
-    (from the positions at 32 random configurations; to 1e-5 of their spread, as a URDF's rounded
-    angles leave it: 1.5708 for π/2 tilts a plane by 7e-6 rad)."""
+    (from the positions at 32 configurations spread evenly over the joint ranges; to 1e-5 of their
+    spread, as a URDF's rounded angles leave it: 1.5708 for π/2 tilts a plane by 7e-6 rad)."""
     hit = _PLANES.get(id(robot.chain))
     if hit is not None and hit[0] is robot.chain:
         return hit[1]
@@ -371,7 +381,7 @@ def plane_normal(robot: Robot) -> FloatArray | None:
         _PLANES.clear()
     lo = np.where(np.isfinite(robot.lower_limits), robot.lower_limits, -np.pi)
     hi = np.where(np.isfinite(robot.upper_limits), robot.upper_limits, np.pi)
-    p = robot.forward_kinematics(np.random.default_rng(7).uniform(lo, hi, (32, robot.dof))).position
+    p = robot.forward_kinematics(lo + (hi - lo) * spread_points(32, robot.dof)).position
     _, s, vt = np.linalg.svd(p - p.mean(axis=0))
     normal = np.asarray(vt[2], dtype=np.float64) if s[2] <= 1e-9 * max(float(s[0]), 1e-300) else None
     _PLANES[id(robot.chain)] = (robot.chain, normal)

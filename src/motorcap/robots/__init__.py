@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib.util
 import os
+import sys
 import tomllib
 from importlib import resources
 from pathlib import Path
@@ -50,15 +51,12 @@ def _package_data_root(package: str) -> Path | None:
         spec = importlib.util.find_spec(_MODULES[package])
         locations = list(spec.submodule_search_locations or []) if spec is not None else []
         return Path(locations[0]) if locations else None
-    if package == "example-robot-data":
-        from importlib import metadata  # 0.08 s to import: only when that package's files are looked for
-
-        try:
-            dist = metadata.distribution(package)
-            root = Path(str(dist.locate_file("cmeel.prefix/share/example-robot-data/robots")))
-        except metadata.PackageNotFoundError:
-            return None
-        return root if root.is_dir() else None
+    if package == "example-robot-data":  # a cmeel wheel: its files sit in cmeel.prefix beside its site-packages
+        for entry in sys.path:  # (what importlib.metadata's locate_file gives, without its 0.06 s import)
+            root = Path(entry or ".") / "cmeel.prefix" / "share" / "example-robot-data" / "robots"
+            if root.is_dir():
+                return root
+        return None
     if package == "pybullet":
         spec = importlib.util.find_spec("pybullet_data")
         locations = list(spec.submodule_search_locations or []) if spec is not None else []
