@@ -420,7 +420,7 @@ def test_example_robot_data_is_found_where_its_metadata_says():
 
 
 def test_spread_points_cover_the_cube_evenly():
-    from motorcap.task import spread_points
+    from motorcap.arrays import spread_points
 
     p = spread_points(32, 9)
     assert p.shape == (32, 9) and np.all((p >= 0) & (p < 1))

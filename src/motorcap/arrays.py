@@ -46,3 +46,13 @@ def inverse_abs(c: ArrayLike) -> FloatArray:
     c = np.abs(np.asarray(c, dtype=np.float64))
     with np.errstate(divide="ignore"):
         return np.where(c > 0, 1.0 / np.where(c > 0, c, 1.0), np.inf)
+
+
+def spread_points(count: int, dims: int) -> FloatArray:
+    """``count`` points (count, dims) spread evenly over the unit cube, the same at every call:
+    Roberts' R-sequence (the generalised golden ratio), which needs no random generator."""
+    phi = 2.0
+    for _ in range(64):  # the positive root of x^(d+1) = x + 1
+        phi = (1.0 + phi) ** (1.0 / (dims + 1))
+    alpha = phi ** -np.arange(1.0, dims + 1)
+    return np.asarray((0.5 + np.arange(1, count + 1)[:, None] * alpha) % 1.0, dtype=np.float64)

@@ -14,7 +14,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from motorcap.arrays import frozen_array
+from motorcap.arrays import frozen_array, spread_points
 from motorcap.constraint.conditioning import SINGULAR_CONDITION, generic_position_rank, position_condition_number
 from motorcap.dynamics.kinematics import solve_ik
 from motorcap.exceptions import (
@@ -358,16 +358,6 @@ def _moves_in_a_plane(robot: Robot) -> bool:
 
 
 _PLANES: dict[int, tuple[object, FloatArray | None]] = {}  # by chain identity
-
-
-def spread_points(count: int, dims: int) -> FloatArray:
-    """``count`` points (count, dims) spread evenly over the unit cube, the same at every call:
-    Roberts' R-sequence (the generalised golden ratio), which needs no random generator."""
-    phi = 2.0
-    for _ in range(64):  # the positive root of x^(d+1) = x + 1
-        phi = (1.0 + phi) ** (1.0 / (dims + 1))
-    alpha = phi ** -np.arange(1.0, dims + 1)
-    return np.asarray((0.5 + np.arange(1, count + 1)[:, None] * alpha) % 1.0, dtype=np.float64)
 
 
 def plane_normal(robot: Robot) -> FloatArray | None:

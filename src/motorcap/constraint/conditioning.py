@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from motorcap.arrays import spread_points
 from motorcap.dynamics.threads import in_parts
 from motorcap.exceptions import SingularConfigurationError
 from motorcap.robots.model import Robot
@@ -65,10 +66,9 @@ def generic_position_rank(robot: Robot) -> int:
         return hit[1]
     if len(_RANKS) > 256:
         _RANKS.clear()
-    rng = np.random.default_rng(12345)
     lo = np.where(np.isfinite(robot.lower_limits), robot.lower_limits, -np.pi)
     hi = np.where(np.isfinite(robot.upper_limits), robot.upper_limits, np.pi)
-    J = robot.jacobian(rng.uniform(lo, hi, (8, robot.dof)))[..., :3, :]
+    J = robot.jacobian(lo + (hi - lo) * spread_points(8, robot.dof))[..., :3, :]
     s = np.linalg.svd(J, compute_uv=False)
     rank = max(1, int(np.max(np.sum(s > 1e-9 * s[..., :1], axis=-1))))
     _RANKS[id(chain)] = (chain, rank)

@@ -26,12 +26,14 @@ import os
 import sys
 import threading
 from collections.abc import Callable, Sequence
-from concurrent.futures import ThreadPoolExecutor, wait
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from concurrent.futures import ThreadPoolExecutor
 
 PARALLEL_MIN_WORK_S = 2e-3  # measured: below it, two threads are slower than one
 KERNEL_S_PER_STATE = 40e-9  # a generated kernel's cost per state (RNEA 20 ns, ABA 47 ns)
@@ -69,6 +71,8 @@ _POOL: dict[int, ThreadPoolExecutor] = {}  # one pool per process (by pid), star
 def _pool() -> ThreadPoolExecutor:
     """This process's pool: a forked child (the report's figure renderers) inherits its parent's
     pool object but none of its threads, so it starts its own."""
+    from concurrent.futures import ThreadPoolExecutor  # with logging, 0.01 s: only once threads run
+
     pid = os.getpid()
     if pid not in _POOL:
         _POOL.clear()
@@ -106,6 +110,8 @@ def in_pieces(fn: Callable[[int], Any], pieces: Sequence[int], threads: int) -> 
             except BaseException:
                 stop.set()  # a piece failed: no other starts
                 raise
+
+    from concurrent.futures import wait
 
     futures = [_pool().submit(worker, i) for i in range(max(1, threads))]
     try:
