@@ -42,3 +42,30 @@ def test_console_script_runs():
     out = subprocess.run([sys.executable, "-m", "motorcap.cli", "info", "puma560", "--json"], capture_output=True,
                          text=True, check=True)
     assert json.loads(out.stdout)["dof"] == 6
+
+
+@pytest.mark.parametrize("argv", [["trials", "puma560", "--mode", "closed-loop", "--kp=1,2,3,4,5,6", "--out", "t.csv"],
+                                  ["fit", "t.csv", "--linear-term"], ["experiment", "plan", "ur5", "--out", "p"],
+                                  ["compare", "puma560", "ur5", "--controllers", "computed-torque"],
+                                  ["map", "puma560", "--joints", "j2=-1:1:5", "--out", "m"]])
+def test_a_command_line_parses_the_same_with_only_its_command_built(argv):
+    """The dispatcher builds only the named command's options; the values are the full parser's."""
+    from motorcap.cli.options import first_word, get_argument_parser
+
+    def plain(ns):
+        return {k: (v.tolist() if hasattr(v, "tolist") else v) for k, v in vars(ns).items()}
+
+    assert first_word(argv) == argv[0]
+    assert plain(get_argument_parser(argv[0]).parse_args(argv)) == plain(get_argument_parser().parse_args(argv))
+    assert len(get_argument_parser(argv[0])._subparsers._group_actions[0].choices) == 1
+
+
+def test_an_unknown_command_gets_the_full_parser_and_its_list(capsys):
+    from motorcap.cli.options import first_word, get_argument_parser
+
+    assert first_word(["--version"]) is None and first_word([]) is None
+    with pytest.raises(SystemExit) as exc:
+        get_argument_parser("trialz").parse_args(["trialz"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert "invalid choice: 'trialz'" in err and "'feasibility'" in err and "'experiment'" in err

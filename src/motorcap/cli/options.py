@@ -385,18 +385,45 @@ def _experiment_commands(sub: Any) -> None:
     s.set_defaults(handler="experiment:cmd_identify", early="servo_loop")
 
 
-def get_argument_parser() -> argparse.ArgumentParser:
-    """The full ``motorcap`` argument parser."""
+class _Unbuilt:
+    """A command this command line does not run: whatever is asked of it, nothing is built."""
+
+    def __getattr__(self, name: str) -> Any:
+        return lambda *args, **kwargs: self
+
+
+class _Only:
+    """Subcommands where only ``name`` is built (options of the others cost a tenth of the start-up)."""
+
+    def __init__(self, sub: Any, name: str) -> None:
+        self.sub, self.name, self.found = sub, name, False
+
+    def add_parser(self, name: str, **kwargs: Any) -> Any:
+        if name != self.name:
+            return _Unbuilt()
+        self.found = True
+        return self.sub.add_parser(name, **kwargs)
+
+
+def get_argument_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The ``motorcap`` argument parser: every command, or with ``command`` (the command line's
+    first word) only that one, when it is one (any other word gets the full parser, and its
+    message naming the commands)."""
     p = Parser(prog="motorcap", description="Robot motor capability: Lin & Lee's pseudo index of performance.")
     p.add_argument("--version", action="version", version=f"motorcap {__version__}")
     sub = p.add_subparsers(dest="command", required=True, parser_class=Parser)
-    _study_commands(sub)
-    _robot_commands(sub)
-    _trial_commands(sub)
-    _human_commands(sub)
-    _chunked_commands(sub)
-    _experiment_commands(sub)
+    only = None if command is None else _Only(sub, command)
+    for commands in (_study_commands, _robot_commands, _trial_commands, _human_commands, _chunked_commands,
+                     _experiment_commands):
+        commands(sub if only is None else only)
+    if only is not None and not only.found:
+        return get_argument_parser()
     return p
+
+
+def first_word(argv: list[str]) -> str | None:
+    """The command a command line names (its first word, when it comes first), or None."""
+    return argv[0] if argv and not argv[0].startswith("-") else None
 
 
 def join_negative_values(argv: list[str]) -> list[str]:

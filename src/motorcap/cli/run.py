@@ -16,7 +16,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 from motorcap.cli.caches import clear_caches, from_numba_cache
-from motorcap.cli.options import get_argument_parser, join_negative_values
+from motorcap.cli.options import first_word, get_argument_parser, join_negative_values
 from motorcap.cli.output import EXIT_USAGE, SAID, one_line, say
 from motorcap.exceptions import MotorcapError, brief
 
@@ -126,7 +126,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the exit status (0 on success, 2 for errors the user can fix,
     130/143 when interrupted by SIGINT/SIGTERM)."""
     try:
-        args = get_argument_parser().parse_args(join_negative_values(list(sys.argv[1:] if argv is None else argv)))
+        words = join_negative_values(list(sys.argv[1:] if argv is None else argv))
+        args = get_argument_parser(first_word(words)).parse_args(words)
     except SystemExit as exc:  # --help, --version, or a value the parser refused (one line said)
         return exc.code if isinstance(exc.code, int) else EXIT_USAGE
     SAID.clear()
