@@ -103,9 +103,12 @@ def _rotvec(R):
     return Rotation.from_matrix(R).as_rotvec()
 
 
-@pytest.mark.parametrize("name", ["puma", "arm6"])
+@pytest.mark.parametrize("name", ["puma", "arm6", "puma_link3"])
 def test_jacobian_equals_finite_differences(name, request):
-    robot = request.getfixturevalue(name)
+    """The generated Jacobian kernel against central differences of the frames kernel's pose;
+    an end-effector part way along the chain (``link3``) moves with no joint after it."""
+    robot = (motorcap.load_robot("puma560", end_effector="link3") if name == "puma_link3"
+             else request.getfixturevalue(name))
     q, _, _ = random_states(robot, 20, seed=6)
     J = robot.jacobian(q)
     h = 1e-6
@@ -117,6 +120,8 @@ def test_jacobian_equals_finite_differences(name, request):
         ang = _rotvec(plus.rotation @ np.swapaxes(minus.rotation, -1, -2)) / (2 * h)
         np.testing.assert_allclose(J[:, :3, k], lin, atol=1e-8)
         np.testing.assert_allclose(J[:, 3:, k], ang, atol=1e-8)
+    if name == "puma_link3":
+        assert np.all(J[:, :, 3:] == 0.0) and np.all(np.abs(J[:, :, :3]).max(axis=(0, 1)) > 0.1)
 
 
 def test_velocity_products_are_quadratic_and_vanish_at_rest(puma):

@@ -16,6 +16,7 @@ import io
 import json
 import os
 import shutil
+import threading
 import zipfile
 from collections.abc import Callable
 from pathlib import Path
@@ -141,25 +142,46 @@ def connect(workers: int | None = None, scheduler: str | None = None, timeout_s:
     return Client(cluster, set_as_default=False)
 
 
+Runner = Callable[[Callable[[int], None], list[int]], None]
+
+
+def in_order(work: Callable[[int], None], items: list[int]) -> None:
+    """``work(i)`` for each of ``items`` in turn, on this thread."""
+    for i in items:
+        work(i)
+
+
 def run_chunks(fn: Callable[[Any, int], dict[str, np.ndarray]], spec: ChunkedSpec, store: ChunkStore, *,
                client: Any = None, progress: Callable[[int, int], Any] = lambda done, total: None,
-               stop_after: int | None = None) -> list[int]:
-    """Compute the chunks ``store`` lacks, saving each as it finishes; returns those computed.
+               stop_after: int | None = None, runner: Runner = in_order) -> list[int]:
+    """Compute the chunks ``store`` lacks, saving each as it finishes; returns those computed (in order).
 
-    ``stop_after`` (tests) interrupts the run after that many chunks, like a kill.
+    Without ``client`` the first missing chunk is computed alone (it loads the robot and its
+    kernels), then ``runner(work, chunks)`` runs the others: :func:`in_order`, or threads (the
+    command line's :func:`motorcap.dynamics.threads.in_pieces`; ``fn`` must then release the GIL
+    for most of its work, as numpy and the kernels do).  A chunk's values do not depend on the
+    thread that computes it.  ``stop_after`` (tests) interrupts the run after that many chunks,
+    like a kill.
     """
     total = spec.chunks
     missing = [i for i in range(total) if not store.done(i)]
     computed: list[int] = []
     progress(total - len(missing), total)
     if client is None:
-        for i in missing:
+        lock = threading.Lock()
+
+        def work(i: int) -> None:
             store.save(i, fn(spec, i))
-            computed.append(i)
-            progress(total - len(missing) + len(computed), total)
-            if stop_after is not None and len(computed) >= stop_after:
-                raise KeyboardInterrupt
-        return computed
+            with lock:
+                computed.append(i)
+                progress(total - len(missing) + len(computed), total)
+                if stop_after is not None and len(computed) >= stop_after:
+                    raise KeyboardInterrupt
+
+        if missing:
+            work(missing[0])
+            runner(work, missing[1:])
+        return sorted(computed)
     from distributed import as_completed
 
     futures = {client.submit(fn, spec, i, pure=False, key=f"{fn.__name__}-{store.digest}-{i}"): i for i in missing}

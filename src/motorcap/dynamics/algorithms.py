@@ -11,6 +11,7 @@ algorithm     inputs (rows of W, n each)          outputs (rows after the inputs
 ``rnea``      q, qd, qdd                          τ = M qdd + h + g with armature (n)
 ``crba``      q                                   M (n × n, row-major)
 ``frames``    q                                   world R (9, row-major) and origin (3) per joint
+``jacobian``  q                                   the end-effector's geometric Jacobian (6 × n)
 ============  ==================================  =========================================
 
 The method and its equations: ``docs/method.md`` §3 (dynamics) and ``docs/architecture.md``.
@@ -258,4 +259,29 @@ def frames(ch: Chain, src: dict[str, FloatArray]) -> tuple[Graph, Params, int, l
     return g, P, ch.n, outs
 
 
-TRACERS = {"aba": aba, "rnea": rnea, "crba": crba, "frames": frames}
+def jacobian(ch: Chain, src: dict[str, FloatArray]) -> tuple[Graph, Params, int, list[Sym]]:
+    """Geometric Jacobian of the end-effector at its origin, world axes; X rows q.  Outputs
+    ``6 × n`` row-major: the linear rows, then the angular.  Joint ``i``'s column is
+    ``(z_i × (p - o_i), z_i)`` (revolute) or ``(z_i, 0)`` (prismatic), ``z_i = Rw_i u_i``, and
+    zero past the end-effector's link; ``p = o_e + Rw_e ep`` (the base's pose when it sits on no joint)."""
+    g, P, (q,) = start(ch, src, 1)
+    Rw, ow = P.mat("bR"), P.vec("bp")
+    z: list[Vec] = []
+    o: list[Vec] = []
+    p = S.add(S.matvec(Rw, P.vec("ep")), ow)
+    for i in range(ch.n):
+        R, r = joint_pose(g, P, ch, i, q[i])
+        ow = S.add(ow, S.matvec(Rw, r))
+        Rw = S.matmul(Rw, R)
+        z.append(S.matvec(Rw, P.vec("u", i)))
+        o.append(ow)
+        if i == ch.ee_link:
+            p = S.add(ow, S.matvec(Rw, P.vec("ep")))
+    zero = g.const(0.0)
+    columns = [([zero] * 6 if i > ch.ee_link else
+                [*S.cross(z[i], S.sub(p, o[i])), *z[i]] if ch.kind[i] == 0 else [*z[i], zero, zero, zero])
+               for i in range(ch.n)]
+    return g, P, ch.n, [columns[i][row] for row in range(6) for i in range(ch.n)]
+
+
+TRACERS = {"aba": aba, "rnea": rnea, "crba": crba, "frames": frames, "jacobian": jacobian}

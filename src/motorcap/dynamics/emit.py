@@ -55,14 +55,14 @@ def sources(ch: Chain) -> dict[str, FloatArray]:
 
     ``Io`` is each body's rotational inertia about its joint origin, ``mc`` its first
     moment (mass × centre of mass), ``a0`` the base's acceleration (``-g``, base frame),
-    ``bR, bp`` the base's pose in the world.
+    ``bR, bp`` the base's pose in the world, ``ep`` the end-effector's origin in its link's frame.
     """
     m, c = ch.mass, ch.com
     Io = ch.inertia + m[:, None, None] * (np.einsum("ij,ij->i", c, c)[:, None, None] * np.eye(3)
                                           - np.einsum("ij,ik->ijk", c, c))
     return {"R": ch.place_R, "p": ch.place_p, "u": ch.axis, "Io": Io, "mc": m[:, None] * c, "m": m,
             "a0": -(ch.base_R.T @ ch.gravity), "arm": ch.armature, "bR": ch.base_R, "bp": ch.base_p,
-            "visc": ch.viscous, "cpos": ch.coulomb_pos, "cneg": ch.coulomb_neg}
+            "visc": ch.viscous, "cpos": ch.coulomb_pos, "cneg": ch.coulomb_neg, "ep": ch.ee_p}
 
 
 _FOLD_CODE: dict[float, int] = {0.0: 0, 1.0: 1, -1.0: 2}
@@ -87,8 +87,9 @@ def folded(name: str, x: float) -> float | None:
 
 
 def structure(ch: Chain, src: dict[str, FloatArray]) -> bytes:
-    """What the generated code depends on: the joint kinds and where parameters fold."""
-    codes = [np.asarray(ch.kind, dtype=np.int8).tobytes()]
+    """What the generated code depends on: the joint kinds, the end-effector's link and where
+    parameters fold."""
+    codes = [np.asarray(ch.kind, dtype=np.int8).tobytes(), np.int64(ch.ee_link).tobytes()]
     for name, a in src.items():
         codes.append(fold_codes(name, a).tobytes())
     return b"|".join(codes)

@@ -73,16 +73,9 @@ def forward_kinematics(robot: HasChain, q: ArrayLike) -> Pose:
 def jacobian(robot: HasChain, q: ArrayLike) -> FloatArray:
     """Geometric Jacobian of the end-effector, (..., 6, n), world axes, at the end-effector origin."""
     c = robot.chain
-    frames = joint_frames(robot, q)
-    p_ee = _ee_pose(robot, frames).position
-    z = np.einsum("...kij,kj->...ki", frames.rotation, c.axis)  # joint axes in the world, (..., n, 3)
-    revolute = (c.kind == 0)[:, None]
-    lin = np.where(revolute, np.cross(z, p_ee[..., None, :] - frames.position), z)
-    ang = np.where(revolute, z, 0.0)
-    J = np.concatenate([lin, ang], axis=-1)  # (..., n, 6)
-    J[..., np.arange(c.n) > c.ee_link, :] = 0.0
-    J = np.swapaxes(J, -1, -2)
-    return J if robot.chain.coupling is None else np.asarray(J @ robot.chain.coupling[0], dtype=np.float64)
+    batch, (Q,) = as_states(robot, q, names=("q",))
+    J = evaluate(lane_kernel(c, "jacobian"), [to_chain(robot, Q, True)]).reshape(*batch, 6, c.n)
+    return J if c.coupling is None else np.asarray(J @ c.coupling[0], dtype=np.float64)
 
 
 class IKResult(NamedTuple):

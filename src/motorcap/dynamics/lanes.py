@@ -42,7 +42,7 @@ from motorcap.exceptions import ResourceLimitError
 __all__ = ["LANES", "Kernel", "evaluate", "forget_kernels", "lane_kernel"]
 
 
-INPUT_ROWS = {"aba": 4, "rnea": 3, "crba": 1, "frames": 1}  # inputs of n values each
+INPUT_ROWS = {"aba": 4, "rnea": 3, "crba": 1, "frames": 1, "jacobian": 1}  # inputs of n values each
 
 
 @dataclass(frozen=True, eq=False)

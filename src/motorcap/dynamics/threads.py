@@ -9,7 +9,9 @@ whose idle workers block.  How many threads a call gets:
 * a call with less than :data:`PARALLEL_MIN_WORK_S` of work runs on one thread (handing
   work to another thread costs about 0.1 ms: a kernel call on fewer than
   :data:`PARALLEL_MIN_STATES` states is done sooner alone);
-* inside a Dask worker (which already runs one task per core) every call runs on one thread;
+* inside a Dask worker (which already runs one task per core), or on a thread of motorcap's own
+  pool (which already runs a share of a parallel call: waiting on the pool from there could wait
+  forever), every call runs on one thread;
 * otherwise at most the CPUs this process may run on (its affinity), not the machine's count,
   and no more than other runnable processes leave idle at the moment of the call (a parallel
   loop statically split over a core that another process holds waits for its slowest share);
@@ -65,6 +67,7 @@ def _in_dask_worker() -> bool:
     return True
 
 
+_INSIDE = threading.local()  # .pool: this thread is one of the pool's
 _POOL: dict[int, ThreadPoolExecutor] = {}  # one pool per process (by pid), started on first use
 
 
@@ -76,8 +79,12 @@ def _pool() -> ThreadPoolExecutor:
     pid = os.getpid()
     if pid not in _POOL:
         _POOL.clear()
-        _POOL[pid] = ThreadPoolExecutor(allowed_threads(), thread_name_prefix="motorcap")
+        _POOL[pid] = ThreadPoolExecutor(allowed_threads(), thread_name_prefix="motorcap", initializer=_in_pool)
     return _POOL[pid]
+
+
+def _in_pool() -> None:
+    _INSIDE.pool = True
 
 
 def on_threads(fn: Callable[[Any], Any], items: list[Any]) -> list[Any]:
@@ -145,9 +152,10 @@ def idle_cpus() -> int:
 
 def threads_deserved(items: int, seconds_each: float = KERNEL_S_PER_STATE, pieces: bool = False) -> int:
     """The threads ``items`` of work deserve at ``seconds_each``: one for less than
-    :data:`PARALLEL_MIN_WORK_S` of work or inside a Dask worker, else the CPUs that other
+    :data:`PARALLEL_MIN_WORK_S` of work, inside a Dask worker or on a pool thread, else the CPUs that other
     processes leave idle, or with ``pieces`` (handed out by :func:`in_pieces`) every allowed
     CPU; never more than the items."""
-    if items < 2 or items * seconds_each < PARALLEL_MIN_WORK_S or _in_dask_worker():
+    if items < 2 or items * seconds_each < PARALLEL_MIN_WORK_S or _in_dask_worker() or getattr(_INSIDE, "pool",
+                                                                                                  False):
         return 1
     return max(1, min(allowed_threads(), items if pieces else min(idle_cpus(), items)))

@@ -24,12 +24,20 @@ from motorcap.capability.placement import (
 from motorcap.cli.common import configuration, direction3, gains, load, robot_spec_name, task_choice
 from motorcap.cli.output import json_text, print_json, progress_bar
 from motorcap.distributed.chunks import ChunkedSpec, ChunkStore, connect, run_chunks
+from motorcap.dynamics.threads import PARALLEL_MIN_WORK_S, in_pieces, threads_deserved
 from motorcap.exceptions import InvalidParameterError
 from motorcap.labelled import write_netcdf
 from motorcap.report.drawing import start_drawing
 from motorcap.report.maps import map_figures
 from motorcap.report.placement import format_place, place_figure, place_summary
 from motorcap.units import INCH
+
+
+def on_cores(work: Any, chunks: list[int]) -> None:
+    """Chunks handed out to threads as they free up (a chunk is milliseconds of numpy and kernel
+    work, most of it without the GIL), on every allowed core: a core another process holds only
+    computes fewer chunks."""
+    in_pieces(work, chunks, threads_deserved(len(chunks), PARALLEL_MIN_WORK_S, pieces=True))
 
 
 def chunked(args: argparse.Namespace, fn: Any, spec: ChunkedSpec, out: Path) -> tuple[ChunkStore, list[int]]:
@@ -45,7 +53,7 @@ def chunked(args: argparse.Namespace, fn: Any, spec: ChunkedSpec, out: Path) -> 
             store = ChunkStore(out, spec, force=args.force)
             try:
                 with progress_bar("chunks", "chunk") as progress:
-                    return store, run_chunks(fn, spec, store, client=client, progress=progress)
+                    return store, run_chunks(fn, spec, store, client=client, progress=progress, runner=on_cores)
             except BaseException:
                 if new and not any(store.done(i) for i in range(spec.chunks)):
                     shutil.rmtree(out, ignore_errors=True)  # nothing computed: leave nothing
