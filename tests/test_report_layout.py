@@ -116,7 +116,8 @@ def test_the_drawing_process_draws_the_same_bytes(map_and_sweep, tmp_path):
     drawing.start_drawing()
     (tmp_path / "forked").mkdir()
     (tmp_path / "here").mkdir()
-    assert maps.map_figures(ds, tmp_path / "forked") == ["map_heatmaps.png"] and not drawing._EARLY
-    maps.map_figures(ds, tmp_path / "here")
+    pending = maps.map_figures(ds, tmp_path / "forked")  # drawing there while this process goes on
+    assert not drawing._EARLY and pending() == ["map_heatmaps.png"]
+    maps.map_figures(ds, tmp_path / "here")()
     forked, here = (tmp_path / d / "map_heatmaps.png" for d in ("forked", "here"))
     assert forked.read_bytes() == here.read_bytes()

@@ -84,6 +84,7 @@ class ChunkStore:
             with contextlib.suppress(OSError):  # a killed run's half-written file (the caller holds the claim)
                 part.unlink()
         self.folder.mkdir(parents=True, exist_ok=True)
+        self._saved: dict[int, dict[str, np.ndarray]] = {}  # what this run saved, read back without the disk
         mark_folder(folder)
         atomic_write_text(manifest, json.dumps({"digest": self.digest, "spec": _fields(spec)}, indent=2, default=list))
 
@@ -103,8 +104,14 @@ class ChunkStore:
             why = "disk full" if exc.errno == errno.ENOSPC else (exc.strerror or str(exc))
             raise ChunkStoreError(f"could not write chunk {i} to {self.folder}: {why}; the completed chunks are "
                                   "kept there; free space and run the same command again to resume") from None
+        for a in arrays.values():
+            a.setflags(write=False)
+        self._saved[i] = arrays
 
     def load(self, i: int) -> dict[str, np.ndarray]:
+        """Chunk ``i``'s arrays (read-only when this store saved them: then not read from the disk)."""
+        if i in self._saved:
+            return dict(self._saved[i])
         try:
             with np.load(self.path(i)) as data:
                 return {k: data[k] for k in data.files}

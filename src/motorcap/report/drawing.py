@@ -76,10 +76,22 @@ def start_drawing() -> None:
 
 def draw(fn: Callable[..., T], *args: Any) -> T:
     """``fn(*args)`` in the drawing process if one was started (then it is done with), else here."""
+    return draw_soon(fn, *args)()
+
+
+def draw_soon(fn: Callable[..., T], *args: Any) -> Callable[[], T]:
+    """Start ``fn(*args)`` in the drawing process if one was started, and return what waits for
+    its result (then the process is done with), so that the command writes its other files
+    meanwhile; without that process, what is returned runs ``fn`` here."""
     if not _EARLY:
-        return fn(*args)
+        return lambda: fn(*args)
     pool = _EARLY.pop()
-    try:
-        return pool.apply(fn, args)  # type: ignore[no-any-return]
-    finally:
-        pool.terminate()
+    pending = pool.apply_async(fn, args)
+
+    def result() -> T:
+        try:
+            return pending.get()  # type: ignore[no-any-return]
+        finally:
+            pool.terminate()
+
+    return result

@@ -4,6 +4,7 @@ histogram; they only read the labelled arrays."""
 from __future__ import annotations
 
 import io
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -11,7 +12,7 @@ import numpy as np
 
 from motorcap._io import atomic_write_bytes
 from motorcap.labelled import Labelled
-from motorcap.report.drawing import draw
+from motorcap.report.drawing import draw_soon
 
 PANELS = (("pIp_along_per_m_s2", "log10 pI_p along u (1/(m·s²))", True),
           ("intercept_along_m", "intercept a' along u (m)", False),
@@ -30,10 +31,11 @@ def save_png(fig: Any, path: Path) -> list[str]:
     return [path.name]
 
 
-def map_figures(ds: Labelled, folder: Path) -> list[str]:
+def map_figures(ds: Labelled, folder: Path) -> Callable[[], list[str]]:
     """``map_heatmaps.png``: one panel per variable over the first two axes (others at their
-    middle); drawn in the drawing process when the command started one."""
-    return draw(_draw_map, ds, folder / "map_heatmaps.png")
+    middle); drawn in the drawing process when the command started one.  Returns what waits for
+    the file and gives its name (the drawing runs meanwhile)."""
+    return draw_soon(_draw_map, ds, folder / "map_heatmaps.png")
 
 
 def _draw_map(ds: Labelled, path: Path) -> list[str]:
