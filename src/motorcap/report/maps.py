@@ -80,7 +80,7 @@ def map_figure(ds: Labelled) -> Any:
             ax.set_xlabel(f"{dims[1]} ({unit[dims[1]]})")
             ax.set_ylabel(f"{dims[0]} ({unit[dims[0]]})")
         ax.set_title(label + (f"\n(colour clipped to the {CLIP[0]:g}–{CLIP[1]:g} % range)" if log else ""),
-                     fontsize=9)
+                     fontsize=9, y=1.0)  # placed, not moved clear of top tick labels (there are none): same bytes
     extra = ", ".join(f"{k} = {v:.3g}" for k, v in sel.items())
     fig.suptitle("Capability map" + (f" (slice {extra})" if extra else "") + "; xx: unreachable, //: singular",
                  fontsize=10)
@@ -114,6 +114,6 @@ def sweep_histogram(ds: Labelled) -> Any:
     ax.set_xlabel("log10 pI_p along u (1/(m·s²))")
     ax.set_ylabel("samples")
     ax.legend(fontsize=7)
-    ax.set_title("Distribution of pI_p under the model-error distributions")
+    ax.set_title("Distribution of pI_p under the model-error distributions", y=1.0)
     fig.subplots_adjust(left=0.11, right=0.97, bottom=0.16, top=0.9)  # the x label inside the figure
     return fig
