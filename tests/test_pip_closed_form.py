@@ -83,12 +83,46 @@ def test_zero_mass_error_gives_infinite_pip(planar):
     assert np.all(np.isinf(res.pIp)) and np.all(res.quadratic == 0)
 
 
-def test_pseudo_inverse_is_numpys_pinv_to_the_bit():
+@pytest.mark.parametrize("n", [3, 6, 7, 9])
+def test_pseudo_inverse_is_numpys_pinv(n, monkeypatch):
+    """The generated Jacobi kernel within 2e-14 of numpy's pinv and SVD where J is well
+    conditioned; near-singular (condition number 30 to 1e12) and rank-deficient ones, numpy's
+    pinv to the bit."""
+    from motorcap.constraint.conditioning import KERNEL_CONDITION, pseudo_inverse
+
+    rng = np.random.default_rng(7 + n)
+    J = rng.normal(size=(4000, 3, n))
+    J[:20, 2] = J[:20, 1] * 1e-17  # rank-deficient: the same singular values dropped
+    J[20:400, 2] = J[20:400, 1] + 10.0 ** rng.uniform(-12, -1, (380, 1)) * rng.normal(size=(380, n))
+    J[400:600] *= 10.0 ** rng.uniform(-8, 8, (200, 1, 1))  # any scale
+    J[600:620, :, 1] = J[600:620, :, 0]  # two equal columns: still full row rank for n > 3
+    from motorcap.constraint import conditioning
+
+    routed: list[int] = []
+    svd = conditioning._svd_pseudo_inverse
+    monkeypatch.setattr(conditioning, "_svd_pseudo_inverse", lambda x: routed.append(len(x)) or svd(x))
+    J_plus, s = pseudo_inverse(J)
+    ref, ref_s = np.linalg.pinv(J), np.linalg.svd(J, compute_uv=False)
+    cond = ref_s[:, 0] / np.where(ref_s[:, 2] > 0, ref_s[:, 2], 1e-300)
+    kernel = cond < KERNEL_CONDITION * (1 - 1e-9)
+    assert 0.5 < kernel.mean() < 0.95  # both paths are exercised
+    scale = np.abs(ref).max(axis=(1, 2))
+    assert (np.abs(J_plus - ref).max(axis=(1, 2))[kernel] <= 2e-14 * scale[kernel]).all()
+    np.testing.assert_allclose(s[kernel], ref_s[kernel], rtol=2e-14 * KERNEL_CONDITION, atol=0)
+    assert (np.abs(s - ref_s).max(axis=1)[kernel] <= 2e-15 * ref_s[kernel, 0]).all()
+    far = cond > KERNEL_CONDITION * (1 + 1e-9)
+    assert routed == [int((~kernel).sum())]  # only those went through numpy's SVD
+    np.testing.assert_array_equal(J_plus[far], ref[far])
+    np.testing.assert_allclose(s[far], ref_s[far], rtol=1e-13, atol=0)  # svd with and without vectors: 1 ulp
+    one, one_s = pseudo_inverse(J[700])  # one matrix: the same as in the batch
+    np.testing.assert_array_equal(one, J_plus[700])
+    np.testing.assert_array_equal(one_s, s[700])
+
+
+def test_pseudo_inverse_of_fewer_than_three_columns_and_of_zero():
     from motorcap.constraint.conditioning import pseudo_inverse
 
-    rng = np.random.default_rng(7)
-    J = rng.normal(size=(200, 3, 6))
-    J[:20, 2] = J[:20, 1] * 1e-17  # rank-deficient: the same singular values dropped
-    J_plus, s = pseudo_inverse(J)
-    np.testing.assert_array_equal(J_plus, np.linalg.pinv(J))
-    np.testing.assert_allclose(s, np.linalg.svd(J, compute_uv=False), rtol=1e-13, atol=1e-30)
+    J = np.random.default_rng(3).normal(size=(50, 3, 2))
+    np.testing.assert_array_equal(pseudo_inverse(J)[0], np.linalg.pinv(J))
+    zero, s = pseudo_inverse(np.zeros((2, 3, 6)))
+    assert np.all(zero == 0.0) and np.all(s == 0.0)

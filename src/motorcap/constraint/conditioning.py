@@ -8,6 +8,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from motorcap.arrays import spread_points
+from motorcap.dynamics.lanes import evaluate, matrix_kernel
 from motorcap.dynamics.threads import in_parts
 from motorcap.exceptions import SingularConfigurationError
 from motorcap.robots.model import Robot
@@ -24,10 +25,33 @@ def position_jacobian(robot: Robot, q: ArrayLike) -> FloatArray:
     return robot.jacobian(q)[..., :3, :]
 
 
+KERNEL_CONDITION = 30.0  # below it J⁺ comes from the generated kernel (within 2e-14 of numpy's pinv)
+
+
 def pseudo_inverse(J: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """``J⁺`` (..., n, 3) and the singular values (..., 3) of ``J`` (..., 3, n) from one SVD;
-    ``J⁺`` as :func:`numpy.linalg.pinv` computes it (singular values below 1e-15 of the largest
-    dropped), to the bit."""
+    """``J⁺`` (..., n, 3) and the singular values (..., min(3, n)) of ``J`` (..., 3, n).
+
+    Where ``J`` is well conditioned (condition number below :data:`KERNEL_CONDITION`) both come
+    from the generated one-sided Jacobi kernel (:func:`motorcap.dynamics.algorithms.pinv`, 17×
+    numpy's batched SVD): within 2e-14 (relative to the largest entry) of
+    :func:`numpy.linalg.pinv`.  Near-singular or rank-deficient matrices (a planar arm's, all),
+    and any the rotations left unconverged, get numpy's SVD, and ``J⁺`` as ``pinv`` computes it
+    to the bit (singular values below 1e-15 of the largest dropped)."""
+    J = np.asarray(J, dtype=np.float64)
+    n = J.shape[-1]
+    if n < 3 or J.ndim < 2 or J.shape[-2] != 3:
+        return _svd_pseudo_inverse(J)
+    flat = J.reshape(-1, 3, n)
+    out = evaluate(matrix_kernel("pinv", n), [np.ascontiguousarray(flat[:, r]) for r in range(3)])
+    J_plus, s, off = out[:, :3 * n].reshape(-1, n, 3), out[:, 3 * n:3 * n + 3], out[:, -1]
+    redo = ~(KERNEL_CONDITION * s[:, 2] > s[:, 0]) | ~(off <= 1e-14) | ~np.all(np.isfinite(out), axis=-1)
+    if redo.any():
+        J_plus[redo], s[redo] = _svd_pseudo_inverse(flat[redo])
+    return J_plus.reshape(*J.shape[:-2], n, 3), s.reshape(*J.shape[:-2], 3)
+
+
+def _svd_pseudo_inverse(J: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """``J⁺`` and the singular values from one SVD: ``J⁺`` numpy's ``pinv``'s to the bit."""
     parts = in_parts(lambda x: np.linalg.svd(x, full_matrices=False), J, SVD_S_EACH)  # the same bits, on idle cores
     u, s, vt = (np.concatenate(p) for p in zip(*parts, strict=True))
     large = s > 1e-15 * np.amax(s, axis=-1, keepdims=True)

@@ -285,3 +285,58 @@ def jacobian(ch: Chain, src: dict[str, FloatArray]) -> tuple[Graph, Params, int,
 
 
 TRACERS = {"aba": aba, "rnea": rnea, "crba": crba, "frames": frames, "jacobian": jacobian}
+
+JACOBI_SWEEPS = 6  # one-sided Jacobi on three rows: quadratic convergence, off-orthogonality ~1e-16 after 4-5
+
+
+def pinv(n: int) -> tuple[Graph, Params, int, list[Sym]]:
+    """The pseudo-inverse of a 3 × n matrix (n >= 3) by one-sided Jacobi rotations of its rows;
+    X rows: the matrix's three rows.  Outputs ``J⁺`` (n × 3, row-major), the singular values (3,
+    descending) and the largest off-orthogonality ``|w_i·w_j| / (|w_i| |w_j|)`` of the rotated
+    rows (how far from converged).  The rotations ``Q`` make the rows ``W = Q J`` orthogonal, so
+    ``J = Qᵀ Σ Vᵀ`` with ``σ_i = |w_i|``, ``v_i = w_i / σ_i``, and ``J⁺ = Σ_i w_iᵀ q_i / σ_i²``
+    over the ``σ_i`` above ``1e-15 σ_max`` (numpy's ``pinv`` drops the others too)."""
+    g = S.Graph()
+    P = Params(g, {})
+    W = [[g.name(f"x{r * n + k}") for k in range(n)] for r in range(3)]
+    one, zero = g.const(1.0), g.const(0.0)
+    Q = [[one if a == b else zero for b in range(3)] for a in range(3)]
+    pairs = ((0, 1), (0, 2), (1, 2))
+    for _ in range(JACOBI_SWEEPS):
+        for i, j in pairs:
+            a, b, c = S.dot(W[i], W[i]), S.dot(W[j], W[j]), S.dot(W[i], W[j])
+            safe = g.where("==", c, 0.0, one, c)
+            zeta = (b - a) / (2.0 * safe)
+            t0 = one / (g.where("<", zeta, 0.0, -zeta, zeta) + g.sqrt(1.0 + zeta * zeta))
+            t = g.where("==", c, 0.0, zero, g.where("<", zeta, 0.0, -t0, t0))  # tan of the angle that zeroes c
+            cs = one / g.sqrt(1.0 + t * t)
+            sn = cs * t
+            W[i], W[j] = [cs * x - sn * y for x, y in zip(W[i], W[j], strict=True)], \
+                [sn * x + cs * y for x, y in zip(W[i], W[j], strict=True)]
+            Q[i], Q[j] = [cs * x - sn * y for x, y in zip(Q[i], Q[j], strict=True)], \
+                [sn * x + cs * y for x, y in zip(Q[i], Q[j], strict=True)]
+    norm2 = [S.dot(w, w) for w in W]
+    off = zero
+    for i, j in pairs:
+        d = g.sqrt(norm2[i] * norm2[j])
+        rel = S.dot(W[i], W[j]) / g.where("==", d, 0.0, one, d)
+        off = g.where("<", off, rel * rel, rel * rel, off)
+    rows = [(norm2[r], W[r], Q[r]) for r in range(3)]
+    for i, j in ((0, 1), (1, 2), (0, 1)):  # sort by |w| descending: compare and swap
+        (ni, wi, qi), (nj, wj, qj) = rows[i], rows[j]
+
+        def pick(x: Sym, y: Sym, ni: Sym = ni, nj: Sym = nj) -> Sym:
+            return g.where("<", ni, nj, y, x)
+
+        rows[i] = (pick(ni, nj), [pick(x, y) for x, y in zip(wi, wj, strict=True)],
+                   [pick(x, y) for x, y in zip(qi, qj, strict=True)])
+        rows[j] = (pick(nj, ni), [pick(y, x) for x, y in zip(wi, wj, strict=True)],
+                   [pick(y, x) for x, y in zip(qi, qj, strict=True)])
+    s = [g.sqrt(r[0]) for r in rows]
+    inv2 = [g.where("<", 1e-15 * s[0], s[r], one / rows[r][0], zero) for r in range(3)]
+    J_plus = [S.dot([rows[r][1][k] * inv2[r] for r in range(3)], [rows[r][2][col] for r in range(3)])
+              for k in range(n) for col in range(3)]
+    return g, P, 3 * n, [*J_plus, *s, g.sqrt(off)]
+
+
+MATRIX_TRACERS = {"pinv": pinv}  # kernels on matrices, not on a chain

@@ -219,8 +219,8 @@ def function(name: str, g: Graph, P: Params, n_in: int, outs: list[Sym], lanes: 
             body.append(f"%{v.text} = {_ARITH[op]} contract {V} {a[0]}, {a[1]}")
         elif op == "neg":
             body.append(f"%{v.text} = fneg {V} {a[0]}")
-        elif op == "floor":
-            body.append(f"%{v.text} = call {V} @llvm.floor.v{lanes}f64({V} {a[0]})")
+        elif op in ("floor", "sqrt"):
+            body.append(f"%{v.text} = call {V} @llvm.{op}.v{lanes}f64({V} {a[0]})")
         else:  # where< / where==
             test = "olt" if op == "where<" else "oeq"
             body += [f"%{v.text}.c = fcmp {test} {V} {a[0]}, {a[1]}",
@@ -228,6 +228,6 @@ def function(name: str, g: Graph, P: Params, n_in: int, outs: list[Sym], lanes: 
     for k, v in enumerate(outs):
         body += [f"%y{k}.a = getelementptr double, ptr %W, i64 {(n_in + k) * lanes}",
                  f"store {V} {val(v)}, ptr %y{k}.a, align 8"]
-    return "\n".join([f"declare {V} @llvm.floor.v{lanes}f64({V})", "",
+    return "\n".join([f"declare {V} @llvm.floor.v{lanes}f64({V})", f"declare {V} @llvm.sqrt.v{lanes}f64({V})", "",
                       f"define void @{name}(ptr noalias readonly %P, ptr noalias %W) nounwind {{", "entry:",
                       *(f"  {x}" for x in body), "  ret void", "}", ""])

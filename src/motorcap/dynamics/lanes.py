@@ -23,6 +23,7 @@ import hashlib
 import sys
 import threading
 from collections import OrderedDict
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cache
 from itertools import pairwise
@@ -31,11 +32,23 @@ from pathlib import Path
 import numpy as np
 
 from motorcap.dynamics import kernel_cache
-from motorcap.dynamics.algorithms import TRACERS
+from motorcap.dynamics.algorithms import MATRIX_TRACERS, TRACERS
 from motorcap.dynamics.chain import Chain
 from motorcap.dynamics.driver import drive
-from motorcap.dynamics.emit import FRICTION, HEADER, LANES, FloatArray, Slot, function, sources, structure, values
+from motorcap.dynamics.emit import (
+    FRICTION,
+    HEADER,
+    LANES,
+    FloatArray,
+    Params,
+    Slot,
+    function,
+    sources,
+    structure,
+    values,
+)
 from motorcap.dynamics.native import NativeKernel, cached, cached_module
+from motorcap.dynamics.symbolic import Graph, Sym
 from motorcap.dynamics.threads import on_threads, threads_deserved
 from motorcap.exceptions import ResourceLimitError
 
@@ -124,9 +137,21 @@ def _new_kernel(chain: Chain, algorithm: str, lanes: int) -> Kernel:
     src = sources(chain)
     key = (structure(chain, src), algorithm, lanes)
     if key not in _BY_STRUCTURE:
-        _BY_STRUCTURE[key] = _indexed(key, src) or _generated(chain, src, algorithm, lanes, key)
+        _BY_STRUCTURE[key] = _indexed(key, src) or _generated(lambda: TRACERS[algorithm](chain, src), algorithm,
+                                                              lanes, key)
     fn, slots, n_out, path = _BY_STRUCTURE[key]
     return Kernel(fn, values(list(slots), src), slots, INPUT_ROWS[algorithm], n_out, path, src)
+
+
+def matrix_kernel(algorithm: str, n: int) -> Kernel:
+    """A kernel on 3 × ``n`` matrices rather than a chain (``pinv``: the pseudo-inverse and
+    singular values, :func:`motorcap.dynamics.algorithms.pinv`); its inputs are the rows."""
+    key = (f"3x{n}".encode(), algorithm, LANES)
+    if key not in _BY_STRUCTURE:
+        _BY_STRUCTURE[key] = _indexed(key, {}) or _generated(lambda: MATRIX_TRACERS[algorithm](n), algorithm,
+                                                             LANES, key)
+    fn, slots, n_out, path = _BY_STRUCTURE[key]
+    return Kernel(fn, values(list(slots), {}), slots, 3, n_out, path, {})
 
 
 _Compiled = tuple[NativeKernel, tuple[Slot, ...], int, Path]
@@ -172,10 +197,10 @@ def _indexed(key: tuple[bytes, str, int], src: dict[str, FloatArray]) -> _Compil
     return None if fn is None else (fn, slots, n_out, path)
 
 
-def _generated(chain: Chain, src: dict[str, FloatArray], algorithm: str, lanes: int,
+def _generated(trace: Callable[[], tuple[Graph, Params, int, list[Sym]]], algorithm: str, lanes: int,
                key: tuple[bytes, str, int]) -> _Compiled:
-    """Trace ``algorithm`` on ``chain``, compile (or find in the cache) its module, and index it."""
-    g, P, n_in, outs = TRACERS[algorithm](chain, src)
+    """Trace ``algorithm`` (``trace()``), compile (or find in the cache) its module, and index it."""
+    g, P, n_in, outs = trace()
     fn, path = cached(HEADER + "\n\n" + function(algorithm, g, P, n_in, outs, lanes), algorithm)
     index = _index_key(key)
     if index:

@@ -17,8 +17,9 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 #: The operations a line may hold, with their operand counts: IEEE arithmetic, negation,
-#: ``floor``, and the selects ``x if a < b else y`` (``where<``) and ``x if a == b else y``.
-OPS = {"+": 2, "-": 2, "*": 2, "/": 2, "neg": 1, "floor": 1, "where<": 4, "where==": 4}
+#: ``floor``, the correctly rounded ``sqrt``, and the selects ``x if a < b else y``
+#: (``where<``) and ``x if a == b else y``.
+OPS = {"+": 2, "-": 2, "*": 2, "/": 2, "neg": 1, "floor": 1, "sqrt": 1, "where<": 4, "where==": 4}
 
 
 class Sym:
@@ -98,6 +99,9 @@ class Graph:
 
     def floor(self, x: Sym | float) -> Sym:
         return self.op("floor", x)
+
+    def sqrt(self, x: Sym | float) -> Sym:
+        return self.op("sqrt", x)
 
     def where(self, test: str, a: Sym | float, b: Sym | float, x: Sym | float, y: Sym | float) -> Sym:
         """``x if a < b else y`` (``test`` ``"<"``) or ``x if a == b else y`` (``"=="``): a select,
