@@ -6,7 +6,8 @@ Each run is a fresh process, on the default thread count and on one thread
 spins on one core:
 * inverse dynamics of 10^4 PUMA states in one call (ns per state);
 * 20,000 small calls of 4 states (the shape of a Monte-Carlo sweep's work; µs per call);
-* the closed-loop paper grid (996 trials with their twins; s).
+* the closed-loop paper grid (996 trials with their twins; s);
+* the 10^5-point map's chunks, computed and saved as ``motorcap map`` does (s).
 motorcap runs small batches on one thread, gives a call no more threads than other processes
 leave idle, and never starts numba's spinning OpenMP pool (motorcap.dynamics.threads), so the
 default should never be slower than one thread.
@@ -40,17 +41,29 @@ closed_loop_trials(p, task, [-0.01], speeds_grid(task, [1.0]))
 t = time.perf_counter()
 closed_loop_trials(p, task, [-0.01, -0.006, -0.002], speeds_grid(task, tmt_sweep(0.18, 1.0, 0.01)))
 loop = time.perf_counter() - t
-print(big, small, loop)
+import tempfile
+from pathlib import Path
+from motorcap.capability.maps import GridAxis, MapSpec, compute_map_chunk
+from motorcap.cli.commands.chunked import on_cores
+from motorcap.distributed.chunks import ChunkStore, run_chunks
+spec = MapSpec("puma560", (GridAxis("j2", 0.5, 2.0, 317), GridAxis("j3", -3.0, -1.5, 317)),
+               tuple(p.configuration("qg")))
+compute_map_chunk(spec, 0)
+with tempfile.TemporaryDirectory() as tmp:
+    t = time.perf_counter()
+    run_chunks(compute_map_chunk, spec, ChunkStore(Path(tmp) / "m", spec), runner=on_cores)
+    grid = time.perf_counter() - t
+print(big, small, loop, grid)
 """
 
 
-def run(threads: str | None) -> tuple[float, float, float]:
+def run(threads: str | None) -> tuple[float, float, float, float]:
     env = dict(os.environ)
     if threads:
         env["NUMBA_NUM_THREADS"] = threads
     out = subprocess.run([sys.executable, "-c", WORK], capture_output=True, text=True, env=env, check=True)
-    big, small, loop = map(float, out.stdout.split())
-    return big, small, loop
+    big, small, loop, grid = map(float, out.stdout.split())
+    return big, small, loop, grid
 
 
 ROUNDS = 4  # each figure is the median of this many runs, the modes interleaved A B B A (no order effect)
@@ -64,17 +77,18 @@ def main() -> None:
         time.sleep(0.3)
         try:
             modes = (("default threads", None), ("1 thread", "1"))
-            runs: dict[str, list[tuple[float, float, float]]] = {name: [] for name, _ in modes}
+            runs: dict[str, list[tuple[float, float, float, float]]] = {name: [] for name, _ in modes}
             for r in range(ROUNDS):
                 for name, threads in modes[::-1] if r % 2 else modes:  # ABBA: no order effect
                     runs[name].append(run(threads))
             for name, _ in modes:
-                big, small, loop = (sorted(x) for x in zip(*runs[name], strict=True))
+                big, small, loop, grid = (sorted(x) for x in zip(*runs[name], strict=True))
                 print(f"{'beside a busy process' if load else 'idle':22s} {name:16s} "
                       f"inverse dynamics 10^4 states: {statistics.median(big):4.0f} ns/state "
                       f"({big[0]:.0f}-{big[-1]:.0f}); "
                       f"4-state calls: {statistics.median(small):5.1f} µs/call ({small[0]:.1f}-{small[-1]:.1f}); "
-                      f"closed-loop grid {statistics.median(loop):4.2f} s ({loop[0]:.2f}-{loop[-1]:.2f})")
+                      f"closed-loop grid {statistics.median(loop):4.2f} s ({loop[0]:.2f}-{loop[-1]:.2f}); "
+                      f"10^5-point map's chunks {statistics.median(grid):4.2f} s ({grid[0]:.2f}-{grid[-1]:.2f})")
         finally:
             if hog is not None:
                 hog.kill()
