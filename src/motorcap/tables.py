@@ -259,15 +259,7 @@ def read_table(path: str | Path, max_rows: int | None = None) -> Table:
     """A CSV file as a :class:`Table` (see the module docstring), every failure a
     :class:`TableError`; with ``max_rows``, a file that holds more rows is refused, estimated from
     its size before it is read.  Files above :data:`OWN_READER_BYTES` go through pandas' parser."""
-    path = Path(path)
-    problem = input_problem(path)
-    if problem:
-        raise TableError(str(path), problem)
-    if max_rows is not None:
-        estimate = _estimated_rows(path)
-        if estimate > 1.2 * max_rows:
-            raise TableError(str(path), f"about {estimate:,.0f} rows, more than the {max_rows:,} this table may hold; "
-                                        "give the per-condition means (or a sample) instead")
+    path = _readable(path, max_rows)
     if path.stat().st_size > OWN_READER_BYTES:
         table = Table.from_pandas(read_csv(path, max_rows))
     else:
@@ -283,17 +275,13 @@ def read_table(path: str | Path, max_rows: int | None = None) -> Table:
             raise TableError(str(path), f"not a readable CSV: {exc}") from None
         if not table.columns:
             raise TableError(str(path), "empty file")
-    if max_rows is not None and len(table) > max_rows:
-        raise TableError(str(path), f"more than {max_rows:,} rows; give the per-condition means (or a sample) instead")
+    _at_most(len(table), max_rows, path)
     return table
 
 
-def read_csv(path: str | Path, max_rows: int | None = None) -> pd.DataFrame:
-    """A CSV file as a DataFrame (``#`` comments allowed), every failure a :class:`TableError`;
-    with ``max_rows``, a file that holds more rows is refused, estimated from its size before
-    it is read and checked while reading."""
-    import pandas as pd
-
+def _readable(path: str | Path, max_rows: int | None) -> Path:
+    """``path`` once it is a regular file of sane size that holds, by its size, no more than
+    about ``max_rows`` rows (else a :class:`TableError` saying which)."""
     path = Path(path)
     problem = input_problem(path)
     if problem:
@@ -303,6 +291,21 @@ def read_csv(path: str | Path, max_rows: int | None = None) -> pd.DataFrame:
         if estimate > 1.2 * max_rows:
             raise TableError(str(path), f"about {estimate:,.0f} rows, more than the {max_rows:,} this table may hold; "
                                         "give the per-condition means (or a sample) instead")
+    return path
+
+
+def _at_most(rows: int, max_rows: int | None, path: Path) -> None:
+    if max_rows is not None and rows > max_rows:
+        raise TableError(str(path), f"more than {max_rows:,} rows; give the per-condition means (or a sample) instead")
+
+
+def read_csv(path: str | Path, max_rows: int | None = None) -> pd.DataFrame:
+    """A CSV file as a DataFrame (``#`` comments allowed), every failure a :class:`TableError`;
+    with ``max_rows``, a file that holds more rows is refused, estimated from its size before
+    it is read and checked while reading."""
+    import pandas as pd
+
+    path = _readable(path, max_rows)
     try:
         table = pd.read_csv(path, comment="#", nrows=None if max_rows is None else max_rows + 1)
     except FileNotFoundError:
@@ -313,8 +316,7 @@ def read_csv(path: str | Path, max_rows: int | None = None) -> pd.DataFrame:
         raise TableError(str(path), "empty file") from None
     except (pd.errors.ParserError, UnicodeDecodeError, ValueError, OverflowError) as exc:
         raise TableError(str(path), f"not a readable CSV: {str(exc).splitlines()[0]}") from None
-    if max_rows is not None and len(table) > max_rows:
-        raise TableError(str(path), f"more than {max_rows:,} rows; give the per-condition means (or a sample) instead")
+    _at_most(len(table), max_rows, path)
     dup = sorted({c.split(".")[0] for c in table.columns if _mangled(c, table.columns)})
     if dup:
         raise TableError(str(path), f"column {dup[0]!r} appears more than once; keep one")
