@@ -26,12 +26,14 @@ _WHERE = {
     "with_dh_error": "motorcap.robots.errors", "with_friction_error": "motorcap.robots.errors",
     "with_joint_placement_error": "motorcap.robots.errors", "with_link_mass_scale": "motorcap.robots.errors",
     "with_mass_error": "motorcap.robots.errors",
+    "Table": "motorcap.tables", "read_table": "motorcap.tables",
 }
 
 __all__ = [
     "DHTable", "Frame", "IKResult", "InvalidParameterError", "Joint", "Link", "MotorcapError", "Pose", "Prepared",
-    "Robot", "RobotFileError", "SingularConfigurationError", "TableError", "UnknownNameError", "UnreachableTargetError",
-    "builtin_robots", "load_dh_toml", "load_robot", "load_urdf", "published_robots", "solve_ik", "with_dh_error",
+    "Robot", "RobotFileError", "SingularConfigurationError", "Table", "TableError", "UnknownNameError",
+    "UnreachableTargetError", "builtin_robots", "load_dh_toml", "load_robot", "load_urdf", "published_robots",
+    "read_table", "solve_ik", "with_dh_error",
     "with_friction_error", "with_joint_placement_error", "with_link_mass_scale", "with_mass_error",
 ]
 
@@ -83,3 +85,4 @@ if TYPE_CHECKING:  # the same names, for type checkers and IDEs
         with_link_mass_scale,
         with_mass_error,
     )
+    from motorcap.tables import Table, read_table
