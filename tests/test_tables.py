@@ -185,3 +185,19 @@ def test_a_table_is_an_immutable_value():
         Table({"a": [1, 2], "b": [1, 2, 3]})
     with pytest.raises(ValueError, match="1-D"):
         Table({"a": np.zeros((2, 2))})
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.lists(st.sampled_from([*'ab1.5e-,"#\n\r \t\x00é;', "nan", "True", "1e999"]), max_size=40).map("".join))
+def test_any_text_reads_as_a_table_or_one_table_error(tmp_path_factory, text):
+    """Hostile text (quotes left open, NUL bytes, lone carriage returns, comments inside quotes)
+    gives a table of the header's width or a TableError, nothing else."""
+    path = tmp_path_factory.mktemp("t") / "t.csv"
+    path.write_text(text, encoding="utf-8")
+    try:
+        table = read_table(path)
+    except TableError as exc:
+        assert "\n" not in str(exc).strip()
+        return
+    assert table.columns and all(len(table[c]) == len(table) for c in table.columns)
+    table.to_csv()  # and it writes back
