@@ -113,6 +113,8 @@ FIT_BAD = {
     "one_speed": ("distance_m,rho_per_s,dx_m,dy_m,dz_m\n0.1,1,0,0,0\n0.1,1,0,0,0\n", "distinct speeds"),
     "empty": ("", "empty file"),
     "text": ("distance_m,rho_per_s,dx_m,dy_m,dz_m\n0.1,fast,0,0,0\n", "'fast' is not a finite number"),
+    "along_text": ("distance_m,rho_per_s,dx_m,dy_m,dz_m,d_along_m\n0.1,1,0,0,0,x\n0.1,2,0,0,0,0\n",
+                   "column d_along_m row 1: 'x' is not a finite number"),
 }
 
 

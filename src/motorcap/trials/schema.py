@@ -63,7 +63,8 @@ def validate_trials(table: TableLike, source: str = "trials table",
                                  f"{', '.join(required)} (see motorcap.trials.schema)")
     if len(table) == 0:
         raise TableError(source, "no rows")
-    values = {c: numeric_column(table, c, source) for c in required}
+    numeric = [*required, *(c for c in ("d_along_m",) if c in table and c not in required)]  # the fit reads it too
+    values = {c: numeric_column(table, c, source) for c in numeric}
     for c in ("distance_m", "rho_per_s"):
         if c in values and (values[c] <= 0).any():
             row = int(np.flatnonzero(values[c] <= 0)[0])
