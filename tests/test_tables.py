@@ -39,7 +39,7 @@ FILES = {
     "comments and blank lines": "# a header comment\n\na,b\n1,2 # trailing note\n\n3,4\n# end\n",
     "missing cells": "a,b,c,d\n1,,x,True\n2,NA,,False\n3,nan,N/A,True\n",
     "short rows are padded": "a,b,c\n1,2\n3,4,5\n",
-    "quoted": 'name,v\n"a, b",1\n"say ""hi""",2\n"two\nlines",3\n',
+    "quoted": 'name,v\n"a, b",1\n"say ""hi""",2\n"two\nlines",3\n"trial #3",4 # a note\n',
     "numbers": "i,f,e,s\n-1,1e-3,+2,inf\n7,.5,3.,-inf\n",
     "integer with a gap": "i\n1\n\n2\n",
     "booleans": "b,c\nTrue,true\nFALSE,false\n",

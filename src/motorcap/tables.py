@@ -38,6 +38,7 @@ MISSING = frozenset({"", "#N/A", "#N/A N/A", "#NA", "-1.#IND", "-1.#QNAN", "-NaN
 _BOOLS = {"True": True, "TRUE": True, "true": True, "False": False, "FALSE": False, "false": False}
 _INTEGER = re.compile(r"\s*[+-]?\d+\s*")
 _FLOAT = re.compile(r"\s*[+-]?(\d+\.?\d*([eE][+-]?\d+)?|\.\d+([eE][+-]?\d+)?|inf|infinity)\s*", re.IGNORECASE)
+_COMMENT = re.compile(r'("(?:[^"]|"")*")|#[^\r\n]*')  # a quoted field (kept whole), or a comment to the line's end
 OWN_READER_BYTES = 1 << 20  # larger files go through pandas' C parser (5x faster from about 10^5 cells)
 
 
@@ -224,12 +225,11 @@ def _typed(cells: list[str]) -> np.ndarray:
 
 def _parsed(text: str, source: str) -> Table:
     """CSV text as a table: the first line that is not blank or a ``#`` comment names the
-    columns; ``#`` ends a line's values; blank lines are skipped."""
-    rows = []
-    for row in csv.reader(io.StringIO(text, newline="")):
-        cut = _uncommented(row)
-        if cut and not (len(cut) == 1 and not cut[0].strip()):
-            rows.append(cut)
+    columns; ``#`` outside quotes ends a line's values; blank lines are skipped."""
+    if "#" in text:
+        text = _COMMENT.sub(lambda m: m.group(1) or "", text)
+    rows = [row for row in csv.reader(io.StringIO(text, newline="")) if row and not (len(row) == 1
+                                                                                    and not row[0].strip())]
     if not rows:
         raise TableError(source, "empty file")
     header, body = rows[0], rows[1:]
@@ -244,15 +244,6 @@ def _parsed(text: str, source: str) -> Table:
             raise TableError(source, f"not a readable CSV: row {i + 1} has {len(row)} fields, the header {width}")
     cells = list(zip(*(row + [""] * (width - len(row)) for row in body), strict=True)) if body else [()] * width
     return Table({name: _typed(list(col)) for name, col in zip(header, cells, strict=True)})
-
-
-def _uncommented(row: list[str]) -> list[str]:
-    """The fields before a ``#`` (a field starting with or holding ``#`` ends the row there)."""
-    for i, field in enumerate(row):
-        if "#" in field:
-            head = field.split("#", 1)[0]
-            return [*row[:i], head] if head or i else []
-    return row
 
 
 def read_table(path: str | Path, max_rows: int | None = None) -> Table:
