@@ -183,3 +183,14 @@ def test_feasibility_closed_loop_mode(puma):
     assert ((ratio > 0.5) & (ratio < 1.5)).all() and not np.allclose(ratio, 1.0, rtol=1e-6)
     with pytest.raises(motorcap.InvalidParameterError, match="mode"):
         feasibility(puma, cond, mode="hardware")
+
+
+@pytest.mark.parametrize("header", ["width_in,amplitude_in,mt_ms,error_pct", "distance_in,width_in,mt_ms,endpoint_in"])
+def test_a_human_file_without_rows_is_one_line(header, tmp_path, capsys):
+    from motorcap.cli import main
+
+    path = tmp_path / "h.csv"
+    path.write_text(header + "\n")
+    assert main(["fitts", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert "no rows" in err and len(err.strip().splitlines()) == 1

@@ -38,6 +38,8 @@ def read_human(table: TableLike, source: str = "human data") -> Table:
     error_rate``) from a per-condition or per-trial table (a :class:`~motorcap.tables.Table` or
     DataFrame) with unit-tagged columns (``distance_in``/``amplitude_in``, ``width_mm``,
     ``mt_ms`` or ``mt_s``, ``error_pct`` or ``error_rate``, ``endpoint_in``...)."""
+    if len(table) == 0:
+        raise TableError(source, "no rows; give one row per condition (or per trial)")
     D = _length(table, ("distance", "amplitude"), source)
     W = _length(table, ("width",), source)
     mt_cols = [c for c in ("mt_s", "mt_ms") if c in table.columns]
