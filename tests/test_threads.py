@@ -92,3 +92,32 @@ def test_a_forked_child_gets_threads_of_its_own():
     assert threads.on_threads(abs, [-1, -2]) == [1, 2]  # the parent's pool is running
     with mp.get_context("fork").Pool(1) as pool:
         assert pool.apply_async(threads.on_threads, (abs, [-3, -4])).get(timeout=30) == [3, 4]
+
+
+def test_a_call_on_a_pool_thread_runs_on_that_thread(monkeypatch):
+    """Work handed to the pool that asks for threads itself gets one: waiting on the pool from one
+    of its own threads could wait forever."""
+    monkeypatch.setattr(threads, "idle_cpus", lambda: 2)
+    monkeypatch.setattr(threads, "allowed_threads", lambda: 2)
+    assert threads.threads_deserved(10**6) == 2  # here, on the caller's thread
+    seen: list[int] = []
+    threads.in_pieces(lambda p: seen.append(threads.threads_deserved(10**6)), [0, 1, 2, 3], 2)
+    assert seen == [1, 1, 1, 1]
+
+
+def test_map_chunks_on_threads_are_the_chunks_in_order(puma, tmp_path):
+    """The command line's runner (chunks handed out to threads) saves the same arrays, bit for bit,
+    as one thread computing them in order."""
+    from motorcap.capability.maps import GridAxis, MapSpec, assemble_map, compute_map_chunk
+    from motorcap.cli.commands.chunked import on_cores
+    from motorcap.distributed.chunks import ChunkStore, in_order, run_chunks
+
+    spec = MapSpec("puma560", (GridAxis("j2", 0.5, 2.0, 41), GridAxis("j3", -3.0, -1.5, 37)),
+                   tuple(puma.configuration("qg")), chunk_size=97)
+    maps = []
+    for name, runner in (("threads", on_cores), ("order", in_order)):
+        store = ChunkStore(tmp_path / name, spec)
+        assert run_chunks(compute_map_chunk, spec, store, runner=runner) == list(range(spec.chunks))
+        maps.append(assemble_map(spec, store))
+    for name in maps[0].variables:
+        np.testing.assert_array_equal(maps[0][name], maps[1][name])
