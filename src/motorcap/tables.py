@@ -105,8 +105,7 @@ class Table:
 
     def with_columns(self, columns: Mapping[str, Any]) -> Table:
         """This table with ``columns`` added at the end, or replacing those of the same name in place."""
-        rows = len(self) if self.data else None
-        return Table({**self.data, **{k: _column(v, rows) for k, v in columns.items()}})
+        return Table({**self.data, **columns})  # a scalar repeats over the rows this table has
 
     def select(self, names: Iterable[str]) -> Table:
         """Only the columns ``names``, in that order."""
@@ -252,7 +251,7 @@ def read_table(path: str | Path, max_rows: int | None = None) -> Table:
     its size before it is read.  Files above :data:`OWN_READER_BYTES` go through pandas' parser."""
     path = _readable(path, max_rows)
     if path.stat().st_size > OWN_READER_BYTES:
-        table = Table.from_pandas(read_csv(path, max_rows))
+        table = Table.from_pandas(_pandas_read(path, max_rows))
     else:
         try:
             text = path.read_text(encoding="utf-8-sig")
@@ -294,9 +293,13 @@ def read_csv(path: str | Path, max_rows: int | None = None) -> pd.DataFrame:
     """A CSV file as a DataFrame (``#`` comments allowed), every failure a :class:`TableError`;
     with ``max_rows``, a file that holds more rows is refused, estimated from its size before
     it is read and checked while reading."""
+    return _pandas_read(_readable(path, max_rows), max_rows)
+
+
+def _pandas_read(path: Path, max_rows: int | None) -> pd.DataFrame:
+    """:func:`read_csv` once :func:`_readable` passed ``path``."""
     import pandas as pd
 
-    path = _readable(path, max_rows)
     try:
         table = pd.read_csv(path, comment="#", nrows=None if max_rows is None else max_rows + 1)
     except FileNotFoundError:
@@ -398,7 +401,7 @@ def numeric_column(table: TableLike, col: str, source: str) -> np.ndarray:
     if bad.any():
         row = int(np.flatnonzero(bad)[0])
         cell = raw[row]
-        shown = ("an empty cell or NaN" if _is_missing(cell) or (isinstance(cell, np.floating) and np.isnan(cell))
-                 else repr(cell.item() if isinstance(cell, np.generic) else cell))
+        shown = "an empty cell or NaN" if _is_missing(cell) else repr(cell.item() if isinstance(cell, np.generic)
+                                                                      else cell)
         raise TableError(source, f"column {col} row {row + 1}: {shown} is not a finite number")
     return values

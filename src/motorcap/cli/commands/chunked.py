@@ -27,7 +27,6 @@ from motorcap.distributed.chunks import ChunkedSpec, ChunkStore, connect, run_ch
 from motorcap.dynamics.threads import PARALLEL_MIN_WORK_S, in_pieces, threads_deserved
 from motorcap.exceptions import InvalidParameterError
 from motorcap.labelled import write_netcdf
-from motorcap.report.drawing import start_drawing
 from motorcap.report.maps import map_figures
 from motorcap.report.placement import format_place, place_figure, place_summary
 from motorcap.units import INCH
@@ -91,7 +90,6 @@ def cmd_map(args: argparse.Namespace) -> None:
 
 
 def _write_map(args: argparse.Namespace, spec: MapSpec, out: Path) -> None:
-    start_drawing()  # matplotlib loads in another process while the map computes
     store, computed = chunked(args, compute_map_chunk, spec, out)
     grid = assemble_map(spec, store)
     figures = map_figures(grid, out)  # drawn in the drawing process while the other files are written
