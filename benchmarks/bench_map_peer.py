@@ -1,10 +1,11 @@
 """The 10^5-point capability map through the CLI against a per-point Pinocchio loop, same run.
 
-Run:  python benchmarks/bench_map_peer.py [--competitor]
-(``--competitor``: the same while another process spins on one core)
+Run:  python benchmarks/bench_map_peer.py [--competitor] [--repeat N]
+(``--competitor``: the same while another process spins on one core; ``--repeat``: rounds of
+one CLI run and one Pinocchio loop, interleaved, 5 by default: this VM's speed drifts by 2x)
 
 ``motorcap map puma560 --joints=j2=0.5:2:317,j3=-3:-1.5:317`` (100,489 configurations; a fresh
-process each time, start-up, ``map.nc`` and the heat map included; median of 3) against the
+process each time, start-up, ``map.nc`` and the heat map included; the median) against the
 same map computed the way one would with Pinocchio: per configuration, ``computeFrameJacobian``
 (position rows), its SVD (numpy) for the condition number and the pseudo-inverse that gives the
 joint velocity of a straight move along the task direction, ``rnea`` without gravity for the
@@ -68,6 +69,7 @@ def pinocchio_map(q_all: np.ndarray, u: np.ndarray, D: float, delta: float, kp: 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--competitor", action="store_true", help="run beside a process spinning on one core")
+    ap.add_argument("--repeat", type=int, default=5, help="interleaved rounds (the median is reported)")
     args = ap.parse_args()
     import xarray as xr
 
@@ -96,13 +98,13 @@ def main() -> None:
                   f"{'beside a process spinning on one core' if spinner else 'idle'}")
             times = []
             peer = []
-            for k in range(3):  # interleaved
+            for k in range(args.repeat):  # interleaved
                 times.append(cli_seconds(Path(tmp) / f"run{k}"))
                 t = time.perf_counter()
                 pinocchio_map(q, u, MAP_DISTANCE_M, -0.01, ctrl.kp)
                 peer.append(time.perf_counter() - t)
             cli, pin_s = statistics.median(times), statistics.median(peer)
-            print(f"{len(q):,} points: motorcap map through the CLI {cli:.2f} s (median of 3: "
+            print(f"{len(q):,} points: motorcap map through the CLI {cli:.2f} s (median of {args.repeat}: "
                   f"{', '.join(f'{t:.2f}' for t in times)}); per-point Pinocchio loop {pin_s:.2f} s "
                   f"({', '.join(f'{t:.2f}' for t in peer)}): {pin_s / cli:.1f}x")
         finally:

@@ -264,28 +264,20 @@ def _processes_naming(text: str) -> list[int]:
 
 @pytest.mark.e2e
 @pytest.mark.skipif(not os.path.isdir("/proc"), reason="Linux /proc")
-@pytest.mark.parametrize("how", ["SIGKILL", "Ctrl-C"])
-def test_a_map_stopped_leaves_no_drawing_process(tmp_path, how):
-    """The process forked to draw the heat map ends with the command: killed outright (no handler
-    runs) or interrupted from the terminal (SIGINT to the whole process group: one line from
-    the command, no traceback from the drawing process); nothing is left waiting for work."""
+def test_a_map_interrupted_while_it_computes_leaves_no_map_and_no_process(tmp_path):
+    """Ctrl-C from the terminal (SIGINT to the whole process group) while the map's chunks are
+    computed on threads: one line from the command, exit 130, neither ``map.nc`` nor the heat map
+    written (the chunks done so far are kept, for the next run to resume), nothing left running."""
     out = tmp_path / "stopped-map"
     proc = subprocess.Popen([sys.executable, "-m", "motorcap.cli", "map", "puma560",
-                             "--joints=j2=0.5:2:317,j3=-3:-1.5:317", "--out", str(out)],
+                             "--joints=j2=0.5:2:900,j3=-3:-1.5:900", "--out", str(out)],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd=tmp_path,
                             start_new_session=True)
     deadline = time.time() + 60
-    while time.time() < deadline and len(_processes_naming(str(out))) < 2:  # the command and its drawer
-        time.sleep(0.02)
-    assert len(_processes_naming(str(out))) >= 2, "the drawing process was not started"
-    if how == "SIGKILL":
-        proc.kill()
-    else:
-        os.killpg(proc.pid, signal.SIGINT)
+    while time.time() < deadline and not list(out.glob("chunks/*.npz")):  # computing: a first chunk saved
+        time.sleep(0.01)
+    os.killpg(proc.pid, signal.SIGINT)
     _, err = proc.communicate(timeout=60)
-    if how == "Ctrl-C":
-        assert proc.returncode == 130 and err.count("\n") == 1 and "interrupted" in err and "Traceback" not in err, err
-    deadline = time.time() + 5
-    while time.time() < deadline and _processes_naming(str(out)):
-        time.sleep(0.05)
+    assert proc.returncode == 130 and err.count("\n") == 1 and "interrupted" in err and "Traceback" not in err, err
+    assert not (out / "map.nc").exists() and not (out / "map_heatmaps.png").exists()
     assert _processes_naming(str(out)) == []

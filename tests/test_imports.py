@@ -43,8 +43,7 @@ LAZY = {"matplotlib", "xarray", "distributed", "dask", "scipy", "pandas", "tqdm"
 # code (0.5 s), so the code that runs them imports them where it runs them, and the commands on one
 # configuration never do
 LAZY_OWN = {"motorcap.trials._servo_kernel", "motorcap.trials.warmup",
-            "motorcap.dynamics._small", "motorcap.dynamics.prepared",
-            "motorcap.report.drawing"}  # and the drawing process's multiprocessing (0.03 s): only where one draws
+            "motorcap.dynamics._small", "motorcap.dynamics.prepared"}
 # what ``motorcap --help`` loads (the parser and the dispatcher) imports numpy, and motorcap's modules
 # that import it, only where a value is parsed or a cache cleared: --help never needs numpy (0.15 s)
 NUMPY_FREE = {"motorcap.cli.options", "motorcap.cli.caches"}

@@ -82,42 +82,26 @@ def map_and_sweep(tmp_path_factory):
     return seen
 
 
-@pytest.mark.parametrize("which", ["map", "sweep"])
-def test_map_and_sweep_texts_lie_inside_the_figure(map_and_sweep, which):
-    """Saved as drawn (fixed margins): everything drawn, tick and colour-bar labels included, inside
-    the canvas, and the headings apart."""
-    from motorcap.report.maps import map_figure, sweep_histogram
+def test_the_sweeps_texts_lie_inside_the_figure(map_and_sweep):
+    """Saved as drawn (fixed margins): everything drawn, tick labels included, inside the canvas,
+    and the headings apart."""
+    from motorcap.report.maps import sweep_histogram
 
-    fig = map_figure(map_and_sweep[0]) if which == "map" else sweep_histogram(map_and_sweep[1])
+    fig = sweep_histogram(map_and_sweep[1])
     fig.canvas.draw()
-    _inside_canvas(fig, which)
+    _inside_canvas(fig, "sweep")
     headings = [(w, b) for w, b in _texts(fig) if "annotation" not in w]
     for (wa, a), (wb, b) in itertools.combinations(headings, 2):
-        assert not a.padded(4).overlaps(b.padded(4)), f"{which}: {wa} runs into {wb}"
+        assert not a.padded(4).overlaps(b.padded(4)), f"sweep: {wa} runs into {wb}"
     matplotlib.pyplot.close(fig)
 
 
-def test_the_drawing_process_draws_the_same_bytes(map_and_sweep, tmp_path):
-    """A map's heat map drawn in the process forked before the computation (the labelled arrays
-    pickled to it, read-only again there) is the same file as one drawn here."""
-    import os
-    import pickle
+def test_the_maps_texts_lie_inside_the_figure_and_apart(map_and_sweep):
+    """The map's heat maps (drawn by :mod:`motorcap.report.raster`, three panels with a task):
+    every text inside the canvas and at least 2 px from every other."""
+    from motorcap.report.maps import map_figure
+    from tests.test_raster import assert_texts_apart_and_inside
 
-    import numpy as np
-
-    from motorcap.report import drawing, maps
-
-    ds = map_and_sweep[0]
-    back = pickle.loads(pickle.dumps(ds))
-    assert not back["pIp_along_per_m_s2"].flags.writeable and back.attrs == ds.attrs
-    np.testing.assert_array_equal(back["margin_m"], ds["margin_m"])
-    drawing.start_drawing()
-    assert drawing.draw(os.getpid) != os.getpid()  # then it is done with
-    drawing.start_drawing()
-    (tmp_path / "forked").mkdir()
-    (tmp_path / "here").mkdir()
-    pending = maps.map_figures(ds, tmp_path / "forked")  # drawing there while this process goes on
-    assert not drawing._EARLY and pending() == ["map_heatmaps.png"]
-    maps.map_figures(ds, tmp_path / "here")()
-    forked, here = (tmp_path / d / "map_heatmaps.png" for d in ("forked", "here"))
-    assert forked.read_bytes() == here.read_bytes()
+    drawn = map_figure(map_and_sweep[0])
+    assert_texts_apart_and_inside(drawn)
+    assert sum("(rad)" in t for t, _ in drawn.texts) == 6  # x and y label of each of the three panels

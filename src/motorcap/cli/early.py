@@ -2,22 +2,14 @@
 here, which :func:`motorcap.cli.run.start_early` calls with the parsed arguments.
 
 This module imports :mod:`motorcap.trials.warmup` (a quarter of a second) only for a closed loop,
-and :mod:`motorcap.report.drawing` only for a command that draws, so the work it starts runs while
-the command's own code (pandas, scipy, matplotlib, the study) loads.
+so the work it starts runs while the command's own code (pandas, scipy, matplotlib, the study)
+loads.
 """
 
 from __future__ import annotations
 
 import argparse
 import subprocess
-
-
-def drawing(args: argparse.Namespace) -> None:
-    """Fork the process that will draw the command's figure (:func:`motorcap.report.drawing.start_drawing`)
-    now, before the command's own code loads: matplotlib's import (0.4-1 s) then overlaps all of it."""
-    from motorcap.report.drawing import start_drawing  # multiprocessing, 0.03 s: only for a command that draws
-
-    start_drawing()
 
 
 def servo_loop(args: argparse.Namespace) -> subprocess.Popen[bytes] | None:

@@ -294,7 +294,7 @@ def _chunked_commands(sub: Any) -> None:
                    help="task for the feasibility margin: D in, W in, MT s")
     s.add_argument("--csv", action="store_true", help="also write map.csv (one row per point; large)")
     chunk_args(s, 10_000)
-    s.set_defaults(handler="chunked:cmd_map", early="drawing")
+    s.set_defaults(handler="chunked:cmd_map")
 
     s = sub.add_parser("place", help="where in the workspace to put a task (target and direction) for the best pI_p")
     robot_args(s, "base configuration (IK start, orientation, gains; default: the robot's own target)", task=True)

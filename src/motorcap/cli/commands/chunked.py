@@ -92,14 +92,13 @@ def cmd_map(args: argparse.Namespace) -> None:
 def _write_map(args: argparse.Namespace, spec: MapSpec, out: Path) -> None:
     store, computed = chunked(args, compute_map_chunk, spec, out)
     grid = assemble_map(spec, store)
-    figures = map_figures(grid, out)  # drawn in the drawing process while the other files are written
     write_netcdf(grid, out / "map.nc")
     files = ["map.nc"]
     if args.csv:  # opt-in: 10^5 points are 25 MB of text and most of the run's time
         atomic_write_text(out / "map.csv", map_table(grid).to_csv(index=False, float_format="%.17g"))
         files.append("map.csv")
     counts = map_summary(spec, grid)
-    files += figures()
+    files += map_figures(grid, out)
     feasible = counts.pop("feasible_points", None)
     summary = {"out": str(out), "points": counts.pop("points"), "chunks": counts.pop("chunks"),
                "ran": {"points": spec.points, "mass_error": spec.mass_error, "controller": spec.controller,
