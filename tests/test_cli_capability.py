@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pandas as pd
@@ -151,3 +155,32 @@ def test_fit_leaves_out_saturated_trials_and_says_when_no_residual_is_left(tmp_p
     out = capsys.readouterr()
     assert "no more trials than the fit's 2 parameters" in out.err
     assert out.out.splitlines()[-1].split()[-1] == "-"  # no R² without a residual
+
+
+@pytest.mark.e2e
+@pytest.mark.skipif(not hasattr(os, "openpty"), reason="a pseudo-terminal")
+def test_a_progress_bar_on_a_terminal_and_none_in_a_pipe(tmp_path):
+    """A map's chunks show tqdm's bar when stderr is a terminal; in a pipe (and in CI) stderr
+    has no bar, only the command's own lines."""
+    argv = [sys.executable, "-m", "motorcap.cli", "map", "puma560", "--joints=j2=0.8:1.6:4,j3=-2.8:-2.0:3",
+            "--chunk-size", "4"]
+    env = {k: v for k, v in os.environ.items() if k != "CI"}
+    import fcntl
+    import struct
+    import termios
+
+    leader, follower = os.openpty()
+    fcntl.ioctl(follower, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))  # 100 columns, as a terminal
+    with subprocess.Popen([*argv, "--out", str(tmp_path / "tty")], stdout=subprocess.DEVNULL, stderr=follower,
+                          env=env) as proc:
+        os.close(follower)
+        seen = b""
+        with contextlib.suppress(OSError):  # the terminal closes with the command
+            while chunk := os.read(leader, 4096):
+                seen += chunk
+        assert proc.wait(timeout=120) == 0
+    os.close(leader)
+    assert b"chunks: 100%" in seen and b"3/3" in seen, seen
+    piped = subprocess.run([*argv, "--out", str(tmp_path / "pipe")], capture_output=True, text=True, env=env,
+                           timeout=120)
+    assert piped.returncode == 0 and "%|" not in piped.stderr and "chunks" not in piped.stderr, piped.stderr

@@ -71,10 +71,14 @@ def quiet() -> bool:
 
 @contextlib.contextmanager
 def progress_bar(desc: str, unit: str) -> Iterator[Callable[[int, int], None]]:
-    """A ``progress(done, total)`` callback drawing a bar on a terminal (quiet in CI and pipes)."""
+    """A ``progress(done, total)`` callback drawing a bar on a terminal (quiet in CI and pipes,
+    where tqdm, 0.04 s to import, is not loaded)."""
+    if quiet():
+        yield lambda done, total: None
+        return
     from tqdm import tqdm
 
-    with tqdm(desc=desc, unit=unit, disable=quiet(), file=sys.stderr) as bar:
+    with tqdm(desc=desc, unit=unit, file=sys.stderr) as bar:
         def progress(done: int, total: int) -> None:
             bar.total = total
             bar.n = done

@@ -30,6 +30,7 @@ PANEL_IN = (4.2, 3.6)  # one panel's share of the figure (inches)
 TICK_PT, TITLE_PT, SUPTITLE_PT = 10.0, 9.0, 10.0
 LINE = (31, 119, 180)  # matplotlib's first colour, for a panel over one axis
 HATCH_PX = 10  # spacing of hatch lines (pixels)
+COMPRESSION = 3  # zlib's level for the PNG: a quarter larger than its default, in a third of the time
 MINUS = "\u2212"
 Box = tuple[float, float, float, float]  # x0, y0, x1, y1 in pixels of the figure, y down
 
@@ -166,13 +167,14 @@ class _Canvas:
         x0, y0, x1, y1 = (round(v * SCALE) for v in box)
         self.draw.rectangle((x0, y0, x1, y1), outline="black", width=max(1, round(0.8 * DPI / 72 * SCALE)))
 
-    def pixels(self, box: Box, rgb: np.ndarray) -> None:
-        """``rgb`` (rows, columns, 3) of ``uint8`` into ``box`` (drawing pixels: its own size)."""
-        self.image.paste(Image.fromarray(rgb, "RGB"), (round(box[0] * SCALE), round(box[1] * SCALE)))
+    def pixels(self, box: Box, image: Image.Image | np.ndarray) -> None:
+        """``image`` (or ``(rows, columns, 3)`` of ``uint8``) at the corner of ``box``, its own size."""
+        picture = image if isinstance(image, Image.Image) else Image.fromarray(image, "RGB")
+        self.image.paste(picture, (round(box[0] * SCALE), round(box[1] * SCALE)))
 
     def png(self) -> Drawn:
         buf = io.BytesIO()
-        self.image.reduce(SCALE).save(buf, format="PNG")
+        self.image.reduce(SCALE).save(buf, format="PNG", compress_level=COMPRESSION)
         return Drawn(buf.getvalue(), self.size, tuple(self.texts), tuple(self.panels))
 
 
@@ -187,25 +189,27 @@ def _cells(n: int, length: int) -> np.ndarray:
     return np.minimum(((np.arange(length) + 0.5) * n / length).astype(np.intp), n - 1)
 
 
-def _image(panel: Panel, box: Box, limits: tuple[float, float]) -> np.ndarray:
-    """The panel's values as RGB pixels filling ``box``: the colour map's entry as matplotlib
-    picks it (``floor(256·(v - lo)/(hi - lo))``, clipped), NaN white, masks hatched in black."""
+def _image(panel: Panel, box: Box, limits: tuple[float, float]) -> Image.Image:
+    """The panel's values as an image filling ``box``: a cell's colour is the colour map's entry
+    as matplotlib picks it (``floor(256·(v - lo)/(hi - lo))``, clipped), NaN white, each cell a
+    block of pixels (nearest, rows from the bottom up); masks hatched in black."""
     x0, y0, w, h = _span(box)
-    lut = colormap(panel.cmap)
     lo, hi = limits
-    rows, cols = _cells(panel.values.shape[0], h)[::-1], _cells(panel.values.shape[1], w)
-    v = panel.values[np.ix_(rows, cols)]
+    v = panel.values[::-1]  # the first row at the bottom
     index = np.clip(np.floor((v - lo) / (hi - lo) * 256.0), 0, 255)
-    rgb = lut[np.where(np.isfinite(v), index, 0).astype(np.intp)]
-    rgb[~np.isfinite(v)] = 255
-    X, Y = np.meshgrid(np.arange(x0, x0 + w), np.arange(y0, y0 + h))
-    period, width = HATCH_PX * SCALE, max(1, round(DPI / 72 * SCALE))  # lines 1 pt wide
-    for mask, pattern in panel.hatches:
-        lines = (X + Y) % period < width
-        if pattern == "xx":
-            lines |= (X - Y) % period < width
-        rgb[mask[np.ix_(rows, cols)] & lines] = 0
-    return rgb
+    cells = colormap(panel.cmap)[np.where(np.isfinite(v), index, 0).astype(np.intp)]
+    cells[~np.isfinite(v)] = 255
+    image = Image.fromarray(cells, "RGB").resize((w, h), Image.Resampling.NEAREST)
+    if panel.hatches:
+        period, width = HATCH_PX * SCALE, max(1, round(DPI / 72 * SCALE))  # lines 1 pt wide
+        x, y = np.arange(x0, x0 + w)[None, :], np.arange(y0, y0 + h)[:, None]
+        lines = {"//": (x + y) % period < width}
+        lines["xx"] = lines["//"] | ((x - y) % period < width)
+        for mask, pattern in panel.hatches:
+            where = Image.fromarray(np.ascontiguousarray(mask[::-1], dtype=np.uint8) * 255, "L")
+            hatched = np.asarray(where.resize((w, h), Image.Resampling.NEAREST)) & lines[pattern]
+            image.paste((0, 0, 0), (0, 0), Image.fromarray(hatched.astype(np.uint8) * 255, "L"))
+    return image
 
 
 def _bar(panel: Panel, box: Box, limits: tuple[float, float], canvas: _Canvas) -> None:
