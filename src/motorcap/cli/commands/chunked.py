@@ -24,7 +24,7 @@ from motorcap.capability.placement import (
 from motorcap.cli.common import configuration, direction3, gains, load, robot_spec_name, task_choice
 from motorcap.cli.output import json_text, print_json, progress_bar
 from motorcap.distributed.chunks import ChunkedSpec, ChunkStore, connect, run_chunks
-from motorcap.dynamics.threads import PARALLEL_MIN_WORK_S, in_pieces, threads_deserved
+from motorcap.dynamics.threads import PARALLEL_MIN_WORK_S, in_pieces, on_threads, threads_deserved
 from motorcap.exceptions import InvalidParameterError
 from motorcap.labelled import write_netcdf
 from motorcap.report.maps import map_figures
@@ -92,13 +92,15 @@ def cmd_map(args: argparse.Namespace) -> None:
 def _write_map(args: argparse.Namespace, spec: MapSpec, out: Path) -> None:
     store, computed = chunked(args, compute_map_chunk, spec, out)
     grid = assemble_map(spec, store)
-    write_netcdf(grid, out / "map.nc")
+    # the heat map drawn here while map.nc is written on a pool thread (both mostly outside the GIL)
+    figures, _ = on_threads(lambda job: job(), [lambda: map_figures(grid, out),
+                                                lambda: write_netcdf(grid, out / "map.nc")])
     files = ["map.nc"]
     if args.csv:  # opt-in: 10^5 points are 25 MB of text and most of the run's time
         atomic_write_text(out / "map.csv", map_table(grid).to_csv(index=False, float_format="%.17g"))
         files.append("map.csv")
     counts = map_summary(spec, grid)
-    files += map_figures(grid, out)
+    files += figures
     feasible = counts.pop("feasible_points", None)
     summary = {"out": str(out), "points": counts.pop("points"), "chunks": counts.pop("chunks"),
                "ran": {"points": spec.points, "mass_error": spec.mass_error, "controller": spec.controller,
