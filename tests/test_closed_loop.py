@@ -376,6 +376,8 @@ def test_the_work_estimate_measures_the_friction_band_before_the_run():
     ctrl = default_controller(tiago, task.q_goal)
     settings = choose_servo(tiago, ctrl, task.q_goal, ServoSettings(), [tiago]).settings
     paths = _paths(task, speeds, settings)
+    # one short trial first: on an empty kernel cache the run would time the compiling too
+    closed_loop_trials(tiago, task, [0.0], speeds_grid(task, [0.5]), controller=ctrl, settings=settings)
     t0 = time.perf_counter()
     table = closed_loop_trials(tiago, task, [0.0], speeds, controller=ctrl, settings=settings)
     wall = time.perf_counter() - t0
