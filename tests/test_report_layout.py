@@ -1,66 +1,49 @@
-"""The report's figures read right: no title, axis label or offset text of a panel runs into
-another, annotations (Fig. 9's W= labels) stay inside their panel, and everything drawn lies on
-the canvas (the files are saved as laid out, without a tight bounding box to grow it)."""
+"""Every figure motorcap writes reads right: no text (title, axis or tick label, power of ten,
+legend entry, note) runs into another or off the canvas, notes (Fig. 9's W= labels) stay inside
+their panel, every panel shows data, and the PNG and the SVG are the same layout."""
 
 from __future__ import annotations
-
-import itertools
-
-import matplotlib
-
-matplotlib.use("Agg")
 
 import pytest
 
 from motorcap.report import figures as F
+from motorcap.report.plot import Line, Points, png, svg
+from tests.test_plot import assert_texts_apart_and_inside
+
+STEMS = ["fig2_quadratic", "fig3_ranking", "fig5_dx_vs_speed_1pct", "fig6_dx_vs_speed_0.6pct",
+         "fig7_dx_vs_speed_0.2pct", "fig8_quadratic_coefficients", "fig9_robot_vs_human", "model_budget_tornado",
+         "robot_fitts_law", "closed_loop_vs_quasi_static"]
 
 
-def _texts(fig):
-    """(what, bbox) of the texts a reader reads: titles, axis labels, offset texts, annotations."""
-    renderer = fig.canvas.get_renderer()
-    out = []
-    for t in fig.texts:
-        if t.get_text():
-            out.append(("figure title", t.get_window_extent(renderer)))
-    for i, ax in enumerate(fig.axes):
-        if not ax.get_visible():
-            continue
-        for what, t in (("title", ax.title), ("x label", ax.xaxis.label), ("y label", ax.yaxis.label),
-                        ("x offset", ax.xaxis.get_offset_text()), ("y offset", ax.yaxis.get_offset_text())):
-            if t.get_text() and t.get_visible():
-                out.append((f"panel {i} {what}", t.get_window_extent(renderer)))
-        for child in ax.texts:
-            if child.get_text():
-                out.append((f"panel {i} annotation {child.get_text()!r}", child.get_window_extent(renderer)))
-    return out
-
-
-def _inside_canvas(fig, what: str) -> None:
-    drawn = fig.get_tightbbox(fig.canvas.get_renderer())  # inches: everything drawn, ticks and colour bars
-    size = fig.get_size_inches()
-    assert drawn.x0 >= -0.01 and drawn.y0 >= -0.01 and drawn.x1 <= size[0] + 0.01 and drawn.y1 <= size[1] + 0.01, \
-        f"{what}: something drawn is cut at the figure's edge ({drawn} in a {size} in figure)"
-
-
-@pytest.mark.parametrize("stem", ["fig2_quadratic", "fig3_ranking", "fig5_dx_vs_speed_1pct",
-                                  "fig8_quadratic_coefficients", "fig9_robot_vs_human", "model_budget_tornado",
-                                  "robot_fitts_law", "closed_loop_vs_quasi_static"])
+@pytest.mark.parametrize("stem", STEMS)
 def test_figure_texts_do_not_collide(quick_result, stem):
     fig = F.all_figures(quick_result)[stem]()
-    fig.canvas.draw()
-    _inside_canvas(fig, stem)
-    texts = _texts(fig)
-    assert texts
-    headings = [(w, b) for w, b in texts if "annotation" not in w]
-    for (wa, a), (wb, b) in itertools.combinations(headings, 2):
-        assert not a.padded(4).overlaps(b.padded(4)), f"{stem}: {wa} runs into {wb}"  # 8 px apart at least
-    for ax in fig.axes:  # annotations (the W= labels of Fig. 9) inside their panel
-        frame = ax.get_window_extent()
-        for child in ax.texts:
-            box = child.get_window_extent()
-            assert frame.x0 <= box.x0 and box.x1 <= frame.x1 + 1 and box.y1 <= frame.y1 + 1, \
-                f"{stem}: {child.get_text()!r} is cut by the panel frame"
-    matplotlib.pyplot.close(fig)
+    drawn = png(fig)
+    assert_texts_apart_and_inside(drawn)
+    assert svg(fig).texts == drawn.texts  # one layout for both files
+    panels = [p for p in fig.panels if p is not None]
+    assert len(drawn.panels) == len(panels)
+    for ax, (x0, y0, x1, _) in zip(panels, drawn.panels, strict=True):
+        assert any(isinstance(m, Line | Points) and len(m.x) for m in ax.marks) or stem == "model_budget_tornado", \
+            f"{stem}: an empty panel ({ax.title})"
+        if ax.title:
+            box = next(b for t, b in drawn.texts if t == ax.title)
+            centre = (box[0] + box[2]) / 2
+            assert box[3] <= y0 and x0 - 1 <= centre <= x1 + 1, f"{stem}: {ax.title!r} not over its panel"
+    notes = [b for t, b in drawn.texts if t.startswith("W=")]
+    assert bool(notes) == (stem == "fig9_robot_vs_human")
+    for box in notes:  # inside the panel they annotate
+        assert any(x0 <= box[0] and box[2] <= x1 + 1 and y0 - 1 <= box[1] and box[3] <= y1 for x0, y0, x1, y1 in
+                   drawn.panels), f"{stem}: a note is cut by its panel's frame: {box}"
+
+
+def test_the_tornados_parameter_names_are_its_tick_labels(quick_result):
+    """The budget's bars are labelled by their parameters, at 6 pt, left of their panel."""
+    drawn = png(F.all_figures(quick_result)["model_budget_tornado"]())
+    names = [(t, b) for t, b in drawn.texts if t.endswith(("(1 %)", "(1 mm)", "(1 mrad)"))]
+    assert len(names) >= 4 * 5
+    for _, box in names:
+        assert any(box[2] <= x0 and y0 <= (box[1] + box[3]) / 2 <= y1 for x0, y0, _, y1 in drawn.panels)
 
 
 @pytest.fixture(scope="module")
@@ -79,29 +62,25 @@ def map_and_sweep(tmp_path_factory):
         assert main(["map", "puma560", "--joints=j2=-1.5:1.5:21,j3=-3:-0.5:21", "--task", "2,0.25,0.5",
                      "--out", str(folder / "m")]) == 0
         assert main(["sweep", "puma560", "--samples", "200", "--out", str(folder / "s")]) == 0
-    return seen
+    return seen, folder
 
 
 def test_the_sweeps_texts_lie_inside_the_figure(map_and_sweep):
-    """Saved as drawn (fixed margins): everything drawn, tick labels included, inside the canvas,
-    and the headings apart."""
     from motorcap.report.maps import sweep_histogram
 
-    fig = sweep_histogram(map_and_sweep[1])
-    fig.canvas.draw()
-    _inside_canvas(fig, "sweep")
-    headings = [(w, b) for w, b in _texts(fig) if "annotation" not in w]
-    for (wa, a), (wb, b) in itertools.combinations(headings, 2):
-        assert not a.padded(4).overlaps(b.padded(4)), f"sweep: {wa} runs into {wb}"
-    matplotlib.pyplot.close(fig)
+    (_, ds), folder = map_and_sweep
+    drawn = png(sweep_histogram(ds))
+    assert_texts_apart_and_inside(drawn)
+    assert (folder / "s" / "sweep_pip_histogram.png").read_bytes() == drawn.data
 
 
 def test_the_maps_texts_lie_inside_the_figure_and_apart(map_and_sweep):
-    """The map's heat maps (drawn by :mod:`motorcap.report.raster`, three panels with a task):
-    every text inside the canvas and at least 2 px from every other."""
+    """The map's heat maps (three panels with a task): every text inside the canvas and at least
+    2 px from every other; the file the command wrote is this figure."""
     from motorcap.report.maps import map_figure
-    from tests.test_raster import assert_texts_apart_and_inside
 
-    drawn = map_figure(map_and_sweep[0])
+    (ds, _), folder = map_and_sweep
+    drawn = map_figure(ds)
     assert_texts_apart_and_inside(drawn)
     assert sum("(rad)" in t for t, _ in drawn.texts) == 6  # x and y label of each of the three panels
+    assert (folder / "m" / "map_heatmaps.png").read_bytes() == drawn.data

@@ -30,9 +30,9 @@ def report(quick_report):
 
 def test_report_files(report):
     for stem in FIGURES:
-        for ext in ("png", "svg"):
+        for ext, least in (("png", 10_000), ("svg", 4_000)):  # SVG: text as text
             f = report / f"{stem}.{ext}"
-            assert f.is_file() and f.stat().st_size > 10_000, f
+            assert f.is_file() and f.stat().st_size > least, f
     assert (report / "trials.csv").stat().st_size > 0
     html = (report / "report.html").read_text()
     assert html.count("data:image/png;base64,") == len(FIGURES)
@@ -45,14 +45,17 @@ def test_report_files(report):
 
 
 def test_figures_show_data(quick_result):
-    result = quick_result
-    for stem, build in all_figures(result).items():
-        fig = build()
-        axes = [ax for ax in fig.axes if ax.get_visible()]
-        assert axes, stem
-        for ax in axes:
-            n = sum(len(line.get_xdata()) for line in ax.get_lines())
-            assert n > 0, f"{stem}: empty axes {ax.get_title()}"
+    """Every panel of every figure has points or a line with finite values (the tornado: bars)."""
+    from motorcap.report.plot import Bars, Line, Points
+
+    for stem, build in all_figures(quick_result).items():
+        panels = [p for p in build().panels if p is not None]
+        assert panels, stem
+        for ax in panels:
+            n = sum(int(np.isfinite(np.asarray(m.y, dtype=float)).sum())
+                    for m in ax.marks if isinstance(m, Line | Points))
+            n += sum(len(m.at) for m in ax.marks if isinstance(m, Bars))
+            assert n > 0, f"{stem}: empty panel {ax.title}"
 
 
 def test_summary_keys_and_paper_results(report):
@@ -202,19 +205,16 @@ def test_interrupted_report_leaves_nothing(quick_result, tmp_path, monkeypatch):
     assert list(tmp_path.iterdir()) == []  # no report, no staging folder
 
 
-def test_figures_drawn_in_other_processes_are_the_same_bytes(quick_result, monkeypatch):
-    """The forked renderers draw exactly what this process would."""
+def test_figures_are_the_same_bytes_each_time_and_svg_only_when_asked(quick_result):
     import motorcap.report.figures as F
 
-    result = quick_result
-    figures = dict(list(F.all_figures(result).items())[:3])
-    monkeypatch.setattr(F, "threads_deserved", lambda count, seconds_each=0.0: 2)
-    forked = dict(F.render_figures(figures))
-    monkeypatch.setattr(F, "threads_deserved", lambda count, seconds_each=0.0: 1)
-    here = dict(F.render_figures(figures))
-    assert list(forked) == list(figures) and forked == here
-    assert all(set(files) == {"png"} for files in here.values())  # SVG only when asked for
-    assert all(set(files) == {"png", "svg"} for _, files in F.render_figures(figures, ("png", "svg")))
+    figures = dict(list(F.all_figures(quick_result).items())[:3])
+    first, again = dict(F.render_figures(figures)), dict(F.render_figures(figures))
+    assert list(first) == list(figures) and first == again
+    assert all(set(files) == {"png"} for files in first.values())  # SVG only when asked for
+    both = dict(F.render_figures(figures, ("png", "svg")))
+    assert all(set(files) == {"png", "svg"} for files in both.values())
+    assert all(both[k]["png"] == first[k]["png"] and both[k]["svg"].startswith(b"<svg ") for k in both)
 
 
 def test_the_verdict_names_the_model_accuracy_it_needs(report):

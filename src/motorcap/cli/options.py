@@ -124,7 +124,7 @@ def report_args(s: argparse.ArgumentParser) -> None:
     s.add_argument("--force", action="store_true", help="replace an existing report folder")
     s.add_argument("--json", action="store_true", help="machine-readable summary on stdout")
     s.add_argument("--svg", action="store_true",
-                   help="every figure as SVG too (vector, for papers; drawing them takes about 40 %% longer)")
+                   help="every figure as SVG too (vector, its text as text: for papers)")
 
 
 def robot_args(s: argparse.ArgumentParser, q_help: str, task: bool, many: bool = False) -> None:

@@ -1,17 +1,15 @@
-"""Heat maps of a capability map (slices through the first two grid axes, drawn straight into
-pixels) and the sweep's histogram (matplotlib); they only read the labelled arrays."""
+"""Heat maps of a capability map (slices through the first two grid axes) and the sweep's
+histogram (:mod:`motorcap.report.plot`); they only read the labelled arrays."""
 
 from __future__ import annotations
 
-import io
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from motorcap._io import atomic_write_bytes
 from motorcap.labelled import Labelled
-from motorcap.report.raster import Drawn, Panel, heatmaps, message
+from motorcap.report.plot import Axes, Bars, Drawn, Figure, Heat, Line, message, png
 
 PANELS = (("pIp_along_per_m_s2", "log10 pI_p along u (1/(m·s²))", True),
           ("intercept_along_m", "intercept a' along u (m)", False),
@@ -19,23 +17,12 @@ PANELS = (("pIp_along_per_m_s2", "log10 pI_p along u (1/(m·s²))", True),
 CLIP = (2.0, 98.0)  # percentiles the colour scale spans: pI_p has ridges where c -> 0 that would take it all
 
 
-def save_png(fig: Any, path: Path) -> list[str]:
-    """The figure as drawn into ``path`` (PNG, no software stamp), atomically; then closed."""
-    import matplotlib.pyplot as plt
-
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", metadata={"Software": None})
-    plt.close(fig)
-    atomic_write_bytes(path, buf.getvalue())
-    return [path.name]
-
-
 def map_figures(ds: Labelled, folder: Path) -> list[str]:
     """``map_heatmaps.png``: one panel per variable over the first two axes (others at their
-    middle), drawn with :mod:`motorcap.report.raster` (no matplotlib on the map's path);
+    middle), drawn with :mod:`motorcap.report.plot` (no matplotlib on the map's path);
     returns the file's name."""
     path = folder / "map_heatmaps.png"
-    atomic_write_bytes(path, map_figure(ds).png)
+    atomic_write_bytes(path, map_figure(ds).data)
     return [path.name]
 
 
@@ -51,7 +38,7 @@ def map_figure(ds: Labelled) -> Drawn:
         return message("no reachable, non-singular point in this grid")
     unit = {d: ds.var_attrs.get(d, {}).get("units", "") for d in dims}
     masks = ((ds["reachable"][middle] == 0, "xx"), (ds["singular"][middle].astype(bool), "//"))
-    panels = []
+    panels: list[Axes | None] = []
     for name, label, log in shown:
         values = np.log10(ds[name][middle]) if log else np.asarray(ds[name][middle], dtype=float)
         finite = values[np.isfinite(values)]
@@ -60,36 +47,35 @@ def map_figure(ds: Labelled) -> Drawn:
         clipped = log and len(dims) > 1  # a line is not clipped
         title = label + (f"\n(colour clipped to the {CLIP[0]:g}–{CLIP[1]:g} % range)" if clipped else "")
         if len(dims) == 1:
-            panels.append(Panel(values, ds.coords[dims[0]], None, title, f"{dims[0]} ({unit[dims[0]]})"))
+            panels.append(Axes([Line(ds.coords[dims[0]], values)], title, 9.0, f"{dims[0]} ({unit[dims[0]]})"))
         else:
-            panels.append(Panel(values, ds.coords[dims[1]], ds.coords[dims[0]], title, f"{dims[1]} ({unit[dims[1]]})",
-                                f"{dims[0]} ({unit[dims[0]]})", "RdYlGn" if name == "margin_m" else "viridis",
-                                limits, extend=log,
-                                hatches=tuple((m, h) for m, h in masks if m.any())))
+            heat = Heat(values, ds.coords[dims[1]], ds.coords[dims[0]], "RdYlGn" if name == "margin_m" else "viridis",
+                        limits, extend=log, hatches=tuple((m, h) for m, h in masks if m.any()))
+            panels.append(Axes([heat], title, 9.0, f"{dims[1]} ({unit[dims[1]]})", f"{dims[0]} ({unit[dims[0]]})"))
     extra = ", ".join(f"{k} = {v:.3g}" for k, v in sel.items())
-    return heatmaps(panels, "Capability map" + (f" (slice {extra})" if extra else "")
-                    + ("; xx: unreachable, //: singular" if len(dims) > 1 else ""))
+    title = ("Capability map" + (f" (slice {extra})" if extra else "")
+             + ("; xx: unreachable, //: singular" if len(dims) > 1 else ""))
+    return png(Figure((4.2 * len(panels), 3.6), panels, (1, len(panels)), title, font_pt=10.0, grid=False))
 
 
 def sweep_figure(ds: Labelled, folder: Path) -> list[str]:
     """``sweep_pip_histogram.png``: the distribution of pI_p per distance."""
-    return save_png(sweep_histogram(ds), folder / "sweep_pip_histogram.png")
+    path = folder / "sweep_pip_histogram.png"
+    atomic_write_bytes(path, png(sweep_histogram(ds)).data)
+    return [path.name]
 
 
-def sweep_histogram(ds: Labelled) -> Any:
-    """The histogram's figure (fixed margins, saved as drawn)."""
-    import matplotlib
+TAB = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b")  # matplotlib's first colours
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(6, 3.6))
+def sweep_histogram(ds: Labelled) -> Figure:
+    """The histogram's figure: log10 pI_p in 40 bins per distance, half transparent."""
+    ax = Axes(title="Distribution of pI_p under the model-error distributions", xlabel="log10 pI_p along u (1/(m·s²))",
+              ylabel="samples")
     for j, D in enumerate(ds["distance_m"]):
         x = ds["pIp_along_per_m_s2"][:, j]
-        ax.hist(np.log10(x[np.isfinite(x)]), bins=40, alpha=0.5, label=f"D = {D / 0.0254:g} in")
-    ax.set_xlabel("log10 pI_p along u (1/(m·s²))")
-    ax.set_ylabel("samples")
-    ax.legend(fontsize=7)
-    ax.set_title("Distribution of pI_p under the model-error distributions", y=1.0)
-    fig.subplots_adjust(left=0.11, right=0.97, bottom=0.16, top=0.9)  # the x label inside the figure
-    return fig
+        counts, edges = np.histogram(np.log10(x[np.isfinite(x)]), bins=40)
+        ax.add(Bars((edges[:-1] + edges[1:]) / 2, np.zeros(counts.size), counts.astype(float), TAB[j % len(TAB)],
+                    f"D = {D / 0.0254:g} in", float(edges[1] - edges[0]), vertical=True, alpha=0.5))
+    ax.legend = (ax.labelled(), 7.0)
+    return Figure((6.0, 3.6), [ax], font_pt=10.0)

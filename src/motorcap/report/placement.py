@@ -7,8 +7,9 @@ from typing import Any
 
 import numpy as np
 
+from motorcap._io import atomic_write_bytes
 from motorcap.capability.placement import Placement
-from motorcap.report.maps import save_png
+from motorcap.report.plot import Axes, Figure, Heat, Points, png
 
 
 def _axis_name(u: np.ndarray) -> str:
@@ -63,26 +64,20 @@ def place_figure(slice_: dict[str, np.ndarray], top: list[Placement], default: P
                  folder: Path) -> str:
     """``place_slice.png``: log10 pI_p of the best direction over the horizontal slice through the
     best placement, the placements and the robot's own target marked."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(7.2, 5.0))
     x, y, pip = slice_["x_m"], slice_["y_m"], slice_["pIp_per_m_s2"]
+    ax = Axes(xlabel="x (m)", ylabel="y (m)", title_size=10.0, legend_at="below", legend_columns=2)
+    ax.title = (f"pI_p (worst along the motion) of moves along {_axis_name(top[0].direction)}, slice "
+                f"z = {float(slice_['z_m']):.3f} m" if top else "no admissible placement")
     if len(x) > 1 and len(y) > 1 and np.any(np.isfinite(pip)):
-        image = ax.pcolormesh(x, y, np.log10(pip).T, shading="nearest", cmap="viridis")
-        fig.colorbar(image, ax=ax, label="log10 pI_p (1/(m·s²)); blank: not admissible")
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ax.add(Heat(np.log10(pip).T, x, y, label="log10 pI_p (1/(m·s²)); blank: not admissible"))
     for i, p in enumerate(top, 1):
-        ax.plot(*p.position_m[:2], marker="*", ms=14, mec="white", mfc="red" if i == 1 else "orange", ls="none",
-                label=f"placement {i} (z = {p.position_m[2]:.3f} m, along {_axis_name(p.direction)})")
+        ax.add(Points(p.position_m[:1], p.position_m[1:2], "*", "red" if i == 1 else "orange", 14, edge="white",
+                      label=f"placement {i} (z = {p.position_m[2]:.3f} m, along {_axis_name(p.direction)})"))
     if default is not None:
-        ax.plot(*default.position_m[:2], marker="o", ms=9, mfc="none", mec="black", mew=2, ls="none",
-                label=f"the robot's own target (z = {default.position_m[2]:.3f} m)")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.set_title(f"pI_p (worst along the motion) of moves along {_axis_name(top[0].direction)}, slice "
-                 f"z = {float(slice_['z_m']):.3f} m" if top else "no admissible placement", fontsize=10)
-    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(0.0, -0.13), ncol=2, frameon=False)
-    fig.subplots_adjust(left=0.12, right=0.95, top=0.92, bottom=0.24)
-    return save_png(fig, folder / "place_slice.png")[0]
+        ax.add(Points(default.position_m[:1], default.position_m[1:2], "o", None, 9, edge="black", edge_width=2,
+                      label=f"the robot's own target (z = {default.position_m[2]:.3f} m)"))
+    ax.legend = (ax.labelled(), 7.0)
+    path = folder / "place_slice.png"
+    atomic_write_bytes(path, png(Figure((7.2, 5.0), [ax], font_pt=10.0, grid=False)).data)
+    return path.name

@@ -1,7 +1,8 @@
-"""The heat maps drawn straight into pixels (:mod:`motorcap.report.raster`) against matplotlib,
-which they stand in for on the map's path: its colour maps, its tick positions and labels, its
-rule for a value's colour; and a figure that reads right (texts apart and on the canvas, NaN
-blank, masks hatched only where they are)."""
+"""Figures drawn without matplotlib (:mod:`motorcap.report.plot`) against matplotlib, which
+they stand in for: its colour maps, tick positions and labels, log decades, its rule for a
+value's colour, its legend places; and figures that read right (texts apart and on the canvas,
+NaN blank, masks hatched only where they are, marks cut at their panel, the same bytes for the
+same figure, SVG that parses)."""
 
 from __future__ import annotations
 
@@ -11,12 +12,27 @@ import itertools
 import matplotlib
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from PIL import Image
 
 from motorcap.report.colormaps import colormap
-from motorcap.report.raster import Drawn, Panel, heatmaps, message, nice_ticks, tick_labels
+from motorcap.report.plot import (
+    Axes,
+    Band,
+    Drawn,
+    Figure,
+    Heat,
+    Line,
+    Note,
+    Points,
+    log_ticks,
+    message,
+    nice_ticks,
+    png,
+    svg,
+    tick_labels,
+)
 
 matplotlib.use("Agg")
 
@@ -32,7 +48,7 @@ def assert_texts_apart_and_inside(drawn: Drawn, gap: float = 2.0) -> None:
 
 
 def _pixels(drawn: Drawn) -> np.ndarray:
-    image = Image.open(io.BytesIO(drawn.png))
+    image = Image.open(io.BytesIO(drawn.data))
     assert image.size == drawn.size and image.mode == "RGB"
     return np.asarray(image)
 
@@ -58,6 +74,9 @@ def test_ticks_are_matplotlibs_inside_the_range(lo, span, most):
     theirs = MaxNLocator(most, steps=[1, 2, 2.5, 5, 10]).tick_values(lo, hi)
     ours = nice_ticks(lo, hi, most)
     tol = 1e-9 * span
+    # a tick on an end: whether it counts is rounding, and matplotlib may then take a finer step
+    assume(not np.any(np.isclose(theirs, lo, rtol=0, atol=1e-6 * span) | np.isclose(theirs, hi, rtol=0,
+                                                                                      atol=1e-6 * span)))
     inner = theirs[(theirs >= lo + tol) & (theirs <= hi - tol)]
     assert ours.size >= 2 or theirs[(theirs >= lo - tol) & (theirs <= hi + tol)].size < 2
     assert np.all((ours >= lo) & (ours <= hi))
@@ -86,11 +105,16 @@ def test_tick_labels_are_what_matplotlib_prints(lo, hi, most):
     assert tick_labels(ticks) == theirs
 
 
-def _ramp_panel(**kw):
+def _ramp(**kw):
     values = np.arange(12.0).reshape(3, 4)
     values[2, 3] = np.nan
     x, y = np.array([0.0, 1.0, 2.0, 3.0]), np.array([10.0, 20.0, 30.0])
-    return Panel(values, x, y, "a ramp", "x (m)", "y (m)", limits=(0.0, 11.0), **kw)
+    return Heat(values, x, y, limits=(0.0, 11.0), **kw)
+
+
+def _heatmaps(heats, title="ramp"):
+    panels = [Axes([h], "a ramp", xlabel="x (m)", ylabel="y (m)") for h in heats]
+    return png(Figure((4.2 * len(panels), 3.6), panels, (1, len(panels)), title, font_pt=10.0, grid=False))
 
 
 def _cell_centre(box, shape, row, col):
@@ -104,8 +128,8 @@ def test_a_cells_colour_is_matplotlibs_for_its_value_and_nan_is_blank():
     rounding (rows drawn from the bottom up, as ``origin="lower"``); the NaN cell is white."""
     from matplotlib.colors import Normalize
 
-    panel = _ramp_panel()
-    drawn = heatmaps([panel], "ramp")
+    panel = _ramp()
+    drawn = _heatmaps([panel])
     px = _pixels(drawn)
     expected = matplotlib.colormaps["viridis"](Normalize(0.0, 11.0)(panel.values))[..., :3] * 255.0
     for row, col in np.ndindex(panel.values.shape):
@@ -121,8 +145,8 @@ def test_masks_are_hatched_where_they_are_and_nowhere_else():
     mask[0, 1] = True
     crossed = np.zeros((3, 4), dtype=bool)
     crossed[1, 2] = True
-    plain = heatmaps([_ramp_panel()], "ramp")
-    drawn = heatmaps([_ramp_panel(hatches=((mask, "//"), (crossed, "xx")))], "ramp")
+    plain = _heatmaps([_ramp()])
+    drawn = _heatmaps([_ramp(hatches=((mask, "//"), (crossed, "xx")))])
     a, b = _pixels(plain).astype(int), _pixels(drawn).astype(int)
     x0, y0, x1, y1 = drawn.panels[0]
     changed = np.zeros(a.shape[:2], dtype=bool)
@@ -141,27 +165,35 @@ def test_masks_are_hatched_where_they_are_and_nowhere_else():
 
 @pytest.mark.parametrize("count", [1, 2, 3])
 def test_panels_texts_are_apart_and_on_the_canvas(count):
-    """Panels side by side, with long titles of two lines, a colour scale with a power of ten taken
-    out and one with arrows: no text runs into another or off the figure."""
-    wide = Panel(np.linspace(-6.7e-5, 5.3e-5, 40).reshape(5, 8), np.linspace(-3, -1.5, 8), np.linspace(0.5, 2, 5),
-                 "intercept a' along u (m)", "j3 (rad)", "j2 (rad)")
-    log = Panel(np.linspace(5.6, 9.3, 40).reshape(5, 8), np.linspace(-3, -1.5, 8), np.linspace(0.5, 2, 5),
-                "log10 pI_p along u (1/(m·s²))\n(colour clipped to the 2–98 % range)", "j3 (rad)", "j2 (rad)",
-                limits=(6.0, 9.0), extend=True)
-    margin = Panel(np.linspace(0.00626, 0.00635, 40).reshape(5, 8), np.linspace(-3, -1.5, 8),
-                   np.linspace(0.5, 2, 5), "feasibility margin W - |d| (m)", "j3 (rad)", "j2 (rad)", cmap="RdYlGn")
-    drawn = heatmaps([log, wide, margin][:count], "Capability map; xx: unreachable, //: singular")
+    """Heat maps side by side, with long titles of two lines, a colour scale with a power of ten
+    taken out and one with arrows: no text runs into another or off the figure; the same figure
+    is the same bytes."""
+    x, y = np.linspace(-3, -1.5, 8), np.linspace(0.5, 2, 5)
+    wide = Heat(np.linspace(-6.7e-5, 5.3e-5, 40).reshape(5, 8), x, y)
+    log = Heat(np.linspace(5.6, 9.3, 40).reshape(5, 8), x, y, limits=(6.0, 9.0), extend=True)
+    margin = Heat(np.linspace(0.00626, 0.00635, 40).reshape(5, 8), x, y, cmap="RdYlGn")
+    titles = ["log10 pI_p along u (1/(m·s²))\n(colour clipped to the 2–98 % range)", "intercept a' along u (m)",
+              "feasibility margin W - |d| (m)"]
+
+    def figure():
+        panels = [Axes([h], t, 9.0, "j3 (rad)", "j2 (rad)") for h, t in zip([log, wide, margin][:count], titles,
+                                                                           strict=False)]
+        return Figure((4.2 * count, 3.6), panels, (1, count), "Capability map; xx: unreachable, //: singular",
+                      font_pt=10.0, grid=False)
+
+    drawn = png(figure())
     assert drawn.size == (420 * count, 360) and len(drawn.panels) == count
     assert_texts_apart_and_inside(drawn)
     assert ("1e−5" in [t for t, _ in drawn.texts]) == (count >= 2)  # the intercept's colour scale
-    assert drawn.png == heatmaps([log, wide, margin][:count], "Capability map; xx: unreachable, //: singular").png
+    assert drawn.data == png(figure()).data
 
 
-def test_a_one_axis_map_is_a_line_with_gaps_at_nan():
-    """Over one axis the values are a line (matplotlib's first colour), broken where not finite."""
+def test_a_line_has_gaps_at_nan():
+    """A line (matplotlib's first colour) broken where its values are not finite."""
     values = np.sin(np.linspace(0, 3, 50))
     values[20:25] = np.nan
-    drawn = heatmaps([Panel(values, np.linspace(0.5, 2.0, 50), None, "pI_p", "j2 (rad)")], "line")
+    drawn = png(Figure((4.2, 3.6), [Axes([Line(np.linspace(0.5, 2.0, 50), values)], "pI_p", xlabel="j2 (rad)")],
+                       grid=False))
     assert_texts_apart_and_inside(drawn)
     px = _pixels(drawn).astype(int)
     blue = (np.abs(px - np.array([31, 119, 180])).sum(axis=-1) < 60)
@@ -172,9 +204,70 @@ def test_a_one_axis_map_is_a_line_with_gaps_at_nan():
     assert not blue[:, round(gap) - 2:round(gap) + 3].any()
 
 
+def test_marks_are_cut_at_their_panel_and_bands_blend():
+    """A line running far beyond the panel's fixed limits draws nothing outside its frame; a band
+    with alpha 0.2 over white is matplotlib's blend of its colour."""
+    fig = Figure((4.0, 3.0), [Axes([Band(0.2, 0.4), Line(np.array([-5.0, 5.0]), np.array([-5.0, 5.0]), "red", 6)],
+                                   xlim=(0.0, 1.0), ylim=(0.0, 1.0))], grid=False)
+    drawn = png(fig)
+    px = _pixels(drawn).astype(int)
+    x0, y0, x1, y1 = (round(v) for v in drawn.panels[0])
+    red = (px[..., 0] > 200) & (px[..., 1] < 80)
+    outside = red.copy()
+    outside[y0 - 2:y1 + 3, x0 - 2:x1 + 3] = False
+    assert red.any() and not outside.any()
+    band = px[(y0 + y1) // 2 + 40, round(x0 + 0.3 * (x1 - x0))]
+    expected = 0.8 * 255 + 0.2 * np.array([255, 165, 0])  # orange at 20 % over white
+    assert np.abs(band - expected).max() <= 2
+
+
+def test_log_axes_label_decades_as_matplotlib():
+    """Decades labelled as powers of ten with minor ticks at 2–9 (2 and 5 beyond two decades); a
+    range under two decades labelled at 1, 2 and 5: the positions of matplotlib's ``LogLocator``."""
+    from matplotlib.ticker import LogLocator
+
+    ticks, labels, minor = log_ticks(3e-6, 2e-1)
+    theirs = LogLocator(10.0).tick_values(3e-6, 2e-1)
+    np.testing.assert_allclose(ticks, theirs[(theirs >= 3e-6) & (theirs <= 2e-1)], rtol=1e-12)
+    assert labels == ["10^-5", "10^-4", "10^-3", "10^-2", "10^-1"]
+    assert set(np.round(minor / 10.0 ** np.floor(np.log10(minor)), 6)) == {2.0, 5.0}
+    ticks, labels, minor = log_ticks(3.0, 40.0)
+    assert list(ticks) == [5.0, 10.0, 20.0] and labels == ["5", "10", "20"] and len(minor) == 10
+
+
+def test_the_legend_goes_where_it_covers_fewest_points():
+    """Points filling the upper right: the legend is not put there (matplotlib's "best")."""
+    x = np.linspace(0.5, 1.0, 30)
+    ax = Axes([Points(np.repeat(x, 30), np.tile(x, 30), label="crowd"), Line(x, x, label="line")],
+              xlim=(0.0, 1.0), ylim=(0.0, 1.0))
+    ax.legend = (ax.labelled(), 7.0)
+    drawn = png(Figure((4.0, 3.0), [ax]))
+    crowd = next(b for t, b in drawn.texts if t == "crowd")
+    x0, _, x1, _ = drawn.panels[0]
+    assert crowd[0] < (x0 + x1) / 2  # on the left: the upper left is empty
+
+
+def test_notes_and_svg():
+    """A note sits up and right of its point; the same figure as SVG parses, has every text once
+    (the superscript of 10^k in a tspan) and the same layout's boxes."""
+    import xml.etree.ElementTree as ET
+
+    ax = Axes([Points(np.array([1.0, 2.0]), np.array([1e-3, 1e-1]), "s", "blue"), Note(1.0, 1e-3, "W=0.25")],
+              "log", xlabel="x", ylabel="y", ylog=True, margins=(0.15, 0.05))
+    fig = Figure((4.0, 3.0), [ax], title="a & b < c")
+    drawn, vector = png(fig), svg(fig)
+    assert drawn.texts == vector.texts
+    note = next(b for t, b in drawn.texts if t == "W=0.25")
+    x0, y0, x1, y1 = drawn.panels[0]
+    assert x0 < note[0] < x1 and y0 < note[1] < y1
+    root = ET.fromstring(vector.data)
+    text = ["".join(t.itertext()) for t in root.iter("{http://www.w3.org/2000/svg}text")]
+    assert "a & b < c" in text and "W=0.25" in text and "10−2" in text
+    assert_texts_apart_and_inside(drawn)
+
+
 def test_a_figure_with_nothing_to_draw_says_so():
     drawn = message("no reachable, non-singular point in this grid")
     assert [t for t, _ in drawn.texts] == ["no reachable, non-singular point in this grid"]
     assert_texts_apart_and_inside(drawn)
     assert (_pixels(drawn) < 128).any()
-
