@@ -159,16 +159,19 @@ def test_fit_leaves_out_saturated_trials_and_says_when_no_residual_is_left(tmp_p
 
 @pytest.mark.e2e
 @pytest.mark.skipif(not hasattr(os, "openpty"), reason="a pseudo-terminal")
-def test_a_progress_bar_on_a_terminal_and_none_in_a_pipe(tmp_path):
-    """A map's chunks show tqdm's bar when stderr is a terminal; in a pipe (and in CI) stderr
-    has no bar, only the command's own lines."""
-    argv = [sys.executable, "-m", "motorcap.cli", "map", "puma560", "--joints=j2=0.8:1.6:4,j3=-2.8:-2.0:3",
-            "--chunk-size", "4"]
-    env = {k: v for k, v in os.environ.items() if k != "CI"}
+@pytest.mark.parametrize(("command", "bar"), [
+    (["map", "puma560", "--joints=j2=0.8:1.6:4,j3=-2.8:-2.0:3", "--chunk-size", "4"], b"chunks: 100%"),
+    (["reproduce", "--quick"], b"step/s"),
+])
+def test_a_progress_bar_on_a_terminal_and_none_in_a_pipe(tmp_path, command, bar):
+    """A map's chunks and a study's steps show tqdm's bar when stderr is a terminal; in a pipe
+    (and in CI) stderr has no bar, only the command's own lines."""
     import fcntl
     import struct
     import termios
 
+    argv = [sys.executable, "-m", "motorcap.cli", *command]
+    env = {k: v for k, v in os.environ.items() if k != "CI"}
     leader, follower = os.openpty()
     fcntl.ioctl(follower, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 100, 0, 0))  # 100 columns, as a terminal
     with subprocess.Popen([*argv, "--out", str(tmp_path / "tty")], stdout=subprocess.DEVNULL, stderr=follower,
@@ -180,7 +183,7 @@ def test_a_progress_bar_on_a_terminal_and_none_in_a_pipe(tmp_path):
                 seen += chunk
         assert proc.wait(timeout=120) == 0
     os.close(leader)
-    assert b"chunks: 100%" in seen and b"3/3" in seen, seen
+    assert bar in seen and b"%|" in seen, seen
     piped = subprocess.run([*argv, "--out", str(tmp_path / "pipe")], capture_output=True, text=True, env=env,
                            timeout=120)
-    assert piped.returncode == 0 and "%|" not in piped.stderr and "chunks" not in piped.stderr, piped.stderr
+    assert piped.returncode == 0 and "%|" not in piped.stderr and bar.decode() not in piped.stderr, piped.stderr

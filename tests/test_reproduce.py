@@ -205,16 +205,21 @@ def test_interrupted_report_leaves_nothing(quick_result, tmp_path, monkeypatch):
     assert list(tmp_path.iterdir()) == []  # no report, no staging folder
 
 
-def test_figures_are_the_same_bytes_each_time_and_svg_only_when_asked(quick_result):
+def test_figures_drawn_in_another_process_are_the_same_bytes_and_svg_only_when_asked(quick_result, monkeypatch):
+    """Half the figures drawn in a forked process (beside an idle core) are the bytes this one
+    draws, in report order; SVG only when asked for."""
     import motorcap.report.figures as F
 
-    figures = dict(list(F.all_figures(quick_result).items())[:3])
-    first, again = dict(F.render_figures(figures)), dict(F.render_figures(figures))
-    assert list(first) == list(figures) and first == again
-    assert all(set(files) == {"png"} for files in first.values())  # SVG only when asked for
+    figures = dict(list(F.all_figures(quick_result).items())[:5])
+    monkeypatch.setattr(F, "threads_deserved", lambda count, seconds_each=0.0: 2)
+    forked = list(F.render_figures(figures))
+    monkeypatch.setattr(F, "threads_deserved", lambda count, seconds_each=0.0: 1)
+    here = list(F.render_figures(figures))
+    assert [stem for stem, _ in forked] == list(figures) and forked == here
+    assert all(set(files) == {"png"} for _, files in here)  # SVG only when asked for
     both = dict(F.render_figures(figures, ("png", "svg")))
     assert all(set(files) == {"png", "svg"} for files in both.values())
-    assert all(both[k]["png"] == first[k]["png"] and both[k]["svg"].startswith(b"<svg ") for k in both)
+    assert all(both[k]["png"] == dict(here)[k]["png"] and both[k]["svg"].startswith(b"<svg ") for k in both)
 
 
 def test_the_verdict_names_the_model_accuracy_it_needs(report):

@@ -69,6 +69,31 @@ def quiet() -> bool:
     return not sys.stderr.isatty() or bool(os.environ.get("CI"))
 
 
+class _Quiet:
+    """A progress bar that shows nothing (stderr is not a terminal)."""
+
+    total = 0
+
+    def set_postfix_str(self, text: str) -> None:
+        pass
+
+    def update(self, n: int = 1) -> None:
+        pass
+
+
+@contextlib.contextmanager
+def steps_bar(desc: str, total: int) -> Iterator[Any]:
+    """tqdm's bar of ``total`` named steps on a terminal (``set_postfix_str``, ``update``, a
+    ``total`` that may be set), a silent stand-in in CI and pipes (tqdm, 0.04 s, not loaded)."""
+    if quiet():
+        yield _Quiet()
+        return
+    from tqdm import tqdm
+
+    with tqdm(total=total, desc=desc, unit="step", file=sys.stderr) as bar:
+        yield bar
+
+
 @contextlib.contextmanager
 def progress_bar(desc: str, unit: str) -> Iterator[Callable[[int, int], None]]:
     """A ``progress(done, total)`` callback drawing a bar on a terminal (quiet in CI and pipes,

@@ -435,19 +435,19 @@ class _Backend:
 
 
 class _Png(_Backend):
-    """Pillow at ``SCALE`` times the size (marks blended onto the figure, what they drew outside
-    a panel put back); texts drawn at their own size onto the reduced image."""
+    """Pillow at ``SCALE`` times the size.  A panel's marks are drawn on a copy of its area (cut
+    at its edges, colours with alpha blended) pasted back; texts are drawn at their own size
+    onto the reduced image."""
 
     def __init__(self, size: tuple[int, int]) -> None:
         super().__init__(size)
         self.base = Image.new("RGB", (size[0] * SCALE, size[1] * SCALE), "white")
-        self.draw = ImageDraw.Draw(self.base, "RGBA")  # colours with alpha are blended
-        self.saved: tuple[Image.Image, Box] | None = None
+        self.target, self.corner = self.base, (0, 0)  # what is drawn on, and its place on the figure
+        self.draw = ImageDraw.Draw(self.base, "RGBA")
         self.pending: list[tuple[Box, str, float, bool, Color]] = []
 
-    @staticmethod
-    def _xy(x: float, y: float) -> tuple[float, float]:
-        return (x * SCALE, y * SCALE)
+    def _xy(self, x: float, y: float) -> tuple[float, float]:
+        return (x * SCALE - self.corner[0], y * SCALE - self.corner[1])
 
     def _draw(self) -> ImageDraw.ImageDraw:
         return self.draw
@@ -455,25 +455,21 @@ class _Png(_Backend):
     def _text(self, box: Box, text: str, points: float, vertical: bool, color: Color) -> None:
         self.pending.append((box, text, points, vertical, color))  # drawn on the reduced image
 
-    def _draw_text(self, image: Image.Image, box: Box, text: str, points: float, vertical: bool,
-                   color: Color) -> None:
+    @staticmethod
+    def _draw_text(image: Image.Image, draw: ImageDraw.ImageDraw, box: Box, text: str, points: float,
+                   vertical: bool, color: Color) -> None:
         """One text onto the finished image, at its own size: FreeType's hinting and antialiasing
-        (text drawn large and reduced would look thinner, and cost nine times the glyphs)."""
+        (text drawn large and reduced would look thinner, and cost four times the glyphs)."""
         font, small = _font(points, 1), _font(points * 0.7, 1)
-        w = round(text_width(text, points)) + 2
-        h = round(points * PT * 1.17) + 2
-        strip = Image.new("L", (w, h), 0)
-        draw = ImageDraw.Draw(strip)
-        x = 1.0
         ascent = float(font.getmetrics()[0])
-        for part, sup in _parts(text):
-            f = small if sup else font
-            draw.text((x, 1 + ascent - (0.62 * ascent if sup else 0.0)), part, fill=255, font=f, anchor="ls")
-            x += f.getlength(part)
         if vertical:
+            strip = Image.new("L", (round(text_width(text, points)) + 2, round(points * PT * 1.17) + 2), 0)
+            _glyphs(ImageDraw.Draw(strip), 1.0, 1.0 + ascent, text, font, small, 255)
             strip = strip.rotate(90, expand=True)
-        at = (round(box[0]), round(box[1]))
-        image.paste(color, (at[0], at[1], at[0] + strip.width, at[1] + strip.height), strip)
+            at = (round(box[0]), round(box[1]))
+            image.paste(color, (at[0], at[1], at[0] + strip.width, at[1] + strip.height), strip)
+        else:
+            _glyphs(draw, box[0], box[1] + ascent, text, font, small, color)
 
     def line(self, points: Sequence[tuple[float, float]], width: float, color: Color, dash: bool = False) -> None:
         px = [self._xy(x, y) for x, y in points]
@@ -497,28 +493,36 @@ class _Png(_Backend):
 
     def image(self, box: Box, picture: Image.Image) -> None:
         x0, y0, x1, y1 = (round(v * SCALE) for v in box)
-        self.base.paste(picture.resize((x1 - x0, y1 - y0), Image.Resampling.NEAREST), (x0, y0))
+        picture = picture.resize((x1 - x0, y1 - y0), Image.Resampling.NEAREST)
+        self.target.paste(picture, (x0 - self.corner[0], y0 - self.corner[1]))
 
     def clip(self, box: Box | None) -> None:
-        if box is not None:
-            self.saved = (self.base.copy(), box)
-            return
-        assert self.saved is not None
-        before, (x0, y0, x1, y1) = self.saved
-        W, H = self.base.size
-        a, b, c, d = round(x0 * SCALE), round(y0 * SCALE), round(x1 * SCALE), round(y1 * SCALE)
-        for strip in ((0, 0, W, b), (0, d, W, H), (0, b, a, d), (c, b, W, d)):  # around the panel
-            if strip[2] > strip[0] and strip[3] > strip[1]:
-                self.base.paste(before.crop(strip), strip[:2])
-        self.saved = None
+        if box is None:
+            self.base.paste(self.target, self.corner)
+            self.target, self.corner = self.base, (0, 0)
+        else:
+            x0, y0, x1, y1 = (round(v * SCALE) for v in box)
+            self.target, self.corner = self.base.crop((x0, y0, x1, y1)), (x0, y0)
+        self.draw = ImageDraw.Draw(self.target, "RGBA")
 
     def finish(self, panels: list[Box]) -> Drawn:
         image = self.base.reduce(SCALE)
+        draw = ImageDraw.Draw(image)
         for args in self.pending:
-            self._draw_text(image, *args)
+            self._draw_text(image, draw, *args)
         buf = io.BytesIO()
         image.save(buf, format="PNG", compress_level=COMPRESSION)
         return Drawn(buf.getvalue(), self.size, tuple(self.texts), tuple(panels))
+
+
+def _glyphs(draw: ImageDraw.ImageDraw, x: float, baseline: float, text: str, font: ImageFont.FreeTypeFont,
+            small: ImageFont.FreeTypeFont, fill: Color | int) -> None:
+    """``text`` from ``x`` on ``baseline``; a superscript (of ``10^k``) in ``small``, raised."""
+    raise_by = 0.62 * float(font.getmetrics()[0])
+    for part, sup in _parts(text):
+        f = small if sup else font
+        draw.text((x, baseline - (raise_by if sup else 0.0)), part, fill=fill, font=f, anchor="ls")
+        x += f.getlength(part)
 
 
 def _dashes(points: list[tuple[float, float]], on: float, off: float) -> list[list[tuple[float, float]]]:

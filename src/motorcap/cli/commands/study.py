@@ -3,12 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import sys
-
-from tqdm import tqdm
 
 from motorcap._io import check_output_folder, claim, written_by
-from motorcap.cli.output import print_json, quiet, say
+from motorcap.cli.output import print_json, say, steps_bar
 from motorcap.report.figures import all_figures
 from motorcap.report.write import write_report
 from motorcap.study.pipeline import STEPS, run_study
@@ -20,8 +17,7 @@ def run(study: Study, args: argparse.Namespace, by: str = "") -> None:
     the command ``by``)."""
     out = args.out
     check_output_folder(out, args.force)  # fail before the computation, not after it
-    with claim(out), tqdm(total=len(STEPS) + 10, desc=study.name, unit="step", disable=quiet(),
-                          file=sys.stderr) as bar:
+    with claim(out), steps_bar(study.name, len(STEPS) + 10) as bar:
         def step(name: str) -> None:
             bar.set_postfix_str(name)
             bar.update(1)
