@@ -1,7 +1,8 @@
 """The commands on one configuration, warm, against importing numpy, scipy and pandas, same run.
 
-Run:  python benchmarks/bench_commands.py [--rounds K] [--competitor]
-(``--competitor``: the same while another process spins on one core)
+Run:  python benchmarks/bench_commands.py [--rounds K] [--competitor] [--reproduce]
+(``--competitor``: the same while another process spins on one core; ``--reproduce``: also
+``motorcap reproduce --quick`` and ``motorcap reproduce``, report and figures written)
 
 Each command is a fresh process (``python -m motorcap.cli ...``) on the PUMA 560, output to a
 pipe; the peer is ``python -c "import numpy, scipy, pandas"``, what any scientific Python
@@ -27,10 +28,13 @@ from pathlib import Path
 PEER = [sys.executable, "-c", "import numpy, scipy, pandas"]
 
 
-def commands(folder: Path) -> dict[str, list[str]]:
+def commands(folder: Path, reproduce: bool = False) -> dict[str, list[str]]:
     table = folder / "trials.csv"
     cli = [sys.executable, "-m", "motorcap.cli"]
-    return {"--help": [*cli, "--help"],
+    studies = {"reproduce --quick": [*cli, "reproduce", "--quick", "--out", str(folder / "quick")],
+               "reproduce": [*cli, "reproduce", "--out", str(folder / "full")]} if reproduce else {}
+    return {**studies,
+            "--help": [*cli, "--help"],
             "info": [*cli, "info", "puma560"],
             "pip": [*cli, "pip", "puma560", "--q", "qg", "--qdot0=0,-0.3,0.5,0,-0.2,0"],
             "fit": [*cli, "fit", str(table)],
@@ -54,12 +58,13 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--competitor", action="store_true", help="run beside a process spinning on one core")
+    ap.add_argument("--reproduce", action="store_true", help="time the paper's study too (quick and full)")
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         subprocess.run([sys.executable, "-m", "motorcap.cli", "trials", "puma560", "--out", str(folder / "trials.csv")],
                        check=True, stdout=subprocess.DEVNULL)
-        cmds = commands(folder)
+        cmds = commands(folder, args.reproduce)
         for argv in [*cmds.values(), PEER]:  # warm: caches, page cache
             seconds(argv)
         spinner = subprocess.Popen([sys.executable, "-c", "while True: pass"]) if args.competitor else None
