@@ -58,6 +58,17 @@ def test_figures_show_data(quick_result):
             assert n > 0, f"{stem}: empty panel {ax.title}"
 
 
+def test_trials_csv_is_what_pandas_writes_of_the_studys_trials(report, quick_result):
+    """``trials.csv`` (written by motorcap's own CSV writer) is pandas' ``to_csv`` of the same
+    study's trials, byte for byte, and reads back to the same numbers."""
+    import pandas as pd
+
+    text = (report / "trials.csv").read_text()
+    assert text == quick_result.trials.to_csv(index=False, float_format="%.17g")
+    back = pd.read_csv(report / "trials.csv")
+    np.testing.assert_array_equal(back["d_along_m"].to_numpy(), quick_result.trials["d_along_m"].to_numpy())
+
+
 def test_summary_keys_and_paper_results(report):
     s = json.loads((report / "summary.json").read_text())
     for key in ("pIp", "ip_robot_vs_human", "verdicts", "software", "study", "parameters", "closed_loop"):

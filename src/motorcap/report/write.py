@@ -20,6 +20,7 @@ from motorcap.report import figures as F
 from motorcap.report.html import render
 from motorcap.report.summary import summary
 from motorcap.study.pipeline import StudyResult
+from motorcap.tables import Table
 from motorcap.units import INCH
 
 
@@ -67,7 +68,8 @@ def write_report(result: StudyResult, out: str | Path, *, force: bool = False,
                 names.append(f"{stem}.{ext}")
             pngs[stem] = files["png"]
             progress(f"figure {stem}")
-        atomic_write_text(tmp / "trials.csv", result.trials.to_csv(index=False, float_format="%.17g"))
+        # pandas' own bytes in a third of its time (motorcap.tables, tested against pandas)
+        atomic_write_text(tmp / "trials.csv", Table.from_pandas(result.trials).to_csv(float_format="%.17g"))
         s = summary(result, names)
         atomic_write_text(tmp / "summary.json", json.dumps(s, indent=2, sort_keys=True, allow_nan=False,
                                                            default=_json_default) + "\n")
