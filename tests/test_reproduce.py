@@ -222,9 +222,15 @@ def test_figures_drawn_in_another_process_are_the_same_bytes_and_svg_only_when_a
     import motorcap.report.figures as F
 
     figures = dict(list(F.all_figures(quick_result).items())[:5])
-    monkeypatch.setattr(F, "threads_deserved", lambda count, seconds_each=0.0: 2)
+    from motorcap.dynamics import threads
+
+    monkeypatch.setattr(threads, "idle_cpus", lambda: 2)
+    monkeypatch.setattr(threads, "allowed_threads", lambda: 2)
+    probe = threads.forked_worker()
+    assert probe is not None
+    probe.shutdown()
     forked = list(F.render_figures(figures))
-    monkeypatch.setattr(F, "threads_deserved", lambda count, seconds_each=0.0: 1)
+    monkeypatch.setattr(threads, "forked_worker", lambda: None)
     here = list(F.render_figures(figures))
     assert [stem for stem, _ in forked] == list(figures) and forked == here
     assert all(set(files) == {"png"} for _, files in here)  # SVG only when asked for
@@ -240,3 +246,28 @@ def test_the_verdict_names_the_model_accuracy_it_needs(report):
     line = summary["verdicts"]["model_budget"]
     assert line.startswith("feasible while the model's masses are within ")
     assert line in summary["verdicts"]["text"]
+
+
+def test_the_budget_computed_beside_the_closed_loop_is_the_one_computed_here(quick_result, monkeypatch):
+    """The study's budget from its forked worker (beside an idle core) equals, to the bit, the
+    budget computed in this process."""
+    import pandas as pd
+
+    from motorcap.dynamics import threads
+    from motorcap.study.pipeline import run_study
+    from motorcap.study.spec import paper_study
+
+    monkeypatch.setattr(threads, "idle_cpus", lambda: 2)
+    monkeypatch.setattr(threads, "allowed_threads", lambda: 2)
+    calls = []
+    real = threads.handed
+    monkeypatch.setattr(threads, "handed", lambda c: calls.append(len(c)) or real(c))
+    import motorcap.study.pipeline as pipeline
+
+    monkeypatch.setattr(pipeline, "handed", threads.handed)
+    forked = run_study(paper_study(quick=True)).budget
+    assert calls == [1]  # the budget went to the worker
+    monkeypatch.setattr(threads, "forked_worker", lambda: None)
+    here = run_study(paper_study(quick=True)).budget
+    pd.testing.assert_frame_equal(forked, here, check_exact=True)
+    pd.testing.assert_frame_equal(here, quick_result.budget, check_exact=True)

@@ -24,10 +24,11 @@ whose idle workers block.  How many threads a call gets:
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
 import threading
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from typing import TYPE_CHECKING, Any
 
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
@@ -159,3 +160,63 @@ def threads_deserved(items: int, seconds_each: float = KERNEL_S_PER_STATE, piece
                                                                                                   False):
         return 1
     return max(1, min(allowed_threads(), items if pieces else min(idle_cpus(), items)))
+
+
+_PR_SET_PDEATHSIG = 1
+
+
+def _forked_child(parent: int) -> None:
+    """In a forked worker: leave Ctrl-C to the command (which says what happened in one line),
+    and be killed when the command ends however it ends (Linux's parent-death signal)."""
+    import contextlib
+    import ctypes
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    with contextlib.suppress(OSError, AttributeError):  # not Linux: no such call
+        ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
+    if os.getppid() != parent:  # the command ended before the signal was set
+        os._exit(0)
+
+
+def forked_worker() -> Any:
+    """A ``ProcessPoolExecutor`` of one process forked from this one (it sees this process's
+    memory as it is now: work is handed to it by reference, not pickled), or None where fork is
+    unavailable or no second CPU is idle (:func:`idle_cpus`).  For pure-Python work that holds the
+    GIL (drawing figures, the model budget), which threads would not run side by side."""
+    import multiprocessing as mp
+
+    if "fork" not in mp.get_all_start_methods() or _in_dask_worker() or idle_cpus() < 2 or allowed_threads() < 2:
+        return None
+    from concurrent.futures import ProcessPoolExecutor
+
+    return ProcessPoolExecutor(1, mp_context=mp.get_context("fork"), initializer=_forked_child,
+                               initargs=(os.getpid(),))
+
+
+_HANDED: dict[int, Callable[[], Any]] = {}  # the calls a forked worker makes, found in its copy of memory
+
+
+def _call_handed(key: int) -> Any:
+    return _HANDED[key]()
+
+
+@contextlib.contextmanager
+def handed(calls: Sequence[Callable[[], Any]]) -> Iterator[Iterator[Any] | None]:
+    """The results of ``calls`` (closures: they are not pickled), in order, as a forked worker
+    (:func:`forked_worker`, started now) computes them one after another while this process goes
+    on; None where no core is idle, and the caller makes the calls itself.  The worker ends
+    with the block (after its current call, should the block fail)."""
+    worker = forked_worker() if calls else None
+    if worker is None:
+        yield None
+        return
+    keys = [id(call) for call in calls]
+    _HANDED.update(zip(keys, calls, strict=True))
+    try:
+        with worker:
+            yield worker.map(_call_handed, keys)
+    finally:
+        for key in keys:
+            _HANDED.pop(key, None)

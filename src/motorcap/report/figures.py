@@ -8,14 +8,12 @@ bytes for the same study (no dates, no software stamps).
 
 from __future__ import annotations
 
-import multiprocessing as mp
 from collections.abc import Callable, Iterator
-from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 import pandas as pd
 
-from motorcap.dynamics.threads import threads_deserved
+from motorcap.dynamics.threads import handed
 from motorcap.report.plot import Axes, Band, Bars, Figure, Line, Mark, Note, Points, Rule, grid, png, svg
 from motorcap.study.pipeline import StudyResult
 from motorcap.units import INCH
@@ -307,33 +305,16 @@ def figure_bytes(fig: Figure, formats: tuple[str, ...] = ("png",)) -> dict[str, 
     return {ext: draw[ext](fig).data for ext in formats}
 
 
-_PENDING: dict[str, tuple[Callable[[], Figure], tuple[str, ...]]] = {}  # what a forked drawer draws
-
-
-def _render(stem: str) -> tuple[str, dict[str, bytes]]:
-    build, formats = _PENDING[stem]
-    return stem, figure_bytes(build(), formats)
-
-
 def render_figures(figures: dict[str, Callable[[], Figure]],
                    formats: tuple[str, ...] = ("png",)) -> Iterator[tuple[str, dict[str, bytes]]]:
     """``(stem, {"png": ..., "svg": ...})`` of every figure in ``formats``, in order.  Beside an
-    idle core half of them are drawn in a forked process (drawing holds the GIL: a thread would
-    not help); each is drawn exactly as it would be here, so the files are the same bytes."""
+    idle core every other figure is drawn in a forked process (:func:`handed`: drawing holds the
+    GIL); each is drawn exactly as it would be here, so the files are the same bytes."""
     stems = list(figures)
-    if len(stems) < 4 or "fork" not in mp.get_all_start_methods() or threads_deserved(2, seconds_each=0.2) < 2:
-        for stem in stems:
-            yield stem, figure_bytes(figures[stem](), formats)
-        return
-    _PENDING.clear()
-    _PENDING.update({stem: (figures[stem], formats) for stem in stems})
-    try:
-        with ProcessPoolExecutor(1, mp_context=mp.get_context("fork")) as pool:
-            there = pool.map(_render, stems[1::2])  # every other figure there, the others here meanwhile
-            for mine in stems[::2]:
-                yield _render(mine)
-                theirs = next(there, None)
-                if theirs is not None:
-                    yield theirs
-    finally:
-        _PENDING.clear()
+
+    def draw(stem: str) -> Callable[[], dict[str, bytes]]:
+        return lambda: figure_bytes(figures[stem](), formats)
+
+    with handed([draw(stem) for stem in stems[1::2]] if len(stems) >= 4 else []) as there:
+        for k, stem in enumerate(stems):
+            yield stem, (draw(stem)() if there is None or k % 2 == 0 else next(there))

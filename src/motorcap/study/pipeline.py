@@ -6,6 +6,7 @@ reported through a callback (``progress(step_name)``), never printed here.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import subprocess
 from collections.abc import Callable
@@ -22,6 +23,7 @@ from motorcap.compare.ranking import RankEntry, rank_robots
 from motorcap.compare.transfer import feasibility, robot_fitts
 from motorcap.constraint.conditioning import position_condition_number
 from motorcap.control.controller import Controller, controller_with_gains, default_controller
+from motorcap.dynamics.threads import handed
 from motorcap.exceptions import InvalidParameterError
 from motorcap.experiment.files import read_plan
 from motorcap.experiment.identify import Identification, identify
@@ -42,8 +44,8 @@ from motorcap.trials.quasi_static import fitts_grid, quasi_static_trials, speeds
 from motorcap.trials.schema import validate_trials
 from motorcap.trials.servo import ServoSettings
 
-STEPS = ("task", "quasi-static sweep", "fit", "human data", "Fitts speeds", "feasibility", "model budget",
-         "robot Fitts law", "ranking", "closed loop", "measured")
+STEPS = ("task", "quasi-static sweep", "fit", "human data", "Fitts speeds", "feasibility", "robot Fitts law",
+         "ranking", "closed loop", "model budget", "measured")
 
 
 @dataclass(frozen=True)
@@ -102,7 +104,8 @@ def run_study(study: Study, progress: Callable[[str], Any] = lambda step: None,
     elif compiling is None:
         compiling = warmup.start()
     try:
-        return _run(study, progress, compiling)
+        with contextlib.ExitStack() as stack:  # a worker computing beside the steps ends with them
+            return _run(study, progress, compiling, stack)
     finally:
         warmup.stop(compiling)  # the study failed or was interrupted: the cache can wait
 
@@ -139,9 +142,11 @@ def _ranking(study: Study, robot: Robot, task: ReachingTask, ctrl: Controller) -
     return rank_robots(entries, rho=1.0 / study.tmt_s[0]).to_pandas(), notes
 
 
-def _run(study: Study, progress: Callable[[str], Any], compiling: Any) -> StudyResult:
+def _run(study: Study, progress: Callable[[str], Any], compiling: Any, stack: contextlib.ExitStack) -> StudyResult:
     """The steps of :data:`STEPS`, the closed loop last: it is the only one that needs the servo
-    loop, which a child process may still be compiling meanwhile (:mod:`motorcap.trials.warmup`)."""
+    loop, which a child process may still be compiling meanwhile (:mod:`motorcap.trials.warmup`).
+    The model budget is computed in a forked worker beside the others where a core is idle (the
+    closed loop's first half second loads numba's code on one thread); ``stack`` ends it."""
     robot = load_robot(study.robot, end_effector=study.end_effector)
     plan = read_plan(study.measured_plan) if study.measured_plan else None
     if plan is not None:  # the experiment's own task, controller and servo
@@ -184,10 +189,13 @@ def _run(study: Study, progress: Callable[[str], Any], compiling: Any) -> StudyR
         feas = feasibility(robot, usable, mass_error=study.mass_errors[0], task=task, controller=ctrl,
                            trials=first).to_pandas()
     progress("feasibility")
-    budget = None
+    pending_budget: Callable[[], pd.DataFrame] | None = None  # computed beside the steps below
     if usable is not None and len(usable):
-        budget = model_budget(robot, task, usable, ctrl, mass_error=study.mass_errors[0])
-    progress("model budget")
+        def budget_call(usable: Table = usable) -> pd.DataFrame:
+            return model_budget(robot, task, usable, ctrl, mass_error=study.mass_errors[0])
+
+        aside = stack.enter_context(handed([budget_call]))
+        pending_budget = budget_call if aside is None else aside.__next__
     rf = None
     if conditions is not None:
         rf = robot_fitts(robot, task, sorted(set(np.round(conditions["width_m"], 12).tolist())),
@@ -205,6 +213,9 @@ def _run(study: Study, progress: Callable[[str], Any], compiling: Any) -> StudyR
         servo_notes = run.notes
         parts.append(run.table.assign(speeds="sweep"))
     progress("closed loop")
+    # computed meanwhile (the closed loop's set-up left a core idle), or now
+    budget = pending_budget() if pending_budget is not None else None
+    progress("model budget")
     measured = _measured(study, robot, task, ctrl, plan)
     if measured is not None:
         parts.append(measured.trials.assign(speeds="measured"))
