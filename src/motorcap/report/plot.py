@@ -80,7 +80,7 @@ class Line:
 @dataclass(frozen=True)
 class Points:
     """Markers at ``(x, y)``: ``marker`` one of ``o ^ s * x .``, ``size`` in points (matplotlib's
-    ``ms``); ``edge`` a colour of the outline (``face=None``: hollow)."""
+    ``ms``); ``edge`` a colour of the outline (``color=None``: hollow)."""
 
     x: np.ndarray
     y: np.ndarray
@@ -163,7 +163,8 @@ Mark = Line | Points | Band | Rule | Bars | Note | Heat
 
 @dataclass
 class Axes:
-    """One panel: its marks (drawn in order) and how its axes read.  ``legend``: the marks to
+    """One panel (plain data a figure function fills in, then draws): its marks (drawn in
+    order) and how its axes read.  ``legend``: the marks to
     list (their labels) and the font size, placed ``legend_at`` ``"best"`` (inside, over the
     fewest points) or ``"below"`` (under the panel, ``legend_columns`` wide, no frame).
     ``yticks``: fixed positions, labels and font size (a bar chart's categories)."""
@@ -244,8 +245,8 @@ def _extent(marks: list[Mark], vertical: bool) -> tuple[np.ndarray, bool]:
 
 @dataclass
 class Figure:
-    """Panels on a ``grid`` of rows and columns (``None``: an empty cell) in a figure of
-    ``size_in`` inches, under ``title``.  ``font_pt``: tick labels and axis labels; titles
+    """Panels, row by row on ``grid_shape`` (rows, columns; ``None``: an empty cell), in a
+    figure of ``size_in`` inches, under ``title``.  ``font_pt``: tick labels and axis labels; titles
     1.2 times that.  ``power_limits``: a linear axis takes a power of ten out of its labels
     outside 10^lo..10^hi (matplotlib's ``axes.formatter.limits``).  ``grid``: grid lines."""
 
@@ -717,7 +718,7 @@ def _panel(fig: Figure, ax: Axes, cell: Box, out: _Backend) -> Box:
     y1 = cell[3] - (TICK + PAD + line_height(font) + len(x_label_lines) * line_height(font) + 8
                     + legend_h)
     yt = _axis_ticks(ax, True, ylo, yhi, y1 - y0, fig)
-    if yt.exponent or (heat is not None and heat.limits is None and _bar_ticks(heat, y1 - y0, fig).exponent):
+    if yt.exponent or (heat is not None and _bar_ticks(heat, y1 - y0, fig).exponent):
         y0 += line_height(font)  # the power of ten's line above the axis
     yt = _axis_ticks(ax, True, ylo, yhi, y1 - y0, fig)
     label_w = max((text_width(t, yt.size) for t in yt.labels), default=0.0)
