@@ -247,6 +247,17 @@ def test_the_legend_goes_where_it_covers_fewest_points():
     assert crowd[0] < (x0 + x1) / 2  # on the left: the upper left is empty
 
 
+def test_the_legend_does_not_hide_a_note():
+    """The upper right is free of points but holds a note: the legend goes to the upper left."""
+    x = np.linspace(0.0, 1.0, 20)
+    ax = Axes([Points(x, np.zeros(20), label="floor"), Note(0.85, 0.9, "W=2")], xlim=(0.0, 1.0), ylim=(-0.1, 1.0))
+    ax.legend = (ax.labelled(), 7.0)
+    drawn = png(Figure((4.0, 3.0), [ax]))
+    entry = next(b for t, b in drawn.texts if t == "floor")
+    x0, _, x1, _ = drawn.panels[0]
+    assert entry[2] < (x0 + x1) / 2
+
+
 def test_notes_and_svg():
     """A note sits up and right of its point; the same figure as SVG parses, has every text once
     (the superscript of 10^k in a tspan) and the same layout's boxes."""

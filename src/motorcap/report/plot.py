@@ -561,6 +561,7 @@ class _Svg(_Backend):
     def __init__(self, size: tuple[int, int]) -> None:
         super().__init__(size)
         self.out: list[str] = []
+        self.labels: list[str] = []  # texts: written last, over every mark and unclipped, as in the PNG
         self.clips = 0
 
     def _text(self, box: Box, text: str, points: float, vertical: bool, color: Color) -> None:
@@ -569,11 +570,11 @@ class _Svg(_Backend):
                         else escape(t) for t, sup in _parts(text))
         if vertical:
             x, y = box[0] + 0.93 * size, box[3]
-            self.out.append(f'<text x="{x:.2f}" y="{y:.2f}" font-size="{size:.2f}" fill="{_hex(color)}" '
-                            f'transform="rotate(-90 {x:.2f} {y:.2f})">{parts}</text>')
+            self.labels.append(f'<text x="{x:.2f}" y="{y:.2f}" font-size="{size:.2f}" fill="{_hex(color)}" '
+                               f'transform="rotate(-90 {x:.2f} {y:.2f})">{parts}</text>')
         else:
-            self.out.append(f'<text x="{box[0]:.2f}" y="{box[1] + 0.93 * size:.2f}" font-size="{size:.2f}" '
-                            f'fill="{_hex(color)}">{parts}</text>')
+            self.labels.append(f'<text x="{box[0]:.2f}" y="{box[1] + 0.93 * size:.2f}" font-size="{size:.2f}" '
+                               f'fill="{_hex(color)}">{parts}</text>')
 
     def line(self, points: Sequence[tuple[float, float]], width: float, color: Color, dash: bool = False) -> None:
         d = " ".join(f"{x:.2f},{y:.2f}" for x, y in points)
@@ -615,7 +616,8 @@ class _Svg(_Backend):
         head = (f'<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}" '
                 'font-family="DejaVu Sans, Bitstream Vera Sans, sans-serif">'
                 f'<rect width="{w}" height="{h}" fill="white"/>')
-        return Drawn((head + "".join(self.out) + "</svg>\n").encode(), self.size, tuple(self.texts), tuple(panels))
+        body = "".join(self.out) + "".join(self.labels)
+        return Drawn((head + body + "</svg>\n").encode(), self.size, tuple(self.texts), tuple(panels))
 
 
 # --- layout and drawing ------------------------------------------------------------------------
@@ -900,13 +902,18 @@ def _handle(out: _Backend, m: Mark, x: float, y: float, length: float) -> None:
 def _best_place(ax: Axes, box: Box, xs: _Scale, ys: _Scale, size: tuple[float, float]) -> tuple[float, float]:
     """The corner of the legend box in the place of matplotlib's list (upper right, upper left,
     lower left, lower right, right, centre left, centre right, lower centre, upper centre,
-    centre) that covers the fewest of the panel's points and line vertices."""
+    centre) that covers the fewest of the panel's points and line vertices, and of its notes
+    (each as many as a whole line: a legend must not hide a label)."""
     px: list[np.ndarray] = []
     py: list[np.ndarray] = []
+    notes: list[Box] = []
     for m in ax.marks:
         if isinstance(m, Line | Points):
             px.append(np.asarray(xs(m.x)).ravel())
             py.append(np.asarray(ys(m.y)).ravel())
+        elif isinstance(m, Note):
+            nx, ny = float(xs(m.x)) + m.offset[0] * PT, float(ys(m.y)) - m.offset[1] * PT
+            notes.append((nx, ny - m.size * PT * 1.17, nx + text_width(m.text, m.size), ny))
     x, y = (np.concatenate(px), np.concatenate(py)) if px else (np.array([]), np.array([]))
     x0, y0, x1, y1 = box
     w, h = size
@@ -915,7 +922,9 @@ def _best_place(ax: Axes, box: Box, xs: _Scale, ys: _Scale, size: tuple[float, f
     upper, centre, lower = y0 + pad, (y0 + y1 - h) / 2, y1 - pad - h
     places = [(right, upper), (left, upper), (left, lower), (right, lower), (right, centre), (left, centre),
               (right, centre), (middle, lower), (middle, upper), (middle, centre)]
-    counts = [int(np.sum((x >= a) & (x <= a + w) & (y >= b) & (y <= b + h))) for a, b in places]
+    counts = [int(np.sum((x >= a) & (x <= a + w) & (y >= b) & (y <= b + h)))
+              + (x.size + 1) * sum(n[0] < a + w and a < n[2] and n[1] < b + h and b < n[3] for n in notes)
+              for a, b in places]
     return places[int(np.argmin(counts))]
 
 
