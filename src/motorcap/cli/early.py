@@ -2,7 +2,7 @@
 here, which :func:`motorcap.cli.run.start_early` calls with the parsed arguments.
 
 This module imports :mod:`motorcap.trials.warmup` (a quarter of a second) only for a closed loop,
-so the work it starts runs while the command's own code (pandas, scipy, matplotlib, the study)
+so the work it starts runs while the command's own code (pandas, scipy, numba, the study)
 loads.
 """
 

@@ -14,7 +14,7 @@ from motorcap.report.budget import budget_verdict
 from motorcap.study.pipeline import StudyResult
 from motorcap.trials.agreement import agreement_counts, agreement_sentence
 
-PACKAGES = ("numpy", "scipy", "pandas", "numba", "matplotlib")
+PACKAGES = ("numpy", "scipy", "pandas", "numba", "pillow", "matplotlib")  # the figures: Pillow, matplotlib's font
 
 
 def versions() -> dict[str, str]:
