@@ -282,3 +282,37 @@ def test_a_figure_with_nothing_to_draw_says_so():
     assert [t for t, _ in drawn.texts] == ["no reachable, non-singular point in this grid"]
     assert_texts_apart_and_inside(drawn)
     assert (_pixels(drawn) < 128).any()
+
+
+_values = st.lists(st.one_of(st.floats(-1e9, 1e9), st.sampled_from([0.0, np.nan, np.inf, -np.inf, 1e-300, 1e300])),
+                   min_size=0, max_size=12)
+
+
+@settings(max_examples=150, deadline=None)
+@given(_values, _values, st.booleans(), st.booleans(), st.sampled_from(["o", "^", "s", "*", "x", "."]))
+def test_any_values_draw_without_error_and_texts_stay_apart(xs, ys, xlog, ylog, marker):
+    """Whatever a study hands a figure (no values, one, NaN, infinities, zeros on a log axis, a
+    constant, 1e±300): both files are written, every text on the canvas and apart."""
+    n = min(len(xs), len(ys))
+    x, y = np.array(xs[:n], dtype=float), np.array(ys[:n], dtype=float)
+    ax = Axes([Line(x, y, label="line"), Points(x, y, marker, "red", label="points"),
+               Note(float(x[0]) if n else 0.0, float(y[0]) if n else 0.0, "W=1")],
+              "a title", xlabel="x (m)", ylabel="y (m)", xlog=xlog, ylog=ylog)
+    ax.legend = (ax.labelled(), 7.0)
+    fig = Figure((4.0, 3.0), [ax], title="fuzz")
+    drawn = png(fig)
+    assert drawn.data.startswith(b"\x89PNG") and svg(fig).data.startswith(b"<svg ")
+    labels = tuple(t for t in drawn.texts if t[0] != "W=1")  # a note goes where its point is
+    assert_texts_apart_and_inside(Drawn(drawn.data, drawn.size, labels, drawn.panels))
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.one_of(st.floats(-1e6, 1e6), st.just(np.nan), st.just(np.inf)), min_size=1, max_size=30),
+       st.integers(1, 6), st.booleans())
+def test_any_heat_map_draws(values, cols, extend):
+    """All NaN, constant, infinite or a single cell: a heat map and its colour bar still draw."""
+    v = np.array(values + [np.nan] * (-len(values) % cols), dtype=float).reshape(-1, cols)
+    heat = Heat(v, np.arange(cols, dtype=float), np.arange(v.shape[0], dtype=float), extend=extend,
+                hatches=((~np.isfinite(v), "xx"),))
+    drawn = png(Figure((4.2, 3.6), [Axes([heat], "heat", xlabel="x", ylabel="y")], grid=False))
+    assert_texts_apart_and_inside(drawn)

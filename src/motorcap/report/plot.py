@@ -210,9 +210,10 @@ class Axes:
         if log:
             a, b = math.log10(lo), math.log10(hi)
             d = (b - a) or 1.0
-            return 10.0 ** (a - pad * d), 10.0 ** (b + pad * d)
+            return 10.0 ** max(a - pad * d, -307.0), 10.0 ** min(b + pad * d, 307.0)
         d = hi - lo
-        return _nonsingular(lo - pad * d, hi + pad * d, log)
+        padded = (lo - pad * d, hi + pad * d)
+        return _nonsingular(*(padded if np.all(np.isfinite(padded)) else (lo, hi)), log)
 
 
 def _nonsingular(lo: float, hi: float, log: bool) -> tuple[float, float]:
@@ -220,7 +221,9 @@ def _nonsingular(lo: float, hi: float, log: bool) -> tuple[float, float]:
         return lo, hi
     if log:
         return lo / 10.0, hi * 10.0
-    pad = 0.05 * abs(lo) if lo else 0.5
+    pad = 0.05 * abs(lo)
+    if not lo - pad < lo:  # zero, or so small that 5 % of it is nothing
+        pad = 0.5
     return lo - pad, hi + pad
 
 
@@ -286,8 +289,8 @@ def nice_ticks(lo: float, hi: float, most: int) -> np.ndarray:
     finest step that gives at most ``most`` intervals, or a finer one should that leave fewer
     than two ticks inside.  matplotlib's ``MaxNLocator(most, steps=[1, 2, 2.5, 5, 10])`` (its
     default for linear axes), restricted to the range."""
-    if not hi > lo:
-        return np.array([lo])
+    if not hi > lo or not math.isfinite(hi - lo):
+        return np.array([lo, hi]) if hi > lo else np.array([lo])
     raw = (hi - lo) / max(most, 1)
     power = 10.0 ** math.floor(math.log10(raw))
     steps = [m * power for m in (0.1, 0.2, 0.25, 0.5, 1.0, 2.0, 2.5, 5.0, 10.0)]
@@ -326,12 +329,16 @@ def tick_labels(ticks: np.ndarray, power_limits: tuple[int, int] = (-5, 6)) -> t
     return labels, f"1e{exponent}".replace("-", MINUS) if exponent else ""
 
 
-def log_ticks(lo: float, hi: float) -> tuple[np.ndarray, list[str], np.ndarray]:
-    """A log axis' labelled ticks (decades, as ``10^k``), and its minor ticks: 2–9 of each decade,
-    or 2 and 5 over more than two decades (unlabelled: they would crowd the axis)."""
+def log_ticks(lo: float, hi: float, most: int = 9) -> tuple[np.ndarray, list[str], np.ndarray]:
+    """A log axis' labelled ticks (decades, as ``10^k``; every second, third... decade should
+    there be more than ``most``, as matplotlib's ``LogLocator`` thins them), and its minor
+    ticks: 2–9 of each decade, or 2 and 5 over more than two decades (unlabelled)."""
     a, b = math.floor(math.log10(lo)), math.ceil(math.log10(hi))
     decades = 10.0 ** np.arange(a, b + 1)
     inside = decades[(decades >= lo * (1 - 1e-12)) & (decades <= hi * (1 + 1e-12))]
+    if inside.size > most:
+        stride = math.ceil(inside.size / max(most, 1))
+        inside = inside[(np.round(np.log10(inside)).astype(int) % stride) == 0] if inside.size else inside
     subs = (2.0, 5.0) if hi / lo > 100.0 else tuple(float(s) for s in range(2, 10))
     minor = np.array([d * s for d in decades for s in subs])
     minor = minor[(minor >= lo) & (minor <= hi)]
@@ -638,14 +645,16 @@ class _Scale:
     log: bool
 
     def __call__(self, values: Any) -> np.ndarray:
-        v = np.asarray(values, dtype=float)
+        v = np.array(values, dtype=float, ndmin=1)
         if self.log:
             with np.errstate(divide="ignore", invalid="ignore"):
                 f = (np.log10(v) - math.log10(self.lo)) / (math.log10(self.hi) - math.log10(self.lo))
         else:
             f = (v - self.lo) / (self.hi - self.lo)
         out: np.ndarray = self.start + f * (self.end - self.start)
-        return out
+        out[~np.isfinite(out)] = np.nan  # not drawn
+        clipped: np.ndarray = np.clip(out, -1e6, 1e6)  # far outside the figure: cut there, its direction kept
+        return clipped
 
 
 @dataclass
@@ -662,8 +671,13 @@ def _axis_ticks(ax: Axes, vertical: bool, lo: float, hi: float, length: float, f
         fixed, names, size = ax.yticks
         return _Ticks(np.asarray(fixed, dtype=float), list(names), "", np.array([]), size)
     if ax.ylog if vertical else ax.xlog:
-        at, labels, minor = log_ticks(lo, hi)
-        return _Ticks(at, labels, "", minor, fig.font_pt)
+        size = fig.font_pt
+        most = min(max(int(length / PT / (size * (2 if vertical else 3))), 1), 9)
+        while True:
+            at, labels, minor = log_ticks(lo, hi, most)
+            if most == 1 or _apart(at, labels, size, vertical, length, _Scale(lo, hi, 0.0, 1.0, True)):
+                return _Ticks(at, labels, "", minor, size)
+            most -= 1
     limits = ax.y_power_limits if vertical and ax.y_power_limits else fig.power_limits
     return _linear_ticks(lo, hi, length, vertical, limits, fig.font_pt)
 
@@ -676,10 +690,25 @@ def _linear_ticks(lo: float, hi: float, length: float, vertical: bool, limits: t
     while True:
         at = nice_ticks(lo, hi, most)
         labels, exponent = tick_labels(at, limits)
-        across = line_height(size) if vertical else max(text_width(t, size) for t in labels)
-        if most == 1 or at.size < 2 or across + 4 <= length * float(np.min(np.diff(at))) / (hi - lo):
+        if most == 1 or _apart(at, labels, size, vertical, length, _Scale(lo, hi, 0.0, 1.0, False)):
             return _Ticks(at, labels, exponent, np.array([]), size)
         most -= 1
+
+
+def _apart(at: np.ndarray, labels: list[str], size: float, vertical: bool, length: float, unit: _Scale) -> bool:
+    """Whether tick labels at ``at`` keep 4 pixels apart on an axis ``length`` long (``unit``:
+    the axis' data to 0..1)."""
+    if at.size < 2:
+        return True
+    gaps = np.diff(unit(at)) * length
+    across = [line_height(size)] * len(labels) if vertical else [text_width(t, size) for t in labels]
+    need = (np.array(across[:-1]) + np.array(across[1:])) / 2 + 4
+    return bool(np.all(np.abs(gaps) >= need))
+
+
+def _exponent_gap(points: float) -> float:
+    """Between a power of ten over an axis and the axis' top: clear of its top tick label's upper half."""
+    return 0.6 * points * PT * 1.17 + 2
 
 
 def _heat(ax: Axes) -> Heat | None:
@@ -717,11 +746,12 @@ def _panel(fig: Figure, ax: Axes, cell: Box, out: _Backend) -> Box:
     legend_h = _legend_size(ax)[1] if below else 0.0
     x_label_lines = ax.xlabel.split("\n") if ax.xlabel else []
     y0 = cell[1] + 6 + len(title_lines) * line_height(title_pt) + 4
-    y1 = cell[3] - (TICK + PAD + line_height(font) + len(x_label_lines) * line_height(font) + 8
+    x_power = bool(_axis_ticks(ax, False, xlo, xhi, 0.8 * (cell[2] - cell[0]), fig).exponent)
+    y1 = cell[3] - (TICK + PAD + line_height(font) + (len(x_label_lines) + x_power) * line_height(font) + 8
                     + legend_h)
     yt = _axis_ticks(ax, True, ylo, yhi, y1 - y0, fig)
     if yt.exponent or (heat is not None and _bar_ticks(heat, y1 - y0, fig).exponent):
-        y0 += line_height(font)  # the power of ten's line above the axis
+        y0 += line_height(font) + _exponent_gap(font)  # the power of ten's line above the axis
     yt = _axis_ticks(ax, True, ylo, yhi, y1 - y0, fig)
     label_w = max((text_width(t, yt.size) for t in yt.labels), default=0.0)
     x0 = cell[0] + 8 + (line_height(font) + 4 if ax.ylabel else 0.0) + label_w + TICK + PAD
@@ -736,51 +766,59 @@ def _panel(fig: Figure, ax: Axes, cell: Box, out: _Backend) -> Box:
             right -= line_height(font) + 4
         bar = ((right - bar_w, y0, right, y1), bt, limits)
         x1 = right - bar_w - 0.05 * (cell[2] - cell[0])
+    xt = _axis_ticks(ax, False, xlo, xhi, x1 - x0, fig)
+    if xt.labels and xhi > xlo:  # the last tick label inside the figure: the axis made shorter
+        at = x0 + (x1 - x0) * float(_Scale(xlo, xhi, 0.0, 1.0, ax.xlog)(xt.at[-1])[0])
+        over = at + text_width(xt.labels[-1], xt.size) / 2 - (cell[2] - 2)
+        if over > 0:
+            x1 -= over
+            xt = _axis_ticks(ax, False, xlo, xhi, x1 - x0, fig)
     box = (x0, y0, x1, y1)
     xs, ys = _Scale(xlo, xhi, x0, x1, ax.xlog), _Scale(ylo, yhi, y1, y0, ax.ylog)
-    xt = _axis_ticks(ax, False, xlo, xhi, x1 - x0, fig)
     black = (0, 0, 0)
     if fig.grid and heat is None:
         for t in xt.at:
-            out.line([(float(xs(t)), y0), (float(xs(t)), y1)], 0.8, GRID)
+            out.line([(float(xs(t)[0]), y0), (float(xs(t)[0]), y1)], 0.8, GRID)
         if ax.yticks is None:
             for t in yt.at:
-                out.line([(x0, float(ys(t))), (x1, float(ys(t)))], 0.8, GRID)
+                out.line([(x0, float(ys(t)[0])), (x1, float(ys(t)[0]))], 0.8, GRID)
     out.clip(box)
     for m in ax.marks:
         _mark(m, xs, ys, box, out)
     out.clip(None)
     out.rect(box, None, black, 0.8)
     for t, label in zip(xt.at, xt.labels, strict=True):
-        x = float(xs(t))
+        x = float(xs(t)[0])
         out.line([(x, y1), (x, y1 + TICK)], 0.8, black)
         out.text(x, y1 + TICK + PAD, label, xt.size, "mt")
     for t in xt.minor:
-        x = float(xs(t))
+        x = float(xs(t)[0])
         out.line([(x, y1), (x, y1 + 0.57 * TICK)], 0.6, black)
     for t, label in zip(yt.at, yt.labels, strict=True):
-        y = float(ys(t))
+        y = float(ys(t)[0])
         out.line([(x0, y), (x0 - TICK, y)], 0.8, black)
         out.text(x0 - TICK - PAD, y, label, yt.size, "rm")
     for t in yt.minor:
-        y = float(ys(t))
+        y = float(ys(t)[0])
         out.line([(x0, y), (x0 - 0.57 * TICK, y)], 0.6, black)
     if yt.exponent:
-        out.text(x0, y0 - 3, yt.exponent, font, "lb")
+        out.text(x0, y0 - _exponent_gap(font), yt.exponent, font, "lb")
+    below_ticks = y1 + TICK + PAD + line_height(xt.size) + 2  # under the x tick labels
     if xt.exponent:
-        out.text(x1, y1 + TICK + PAD + line_height(font), xt.exponent, font, "rt")
-    above = y0 - 5 - (line_height(font) if yt.exponent or (bar is not None and bar[1].exponent) else 0.0)
+        out.text(x1, below_ticks, xt.exponent, font, "rt")
+        below_ticks += line_height(font)
+    above = y0 - 5 - (line_height(font) + _exponent_gap(font) if yt.exponent or (bar is not None and bar[1].exponent)
+                      else 0.0)
     if ax.title:
         out.text((x0 + x1) / 2, above, ax.title, title_pt, "mb")
     if ax.xlabel:
-        out.text((x0 + x1) / 2, y1 + TICK + PAD + line_height(xt.size) + 2, ax.xlabel, font, "mt")
+        out.text((x0 + x1) / 2, below_ticks, ax.xlabel, font, "mt")
     if ax.ylabel:
         out.text(cell[0] + 8, (y0 + y1) / 2, ax.ylabel, font, "lm", vertical=True)
     if bar is not None and heat is not None:
         _colour_bar(heat, *bar, fig, out)
     if ax.legend is not None and ax.legend[0]:
-        _legend(ax, box, xs, ys, out, y1 + TICK + PAD + line_height(xt.size) + len(x_label_lines) * line_height(font)
-                + 6)
+        _legend(ax, box, xs, ys, out, below_ticks + len(x_label_lines) * line_height(font) + 4)
     return box
 
 
@@ -788,22 +826,23 @@ def _mark(m: Mark, xs: _Scale, ys: _Scale, box: Box, out: _Backend) -> None:
     if isinstance(m, Heat):
         out.image(box, _heat_image(m, box))
     elif isinstance(m, Band):
-        out.rect((float(xs(m.x0)), box[1], float(xs(m.x1)), box[3]), rgb(m.color), None, 0.0, m.alpha)
+        a, b = float(xs(m.x0)[0]), float(xs(m.x1)[0])
+        if math.isfinite(a) and math.isfinite(b):
+            out.rect((a, box[1], b, box[3]), rgb(m.color), None, 0.0, m.alpha)
     elif isinstance(m, Rule):
-        if m.vertical:
-            x = float(xs(m.at))
-            out.line([(x, box[1]), (x, box[3])], m.width, rgb(m.color), m.dash)
-        else:
-            y = float(ys(m.at))
-            out.line([(box[0], y), (box[2], y)], m.width, rgb(m.color), m.dash)
+        at = float((xs if m.vertical else ys)(m.at)[0])
+        if math.isfinite(at):
+            ends = [(at, box[1]), (at, box[3])] if m.vertical else [(box[0], at), (box[2], at)]
+            out.line(ends, m.width, rgb(m.color), m.dash)
     elif isinstance(m, Bars):
         half = m.thickness / 2
         for at, start, length in zip(m.at, m.start, m.length, strict=True):
             if m.vertical:
-                corners = (float(xs(at - half)), float(ys(start + length)), float(xs(at + half)), float(ys(start)))
+                corners = (xs(at - half)[0], ys(start + length)[0], xs(at + half)[0], ys(start)[0])
             else:
-                corners = (float(xs(start)), float(ys(at + half)), float(xs(start + length)), float(ys(at - half)))
-            out.rect(corners, rgb(m.color), None, 0.0, m.alpha)
+                corners = (xs(start)[0], ys(at + half)[0], xs(start + length)[0], ys(at - half)[0])
+            if all(math.isfinite(c) for c in corners):
+                out.rect(tuple(float(c) for c in corners), rgb(m.color), None, 0.0, m.alpha)  # type: ignore[arg-type]
     elif isinstance(m, Line):
         px, py = xs(m.x), ys(m.y)
         run: list[tuple[float, float]] = []
@@ -820,8 +859,9 @@ def _mark(m: Mark, xs: _Scale, ys: _Scale, box: Box, out: _Backend) -> None:
             if math.isfinite(a) and math.isfinite(b):
                 _marker(out, float(a), float(b), m)
     elif isinstance(m, Note):
-        x, y = float(xs(m.x)), float(ys(m.y))
-        out.text(x + m.offset[0] * PT, y - m.offset[1] * PT, m.text, m.size, "lb")
+        x, y = float(xs(m.x)[0]), float(ys(m.y)[0])
+        if math.isfinite(x) and math.isfinite(y):
+            out.text(x + m.offset[0] * PT, y - m.offset[1] * PT, m.text, m.size, "lb")
 
 
 def _marker(out: _Backend, x: float, y: float, m: Points) -> None:
@@ -912,7 +952,7 @@ def _best_place(ax: Axes, box: Box, xs: _Scale, ys: _Scale, size: tuple[float, f
             px.append(np.asarray(xs(m.x)).ravel())
             py.append(np.asarray(ys(m.y)).ravel())
         elif isinstance(m, Note):
-            nx, ny = float(xs(m.x)) + m.offset[0] * PT, float(ys(m.y)) - m.offset[1] * PT
+            nx, ny = float(xs(m.x)[0]) + m.offset[0] * PT, float(ys(m.y)[0]) - m.offset[1] * PT
             notes.append((nx, ny - m.size * PT * 1.17, nx + text_width(m.text, m.size), ny))
     x, y = (np.concatenate(px), np.concatenate(py)) if px else (np.array([]), np.array([]))
     x0, y0, x1, y1 = box
@@ -986,11 +1026,12 @@ def _colour_bar(h: Heat, box: Box, ticks: _Ticks, limits: tuple[float, float], f
     out.rect(inner, None, black, 0.8)
     scale = _Scale(limits[0], limits[1], inner[3], inner[1], False)
     for t, label in zip(ticks.at, ticks.labels, strict=True):
-        y = float(scale(t))
+        y = float(scale(t)[0])
         out.line([(x1, y), (x1 + TICK, y)], 0.8, black)
         out.text(x1 + TICK + PAD, y, label, ticks.size, "lm")
-    if ticks.exponent:
-        out.text(x0, y0 - 3, ticks.exponent, fig.font_pt, "lb")
+    if ticks.exponent:  # over the bar, moved left should it not fit on the figure
+        left = min(x0, out.size[0] - 2 - text_width(ticks.exponent, fig.font_pt))
+        out.text(left, y0 - _exponent_gap(fig.font_pt), ticks.exponent, fig.font_pt, "lb")
     if h.label:
         right = x1 + TICK + PAD + max(text_width(t, ticks.size) for t in ticks.labels) + 4
         out.text(right, (y0 + y1) / 2, h.label, fig.font_pt, "lm", vertical=True)
