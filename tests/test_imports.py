@@ -38,7 +38,8 @@ LAYER = {name: i for i, names in enumerate(LAYERS) for name in names}
 # imported inside the functions that use them: optional extras, or heavy (>= 0.1 s) at import
 LAZY = {"matplotlib", "xarray", "distributed", "dask", "scipy", "pandas", "tqdm", "pinocchio", "tomllib",
         "example_robot_data", "pybullet_data", "importlib", "signal", "resource", "rosbags", "mujoco", "numba",
-        "concurrent"}  # concurrent.futures imports logging: 0.01 s before any thread runs
+        "concurrent",  # concurrent.futures imports logging: 0.01 s before any thread runs
+        "multiprocessing", "ctypes"}  # 0.03 s: only where a worker process is forked, and in it
 # motorcap's own numba-compiled modules: importing one imports numba (0.15 s) and loads its compiled
 # code (0.5 s), so the code that runs them imports them where it runs them, and the commands on one
 # configuration never do
