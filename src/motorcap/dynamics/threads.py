@@ -168,7 +168,6 @@ _PR_SET_PDEATHSIG = 1
 def _forked_child(parent: int) -> None:
     """In a forked worker: leave Ctrl-C to the command (which says what happened in one line),
     and be killed when the command ends however it ends (Linux's parent-death signal)."""
-    import contextlib
     import ctypes
     import signal
 
