@@ -277,11 +277,18 @@ def test_notes_and_svg():
     assert_texts_apart_and_inside(drawn)
 
 
-def test_a_figure_with_nothing_to_draw_says_so():
-    drawn = message("no reachable, non-singular point in this grid")
-    assert [t for t, _ in drawn.texts] == ["no reachable, non-singular point in this grid"]
+def test_a_figure_with_nothing_to_draw_says_so(tmp_path):
+    """Its sentence in the middle; a map of unreachable targets through the CLI writes it."""
+    from motorcap.cli import main
+
+    drawn = png(message("no reachable, non-singular point in this grid"))
+    (text, box), = drawn.texts
+    assert text == "no reachable, non-singular point in this grid"
+    assert abs((box[0] + box[2]) / 2 - drawn.size[0] / 2) < 1 and abs((box[1] + box[3]) / 2 - drawn.size[1] / 2) < 1
     assert_texts_apart_and_inside(drawn)
     assert (_pixels(drawn) < 128).any()
+    assert main(["map", "puma560", "--cartesian=x=5:6:3,z=5:6:3", "--out", str(tmp_path / "m")]) == 0
+    assert (tmp_path / "m" / "map_heatmaps.png").read_bytes() == drawn.data
 
 
 _values = st.lists(st.one_of(st.floats(-1e9, 1e9), st.sampled_from([0.0, np.nan, np.inf, -np.inf, 1e-300, 1e300])),

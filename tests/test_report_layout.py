@@ -80,7 +80,7 @@ def test_the_maps_texts_lie_inside_the_figure_and_apart(map_and_sweep):
     from motorcap.report.maps import map_figure
 
     (ds, _), folder = map_and_sweep
-    drawn = map_figure(ds)
+    drawn = png(map_figure(ds))
     assert_texts_apart_and_inside(drawn)
     assert sum("(rad)" in t for t, _ in drawn.texts) == 6  # x and y label of each of the three panels
     assert (folder / "m" / "map_heatmaps.png").read_bytes() == drawn.data

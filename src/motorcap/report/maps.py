@@ -9,7 +9,7 @@ import numpy as np
 
 from motorcap._io import atomic_write_bytes
 from motorcap.labelled import Labelled
-from motorcap.report.plot import Axes, Bars, Drawn, Figure, Heat, Line, message, png
+from motorcap.report.plot import Axes, Bars, Figure, Heat, Line, message, png
 
 PANELS = (("pIp_along_per_m_s2", "log10 pI_p along u (1/(m·s²))", True),
           ("intercept_along_m", "intercept a' along u (m)", False),
@@ -22,11 +22,11 @@ def map_figures(ds: Labelled, folder: Path) -> list[str]:
     middle), drawn with :mod:`motorcap.report.plot` (no matplotlib on the map's path);
     returns the file's name."""
     path = folder / "map_heatmaps.png"
-    atomic_write_bytes(path, map_figure(ds).data)
+    atomic_write_bytes(path, png(map_figure(ds)).data)
     return [path.name]
 
 
-def map_figure(ds: Labelled) -> Drawn:
+def map_figure(ds: Labelled) -> Figure:
     """The heat maps' figure: a panel per variable that has a finite value, unreachable points
     hatched ``xx`` and singular ones ``//``; pI_p on a log colour scale clipped to the
     ``CLIP`` percentiles."""
@@ -55,7 +55,7 @@ def map_figure(ds: Labelled) -> Drawn:
     extra = ", ".join(f"{k} = {v:.3g}" for k, v in sel.items())
     title = ("Capability map" + (f" (slice {extra})" if extra else "")
              + ("; xx: unreachable, //: singular" if len(dims) > 1 else ""))
-    return png(Figure((4.2 * len(panels), 3.6), panels, (1, len(panels)), title, font_pt=10.0, grid=False))
+    return Figure((4.2 * len(panels), 3.6), panels, (1, len(panels)), title, font_pt=10.0, grid=False)
 
 
 def sweep_figure(ds: Labelled, folder: Path) -> list[str]:

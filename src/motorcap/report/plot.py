@@ -720,7 +720,9 @@ def _draw(fig: Figure, out: _Backend) -> Drawn:
     font = fig.font_pt
     title_pt = 1.2 * font
     top = 0.0
-    if fig.title:
+    if fig.title and not fig.panels:  # a figure that only says something says it in its middle
+        out.text(W / 2, H / 2, fig.title, title_pt, "mm")
+    elif fig.title:
         out.text(W / 2, 6, fig.title, title_pt, "mt")
         top = 6 + (fig.title.count("\n") + 1) * line_height(title_pt) + 4
     rows, cols = fig.grid_shape
@@ -1047,8 +1049,6 @@ def svg(fig: Figure) -> Drawn:
     return _draw(fig, _Svg((round(fig.size_in[0] * DPI), round(fig.size_in[1] * DPI))))
 
 
-def message(text: str, size_in: tuple[float, float] = (5.0, 2.0)) -> Drawn:
-    """A small figure that says ``text`` (a figure with nothing to draw)."""
-    out = _Png((round(size_in[0] * DPI), round(size_in[1] * DPI)))
-    out.text(out.size[0] / 2, out.size[1] / 2, text, 10.0, "mm")
-    return out.finish([])
+def message(text: str, size_in: tuple[float, float] = (5.0, 2.0)) -> Figure:
+    """A small figure that says ``text`` in its middle (a figure with nothing to draw)."""
+    return Figure(size_in, [], title=text, font_pt=10.0 / 1.2)
