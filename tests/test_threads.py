@@ -121,3 +121,40 @@ def test_map_chunks_on_threads_are_the_chunks_in_order(puma, tmp_path):
         maps.append(assemble_map(spec, store))
     for name in maps[0].variables:
         np.testing.assert_array_equal(maps[0][name], maps[1][name])
+
+
+def test_handed_calls_run_in_a_forked_worker_in_order_and_end_with_the_block(monkeypatch, tmp_path):
+    """Beside an idle core the closures run in another process (they see this one's memory, are
+    not pickled), their results come back in order; a block that fails drops the calls not begun
+    and leaves no process behind.  With no idle core there is no worker: the caller computes."""
+    import time
+
+    import pytest
+
+    monkeypatch.setattr(threads, "idle_cpus", lambda: 2)
+    monkeypatch.setattr(threads, "allowed_threads", lambda: 2)
+    local = {"x": 21}  # a closure over local data: not picklable by reference
+
+    def make(k: int):
+        def call() -> tuple[int, int]:
+            time.sleep(0.2)
+            (tmp_path / f"ran{k}").touch()
+            return k * local["x"], os.getpid()
+        return call
+
+    with threads.handed([make(k) for k in range(3)]) as there:
+        assert there is not None
+        results = list(there)
+    assert [r for r, _ in results] == [0, 21, 42] and {p for _, p in results} != {os.getpid()}
+    for k in range(3):
+        (tmp_path / f"ran{k}").unlink()
+    with pytest.raises(RuntimeError), threads.handed([make(k) for k in range(6)]) as there:
+        next(there)
+        raise RuntimeError("the block failed")
+    import multiprocessing
+
+    assert multiprocessing.active_children() == []  # the worker ended with the block
+    assert len(list(tmp_path.glob("ran*"))) < 6  # the calls not begun were dropped
+    monkeypatch.setattr(threads, "idle_cpus", lambda: 1)
+    with threads.handed([make(0)]) as there:
+        assert there is None

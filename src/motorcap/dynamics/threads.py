@@ -19,7 +19,9 @@ whose idle workers block.  How many threads a call gets:
   groups of trials) uses every allowed CPU even beside busy processes: a core they share
   slows only the pieces it runs, so the call still gets the machine's share it is due;
 * should anything start an OpenMP pool, its idle workers sleep instead of spinning
-  (``OMP_WAIT_POLICY=PASSIVE`` unless the user set it).
+  (``OMP_WAIT_POLICY=PASSIVE`` unless the user set it);
+* pure-Python work that holds the GIL (drawing figures, the model budget) goes to one forked
+  worker process (:func:`handed`), and only beside an idle core: otherwise it runs here.
 """
 
 from __future__ import annotations
@@ -180,8 +182,9 @@ def _forked_child(parent: int) -> None:
 
 
 def forked_worker() -> Any:
-    """A ``ProcessPoolExecutor`` of one process forked from this one (it sees this process's
-    memory as it is now: work is handed to it by reference, not pickled), or None where fork is
+    """A ``ProcessPoolExecutor`` of one process forked from this one when the first call is
+    handed to it (it sees this process's memory as it is then: work is found there, not
+    pickled), or None where fork is
     unavailable or no second CPU is idle (:func:`idle_cpus`).  For pure-Python work that holds the
     GIL (drawing figures, the model budget), which threads would not run side by side."""
     import multiprocessing as mp
@@ -214,8 +217,12 @@ def handed(calls: Sequence[Callable[[], Any]]) -> Iterator[Iterator[Any] | None]
     keys = [id(call) for call in calls]
     _HANDED.update(zip(keys, calls, strict=True))
     try:
-        with worker:
-            yield worker.map(_call_handed, keys)
+        yield worker.map(_call_handed, keys)
+    except BaseException:
+        worker.shutdown(wait=True, cancel_futures=True)  # the calls not begun are dropped
+        raise
+    else:
+        worker.shutdown(wait=True)
     finally:
         for key in keys:
             _HANDED.pop(key, None)
