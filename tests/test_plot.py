@@ -296,15 +296,19 @@ _values = st.lists(st.one_of(st.floats(-1e9, 1e9), st.sampled_from([0.0, np.nan,
 
 
 @settings(max_examples=150, deadline=None)
-@given(_values, _values, st.booleans(), st.booleans(), st.sampled_from(["o", "^", "s", "*", "x", "."]))
-def test_any_values_draw_without_error_and_texts_stay_apart(xs, ys, xlog, ylog, marker):
+@given(_values, _values, st.booleans(), st.booleans(), st.sampled_from(["o", "^", "s", "*", "x", "."]),
+       st.booleans())
+def test_any_values_draw_without_error_and_texts_stay_apart(xs, ys, xlog, ylog, marker, fixed):
     """Whatever a study hands a figure (no values, one, NaN, infinities, zeros on a log axis, a
-    constant, 1e±300): both files are written, every text on the canvas and apart."""
+    constant, 1e±300, far outside fixed limits): both files are written, every text on the
+    canvas and apart."""
     n = min(len(xs), len(ys))
     x, y = np.array(xs[:n], dtype=float), np.array(ys[:n], dtype=float)
-    ax = Axes([Line(x, y, label="line"), Points(x, y, marker, "red", label="points"),
+    limits = ((1.0, 10.0) if xlog else (0.0, 1.0), (1.0, 10.0) if ylog else (0.0, 1.0)) if fixed else (None, None)
+    ax = Axes([Line(x, y, label="line"), Line(x, y, "black", 1.0, dash=True),
+               Points(x, y, marker, "red", label="points"),
                Note(float(x[0]) if n else 0.0, float(y[0]) if n else 0.0, "W=1")],
-              "a title", xlabel="x (m)", ylabel="y (m)", xlog=xlog, ylog=ylog)
+              "a title", xlabel="x (m)", ylabel="y (m)", xlog=xlog, ylog=ylog, xlim=limits[0], ylim=limits[1])
     ax.legend = (ax.labelled(), 7.0)
     fig = Figure((4.0, 3.0), [ax], title="fuzz")
     drawn = png(fig)

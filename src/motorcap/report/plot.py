@@ -482,6 +482,8 @@ class _Png(_Backend):
     def line(self, points: Sequence[tuple[float, float]], width: float, color: Color, dash: bool = False) -> None:
         px = [self._xy(x, y) for x, y in points]
         w = max(1, round(width * PT * SCALE))
+        if dash and sum(math.dist(a, b) for a, b in itertools.pairwise(px)) > 1e5:
+            dash = False  # a line reaching far off the figure: its dashes would be counted by the million
         for run in (_dashes(px, 3.7 * width * PT * SCALE, 1.6 * width * PT * SCALE) if dash else [px]):
             if len(run) > 1:
                 self._draw().line(run, fill=color, width=w, joint="curve")
