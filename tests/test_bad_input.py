@@ -127,3 +127,31 @@ def test_argparse_errors_are_one_line(capsys):
     assert main(["frobnicate"]) == 2  # main returns the status; the console script exits with it
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "invalid choice: 'frobnicate'" in err
+
+
+def test_every_motorcap_error_pickles_to_itself():
+    """Each exception class motorcap raises survives a trip through pickle (a worker process, a
+    Dask worker) with its type, its message and the values it carries."""
+    import inspect
+    import pickle
+
+    import motorcap.exceptions as E
+
+    made = {"InvalidParameterError": E.InvalidParameterError("x", float("nan"), "must be finite"),
+            "LogFileError": E.LogFileError("a.mcap", "no joint states"),
+            "OutputExistsError": E.OutputExistsError("out"),
+            "OutputPathError": E.OutputPathError("out", "is a file"),
+            "ResourceLimitError": E.ResourceLimitError("points", "1e9", "1e8", "fewer points"),
+            "RobotFileError": E.RobotFileError("r.urdf", "no links"),
+            "SingularConfigurationError": E.SingularConfigurationError([0.0, 1.0], 1e9, 100.0, "move j3"),
+            "StudyFileError": E.StudyFileError("s.toml", "no robot"),
+            "TableError": E.TableError("t.csv", "no rows"),
+            "UnknownNameError": E.UnknownNameError("robot", "pumaa", ["puma560", "ur5"]),
+            "UnreachableTargetError": E.UnreachableTargetError([1.0, 2.0, 3.0], 0.1, 0.0, "too far")}
+    classes = {n for n, c in inspect.getmembers(E, inspect.isclass)
+               if issubclass(c, E.MotorcapError) and c is not E.MotorcapError and not n.startswith("_")}
+    assert classes == set(made)  # a new class is added here too
+    for error in made.values():
+        back = pickle.loads(pickle.dumps(error))
+        assert type(back) is type(error) and str(back) == str(error) and back.args == error.args
+        assert {k: repr(v) for k, v in vars(back).items()} == {k: repr(v) for k, v in vars(error).items()}

@@ -158,3 +158,23 @@ def test_handed_calls_run_in_a_forked_worker_in_order_and_end_with_the_block(mon
     monkeypatch.setattr(threads, "idle_cpus", lambda: 1)
     with threads.handed([make(0)]) as there:
         assert there is None
+
+
+def test_an_error_in_the_forked_worker_reaches_the_caller_as_itself(monkeypatch):
+    """A motorcap error raised by a handed call (a bad value found while the budget runs there)
+    comes back with its type, message and values, for the command's one line."""
+    import pytest
+
+    from motorcap.exceptions import InvalidParameterError
+
+    monkeypatch.setattr(threads, "idle_cpus", lambda: 2)
+    monkeypatch.setattr(threads, "allowed_threads", lambda: 2)
+
+    def bad() -> None:
+        raise InvalidParameterError("--mass-sd", -1.0, "must be >= 0")
+
+    with threads.handed([bad]) as there:
+        assert there is not None
+        with pytest.raises(InvalidParameterError) as caught:
+            next(there)
+    assert str(caught.value) == "--mass-sd = -1: must be >= 0" and caught.value.reason == "must be >= 0"

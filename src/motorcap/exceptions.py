@@ -13,7 +13,20 @@ from pathlib import Path
 
 
 class MotorcapError(Exception):
-    """Root of every exception motorcap raises on purpose."""
+    """Root of every exception motorcap raises on purpose.  It pickles whole (its message and
+    the values it carries), so that one raised in a worker process or on a Dask worker reaches
+    the command as itself: a subclass's ``__init__`` takes other arguments than its message."""
+
+    def __reduce__(self) -> tuple[object, ...]:
+        return (_rebuilt, (type(self), self.args, dict(self.__dict__)))
+
+
+def _rebuilt(cls: type[MotorcapError], args: tuple[object, ...], state: dict[str, object]) -> MotorcapError:
+    """A pickled :class:`MotorcapError` as it was, without calling its ``__init__`` again."""
+    error = cls.__new__(cls, *args)
+    error.args = args
+    error.__dict__.update(state)
+    return error
 
 
 class InvalidParameterError(MotorcapError, ValueError):
