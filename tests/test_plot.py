@@ -327,3 +327,16 @@ def test_any_heat_map_draws(values, cols, extend):
                 hatches=((~np.isfinite(v), "xx"),))
     drawn = png(Figure((4.2, 3.6), [Axes([heat], "heat", xlabel="x", ylabel="y")], grid=False))
     assert_texts_apart_and_inside(drawn)
+
+
+def test_a_line_is_cut_to_its_panel_where_it_crosses_the_edges():
+    """A polyline leaving and re-entering the box comes back as the parts inside, their ends on
+    the edges (the closed form of each crossing); a segment that misses the box is dropped."""
+    from motorcap.report.plot import _inside
+
+    box = (0.0, 0.0, 10.0, 10.0)
+    parts = _inside([(-10.0, 5.0), (5.0, 5.0), (5.0, 20.0), (20.0, 20.0), (15.0, 5.0), (5.0, 5.0)], box, 0.0)
+    assert parts == [[(0.0, 5.0), (5.0, 5.0), (5.0, 10.0)], [(10.0, 5.0), (5.0, 5.0)]]
+    assert _inside([(-5.0, -5.0), (-1.0, 20.0)], box, 0.0) == []
+    far = _inside([(5.0, 5.0), (5.0 + 1e300, 5.0 + 1e300)], box, 1.0)
+    np.testing.assert_allclose(far, [[(5.0, 5.0), (11.0, 11.0)]])

@@ -9,7 +9,7 @@ import numpy as np
 
 from motorcap._io import atomic_write_bytes
 from motorcap.labelled import Labelled
-from motorcap.report.plot import Axes, Bars, Figure, Heat, Line, message, png
+from motorcap.report.plot import CYCLE, Axes, Bars, Figure, Heat, Line, message, png
 
 PANELS = (("pIp_along_per_m_s2", "log10 pI_p along u (1/(m·s²))", True),
           ("intercept_along_m", "intercept a' along u (m)", False),
@@ -65,9 +65,6 @@ def sweep_figure(ds: Labelled, folder: Path) -> list[str]:
     return [path.name]
 
 
-TAB = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b")  # matplotlib's first colours
-
-
 def sweep_histogram(ds: Labelled) -> Figure:
     """The histogram's figure: log10 pI_p in 40 bins per distance, half transparent."""
     ax = Axes(title="Distribution of pI_p under the model-error distributions", xlabel="log10 pI_p along u (1/(m·s²))",
@@ -75,7 +72,7 @@ def sweep_histogram(ds: Labelled) -> Figure:
     for j, D in enumerate(ds["distance_m"]):
         x = ds["pIp_along_per_m_s2"][:, j]
         counts, edges = np.histogram(np.log10(x[np.isfinite(x)]), bins=40)
-        ax.add(Bars((edges[:-1] + edges[1:]) / 2, np.zeros(counts.size), counts.astype(float), TAB[j % len(TAB)],
+        ax.add(Bars((edges[:-1] + edges[1:]) / 2, np.zeros(counts.size), counts.astype(float), CYCLE[j % len(CYCLE)],
                     f"D = {D / 0.0254:g} in", float(edges[1] - edges[0]), vertical=True, alpha=0.5))
     ax.legend = (ax.labelled(), 7.0)
     return Figure((6.0, 3.6), [ax], font_pt=10.0)

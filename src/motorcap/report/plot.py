@@ -41,6 +41,7 @@ COMPRESSION = 1  # zlib's level for the PNG: a third larger than its default, in
 MINUS = "\u2212"
 PT = DPI / 72.0  # pixels per point
 GRID = (235, 235, 235)  # matplotlib's grid (grey at 30 %) on white
+CYCLE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b")  # matplotlib's first colours
 Box = tuple[float, float, float, float]  # x0, y0, x1, y1 in pixels of the figure, y down
 Color = tuple[int, int, int]
 NAMED: dict[str, Color] = {"black": (0, 0, 0), "white": (255, 255, 255), "red": (255, 0, 0), "blue": (0, 0, 255),
@@ -69,7 +70,7 @@ class Line:
 
     x: np.ndarray
     y: np.ndarray
-    color: str = "#1f77b4"
+    color: str = CYCLE[0]
     width: float = 1.5
     dash: bool = False
     label: str = ""
@@ -85,7 +86,7 @@ class Points:
     x: np.ndarray
     y: np.ndarray
     marker: str = "o"
-    color: str | None = "#1f77b4"
+    color: str | None = CYCLE[0]
     size: float = 6.0
     edge: str | None = None
     edge_width: float = 1.0
@@ -457,9 +458,6 @@ class _Png(_Backend):
     def _xy(self, x: float, y: float) -> tuple[float, float]:
         return (x * SCALE - self.corner[0], y * SCALE - self.corner[1])
 
-    def _draw(self) -> ImageDraw.ImageDraw:
-        return self.draw
-
     def _text(self, box: Box, text: str, points: float, vertical: bool, color: Color) -> None:
         self.pending.append((box, text, points, vertical, color))  # drawn on the reduced image
 
@@ -482,23 +480,21 @@ class _Png(_Backend):
     def line(self, points: Sequence[tuple[float, float]], width: float, color: Color, dash: bool = False) -> None:
         px = [self._xy(x, y) for x, y in points]
         w = max(1, round(width * PT * SCALE))
-        if dash and sum(math.dist(a, b) for a, b in itertools.pairwise(px)) > 1e5:
-            dash = False  # a line reaching far off the figure: its dashes would be counted by the million
         for run in (_dashes(px, 3.7 * width * PT * SCALE, 1.6 * width * PT * SCALE) if dash else [px]):
             if len(run) > 1:
-                self._draw().line(run, fill=color, width=w, joint="curve")
+                self.draw.line(run, fill=color, width=w, joint="curve")
 
     def polygon(self, points: Sequence[tuple[float, float]], fill: Color | None, edge: Color | None,
                 width: float = 1.0, alpha: float = 1.0) -> None:
         px = [self._xy(x, y) for x, y in points]
         a = round(255 * alpha)
-        self._draw().polygon(px, fill=None if fill is None else (*fill, a),
+        self.draw.polygon(px, fill=None if fill is None else (*fill, a),
                              outline=None if edge is None else (*edge, 255), width=max(1, round(width * PT * SCALE)))
 
     def ellipse(self, x: float, y: float, r: float, fill: Color | None, edge: Color | None, width: float) -> None:
         cx, cy = self._xy(x, y)
         rr = r * SCALE
-        self._draw().ellipse((cx - rr, cy - rr, cx + rr, cy + rr), fill=fill, outline=edge,
+        self.draw.ellipse((cx - rr, cy - rr, cx + rr, cy + rr), fill=fill, outline=edge,
                              width=max(1, round(width * PT * SCALE)) if edge is not None else 0)
 
     def image(self, box: Box, picture: Image.Image) -> None:
@@ -674,7 +670,7 @@ def _axis_ticks(ax: Axes, vertical: bool, lo: float, hi: float, length: float, f
         return _Ticks(np.asarray(fixed, dtype=float), list(names), "", np.array([]), size)
     if ax.ylog if vertical else ax.xlog:
         size = fig.font_pt
-        most = min(max(int(length / PT / (size * (2 if vertical else 3))), 1), 9)
+        most = _tick_count(length, size, vertical)
         while True:
             at, labels, minor = log_ticks(lo, hi, most)
             if most == 1 or _apart(at, labels, size, vertical, length, _Scale(lo, hi, 0.0, 1.0, True)):
@@ -686,15 +682,20 @@ def _axis_ticks(ax: Axes, vertical: bool, lo: float, hi: float, length: float, f
 
 def _linear_ticks(lo: float, hi: float, length: float, vertical: bool, limits: tuple[int, int],
                   size: float) -> _Ticks:
-    """matplotlib's count of ticks (the axis' length over three label heights across, two up,
-    at most nine), fewer should their labels then touch."""
-    most = min(max(int(length / PT / (size * (2 if vertical else 3))), 1), 9)
+    """matplotlib's count of ticks (:func:`_tick_count`), fewer should their labels then touch."""
+    most = _tick_count(length, size, vertical)
     while True:
         at = nice_ticks(lo, hi, most)
         labels, exponent = tick_labels(at, limits)
         if most == 1 or _apart(at, labels, size, vertical, length, _Scale(lo, hi, 0.0, 1.0, False)):
             return _Ticks(at, labels, exponent, np.array([]), size)
         most -= 1
+
+
+def _tick_count(length: float, size: float, vertical: bool) -> int:
+    """matplotlib's most ticks on an axis: its length over three label heights across, two up,
+    at most nine."""
+    return min(max(int(length / PT / (size * (2 if vertical else 3))), 1), 9)
 
 
 def _apart(at: np.ndarray, labels: list[str], size: float, vertical: bool, length: float, unit: _Scale) -> bool:
@@ -753,17 +754,21 @@ def _panel(fig: Figure, ax: Axes, cell: Box, out: _Backend) -> Box:
     x_power = bool(_axis_ticks(ax, False, xlo, xhi, 0.8 * (cell[2] - cell[0]), fig).exponent)
     y1 = cell[3] - (TICK + PAD + line_height(font) + (len(x_label_lines) + x_power) * line_height(font) + 8
                     + legend_h)
-    yt = _axis_ticks(ax, True, ylo, yhi, y1 - y0, fig)
-    if yt.exponent or (heat is not None and _bar_ticks(heat, y1 - y0, fig).exponent):
-        y0 += line_height(font) + _exponent_gap(font)  # the power of ten's line above the axis
-    yt = _axis_ticks(ax, True, ylo, yhi, y1 - y0, fig)
+    def vertical_ticks() -> tuple[_Ticks, _Ticks | None]:  # the y axis', the colour bar's
+        return (_axis_ticks(ax, True, ylo, yhi, y1 - y0, fig),
+                None if heat is None else _bar_ticks(heat, y1 - y0, fig))
+
+    yt, bt = vertical_ticks()
+    exponent_room = bool(yt.exponent or (bt is not None and bt.exponent))
+    if exponent_room:  # the power of ten's line above the axis; the ticks again for the shorter axis
+        y0 += line_height(font) + _exponent_gap(font)
+        yt, bt = vertical_ticks()
     label_w = max((text_width(t, yt.size) for t in yt.labels), default=0.0)
     x0 = cell[0] + 8 + (line_height(font) + 4 if ax.ylabel else 0.0) + label_w + TICK + PAD
     x1 = cell[2] - 12
     bar: tuple[Box, _Ticks, tuple[float, float]] | None = None
-    if heat is not None:
+    if heat is not None and bt is not None:
         limits = _heat_limits(heat)
-        bt = _bar_ticks(heat, y1 - y0, fig)
         bar_w = 0.0375 * (cell[2] - cell[0])
         right = x1 - max((text_width(t, font) for t in bt.labels), default=0.0) - TICK - PAD
         if heat.label:
@@ -811,8 +816,7 @@ def _panel(fig: Figure, ax: Axes, cell: Box, out: _Backend) -> Box:
     if xt.exponent:
         out.text(x1, below_ticks, xt.exponent, font, "rt")
         below_ticks += line_height(font)
-    above = y0 - 5 - (line_height(font) + _exponent_gap(font) if yt.exponent or (bar is not None and bar[1].exponent)
-                      else 0.0)
+    above = y0 - 5 - (line_height(font) + _exponent_gap(font) if exponent_room else 0.0)
     if ax.title:
         out.text((x0 + x1) / 2, above, ax.title, title_pt, "mb")
     if ax.xlabel:
@@ -854,7 +858,8 @@ def _mark(m: Mark, xs: _Scale, ys: _Scale, box: Box, out: _Backend) -> None:
             if math.isfinite(a) and math.isfinite(b):
                 run.append((float(a), float(b)))
             elif run:
-                out.line(run if len(run) > 1 else run * 2, m.width, rgb(m.color), m.dash)
+                for part in _inside(run if len(run) > 1 else run * 2, box, m.width * PT):
+                    out.line(part, m.width, rgb(m.color), m.dash)
                 run = []
         if m.marker is not None:
             _mark(Points(m.x, m.y, m.marker, m.color, m.size), xs, ys, box, out)
@@ -866,6 +871,33 @@ def _mark(m: Mark, xs: _Scale, ys: _Scale, box: Box, out: _Backend) -> None:
         x, y = float(xs(m.x)[0]), float(ys(m.y)[0])
         if math.isfinite(x) and math.isfinite(y):
             out.text(x + m.offset[0] * PT, y - m.offset[1] * PT, m.text, m.size, "lb")
+
+
+def _inside(points: list[tuple[float, float]], box: Box, pad: float) -> list[list[tuple[float, float]]]:
+    """The parts of a polyline within ``box`` widened by ``pad`` (Liang–Barsky, segment by
+    segment): what is drawn of a line, and all that is dashed."""
+    x0, y0, x1, y1 = box[0] - pad, box[1] - pad, box[2] + pad, box[3] + pad
+    runs: list[list[tuple[float, float]]] = [[]]
+    for (ax, ay), (bx, by) in itertools.pairwise(points):
+        dx, dy, t0, t1 = bx - ax, by - ay, 0.0, 1.0
+        for p, q in ((-dx, ax - x0), (dx, x1 - ax), (-dy, ay - y0), (dy, y1 - ay)):
+            if p == 0.0:
+                t0, t1 = (t0, t1) if q >= 0.0 else (1.0, 0.0)
+            elif p < 0.0:
+                t0 = max(t0, q / p)
+            else:
+                t1 = min(t1, q / p)
+        if t0 > t1:  # this segment misses the box
+            if runs[-1]:
+                runs.append([])
+            continue
+        start, end = (ax + t0 * dx, ay + t0 * dy), (ax + t1 * dx, ay + t1 * dy)
+        if runs[-1] and runs[-1][-1] != start:  # it re-enters: a new part
+            runs.append([])
+        if not runs[-1]:
+            runs[-1].append(start)
+        runs[-1].append(end)
+    return [r for r in runs if len(r) > 1]
 
 
 def _marker(out: _Backend, x: float, y: float, m: Points) -> None:
