@@ -22,7 +22,7 @@ def _start(args: list[str]) -> subprocess.Popen[str]:
                             stderr=subprocess.PIPE, text=True, env=ENV)
 
 
-@pytest.mark.parametrize("after_s", [0.3, 0.9, 2.0])
+@pytest.mark.parametrize("after_s", [0.3, 0.8, 1.2])
 def test_ctrl_c_at_any_moment_is_one_line(after_s, tmp_path):
     """While the modules load, while the servo loop's warm-up starts, while the study runs."""
     out = tmp_path / "report"

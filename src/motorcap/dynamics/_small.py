@@ -20,44 +20,12 @@ instead of compiling a new specialisation.
 from __future__ import annotations
 
 import numpy as np
-from llvmlite import ir
 from numba import carray, njit, types
-from numba.extending import intrinsic
 
+from motorcap.dynamics._intrinsics import call_kernel, doubles, ints
 from motorcap.dynamics.emit import LANES
 
 SHAPES, NOT_FINITE, NOT_POSITIVE = 1, 2, 3
-
-
-@intrinsic
-def _kernel(typingctx, address, P, W):
-    """Call the generated kernel ``void(double *P, double *W)`` at ``address`` with the
-    parameter vector at address ``P`` and the data of the array ``W``."""
-    sig = types.void(types.int64, types.int64, W)
-
-    def codegen(context, builder, signature, args):
-        byte_ptr = ir.IntType(8).as_pointer()
-        fn = builder.inttoptr(args[0], ir.FunctionType(ir.VoidType(), [byte_ptr, byte_ptr]).as_pointer())
-        w = builder.bitcast(context.make_array(signature.args[2])(context, builder, args[2]).data, byte_ptr)
-        builder.call(fn, [builder.inttoptr(args[1], byte_ptr), w])
-        return context.get_dummy_value()
-
-    return sig, codegen
-
-
-def _pointer_to(dtype):
-    @intrinsic
-    def pointer(typingctx, address):
-        def codegen(context, builder, signature, args):
-            return builder.inttoptr(args[0], context.get_value_type(dtype).as_pointer())
-
-        return types.CPointer(dtype)(types.int64), codegen
-
-    return pointer
-
-
-_doubles, _ints = _pointer_to(types.float64), _pointer_to(types.int64)  # the data at an address
-
 SPEC = ("one-lane kernel", "kernel", "parameters", "joints", "motor inertia")  # addresses, but the joint count
 _FIELDS = len(SPEC)
 
@@ -102,7 +70,7 @@ def _run(spec, X0, X1, X2, X3, k, Y, pivot):
                 row = b if X.shape[0] > 1 else 0
                 for i in range(n):
                     W[j * n + i, lane] = X[row, i]
-        _kernel(address, P, W)
+        call_kernel(address, P, W)
         for lane in range(min(lanes, B - g0)):
             for i in range(r):
                 for a in range(c):
@@ -132,7 +100,7 @@ def rnea(spec, q, qd, qdd, out):
     """Newton-Euler: torques (..., n) of ``q, qd, qdd`` (..., n) into ``out`` (..., n)."""
     if spec == 0:
         return SHAPES
-    return _three(carray(_ints(spec), _FIELDS), q, qd, qdd, out, q, False)
+    return _three(carray(ints(spec), _FIELDS), q, qd, qdd, out, q, False)
 
 
 @njit([_I(_I, _R1, _R1, _R1, _W1), _I(_I, _R2, _R2, _R2, _W2)], nogil=True, cache=True)
@@ -141,8 +109,8 @@ def aba(spec, q, qd, tau, out):
     motor inertia into ``out`` (..., n)."""
     if spec == 0:
         return SHAPES
-    S = carray(_ints(spec), _FIELDS)
-    return _three(S, q, qd, tau, out, carray(_doubles(S[4]), (S[3],)), True)
+    S = carray(ints(spec), _FIELDS)
+    return _three(S, q, qd, tau, out, carray(doubles(S[4]), (S[3],)), True)
 
 
 @njit([_I(_I, _R1, _W1), _I(_I, _R2, _W2)], nogil=True, cache=True)
@@ -151,7 +119,7 @@ def gravity(spec, q, out):
     (..., n) of ``q`` (..., n) into ``out``."""
     if spec == 0:
         return SHAPES
-    S = carray(_ints(spec), _FIELDS)
+    S = carray(ints(spec), _FIELDS)
     Q, Y, n = np.atleast_2d(q), np.atleast_2d(out), S[3]
     if q.ndim != out.ndim or Q.shape != Y.shape or Q.shape[1] != n:
         return SHAPES
@@ -166,7 +134,7 @@ def crba(spec, q, out):
     """Composite bodies: the mass matrix (..., n, n) of ``q`` (..., n) into ``out``."""
     if spec == 0:
         return SHAPES
-    S = carray(_ints(spec), _FIELDS)
+    S = carray(ints(spec), _FIELDS)
     Q, n = np.atleast_2d(q), S[3]
     Y = np.expand_dims(out, 0) if out.ndim == 2 else out
     B = Y.shape[0]

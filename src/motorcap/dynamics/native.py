@@ -9,9 +9,9 @@ a home folder shared by machines with other CPUs never runs code built for anoth
 
 :func:`load` links an object into the process's one JIT engine and returns a
 :class:`NativeKernel` (``void(double *P, double *W)`` at an address): the batch driver
-(:mod:`motorcap.dynamics.driver`, LLVM IR itself) calls it through that address, and numba code
-receives it as a first-class C function (its wrapper-address protocol), so the servo loop
-compiles once for every kernel.
+(:mod:`motorcap.dynamics.driver`, LLVM IR itself) and the servo loop
+(:mod:`motorcap.trials.servo_code`) call it through that address, so each compiles once for
+every kernel.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ import hashlib
 import os
 import threading
 import warnings
-from functools import cache, cached_property
+from functools import cache
 from pathlib import Path
 from typing import Any
 
@@ -37,39 +37,14 @@ class NativeKernel:
     """A compiled kernel ``void name(double *P, double *W)`` at ``address`` in this process
     (``W`` of the kernel's rows by LANES: :func:`motorcap.dynamics.lanes.evaluate` is the way
     to run one).  ``call(P_address, W_address)`` calls it from Python (ctypes, about a
-    microsecond); numba-compiled code takes :attr:`numba`, a first-class C function
-    (``kernel(P.ctypes, W.ctypes)``), made when first asked for so that numba is imported only
-    by the code that needs it."""
+    microsecond); compiled code calls it at its address."""
 
     def __init__(self, name: str, address: int) -> None:
         self.name, self.address = name, address
         self.call = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_void_p)(address)
 
-    @cached_property
-    def numba(self) -> Any:
-        """This kernel as numba's first-class function (its wrapper-address protocol)."""
-        return _numba_function(self.name, self.address)
-
     def __repr__(self) -> str:
         return f"NativeKernel({self.name!r} at {self.address:#x})"
-
-
-def _numba_function(name: str, address: int) -> Any:
-    import numba.experimental.function_type  # noqa: F401  registers numba's typing of the protocol
-    from numba import types
-    from numba.core.types.function_type import WrapperAddressProtocol
-
-    class _Kernel(WrapperAddressProtocol):  # type: ignore[misc]
-        def __wrapper_address__(self) -> int:
-            return address
-
-        def signature(self) -> Any:
-            return types.void(types.CPointer(types.float64), types.CPointer(types.float64))
-
-        def __repr__(self) -> str:
-            return f"numba kernel {name!r} at {address:#x}"
-
-    return _Kernel()
 
 
 @cache

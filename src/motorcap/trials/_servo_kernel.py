@@ -25,8 +25,28 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+import llvmlite.binding as llvm
 import numpy as np
-from numba import njit
+from llvmlite import ir
+from numba import carray, njit, types
+from numba.core.compiler_lock import global_compiler_lock
+
+from motorcap.dynamics._intrinsics import allocate, call_kernel, double_of_bits, doubles, flags, ints, release
+from motorcap.exceptions import MotorcapError
+from motorcap.trials.servo_words import (
+    FLOAT,
+    FLOATS,
+    INT,
+    INTS,
+    LAYOUT,
+    NO_MEMORY,
+    RAISED,
+    Model,
+    Plant,
+    Results,
+    Servo,
+    Trials,
+)
 
 _FAST = {"contract"}
 
@@ -90,90 +110,6 @@ def _friction(visc, cpos, cneg, v_eps, v, h):
     return visc * v + fc * sm, h * fc * (1.0 - sm * sm) / v_eps
 
 
-class Plant(NamedTuple):
-    """The actual robots (R of one structure): ``params`` (R, p) their ABA parameter vectors;
-    (R, n) armature, viscous and Coulomb friction, torque and velocity limits, and the mass
-    matrix diagonal (the substep rule's joint inertia); ``group_robot`` (G,) the robot each
-    group of lanes drives."""
-
-    params: np.ndarray
-    armature: np.ndarray
-    viscous: np.ndarray
-    coulomb_pos: np.ndarray
-    coulomb_neg: np.ndarray
-    torque_limit: np.ndarray
-    velocity_limit: np.ndarray
-    group_robot: np.ndarray
-    inertia_diag: np.ndarray
-
-
-class Model(NamedTuple):
-    """What the controller knows: the model's RNEA parameters (p,) and friction (n,)."""
-
-    params: np.ndarray
-    viscous: np.ndarray
-    coulomb_pos: np.ndarray
-    coulomb_neg: np.ndarray
-
-
-class Servo(NamedTuple):
-    """The digital servo: ``kind`` (0 PD + feedforward, 1 computed torque, 2 passive), gains
-    ``kp, kv`` (n,), friction smoothing ``v_eps``, quantisation and noise (n,, rad), the noise
-    ``seed``, the tick ``period`` (s), RK4 ``substeps`` per tick, ``band_substeps`` Rosenbrock
-    steps per tick in the friction band; ``exact`` when there is neither noise nor
-    quantisation (the controller reads the true velocity)."""
-
-    kind: int
-    kp: np.ndarray
-    kv: np.ndarray
-    v_eps: np.ndarray
-    quantization: np.ndarray
-    noise: np.ndarray
-    seed: int
-    period: float
-    substeps: int
-    band_substeps: int
-    exact: bool  # no noise, no quantisation: the controller reads the true state
-
-
-class Trials(NamedTuple):
-    """Per trial ``b``: ``trial_id`` (B,) the noise key; ``q_pre, theta_diff`` (B, n) the
-    reference ``q_pre + s(t) θ_diff``; ``rho, accel`` (B,) its path speed and acceleration;
-    ``t_read, t_stop`` (B,) when to read the state (G) and stop; ``q_start, qd_start`` (B, n)."""
-
-    trial_id: np.ndarray
-    q_pre: np.ndarray
-    theta_diff: np.ndarray
-    rho: np.ndarray
-    accel: np.ndarray
-    t_read: np.ndarray
-    t_stop: np.ndarray
-    q_start: np.ndarray
-    qd_start: np.ndarray
-
-
-class Results(NamedTuple):
-    """Outputs, per trial: (B, n) actual ``q, qd`` and reference ``qref, qdref`` at ``t_read``,
-    the joint error rate ``edot``; (B,) ``saturated`` ticks, ``ticks`` run, ``velocity`` limit
-    breach (0/1), ``failed`` (1: non-positive articulated inertia or non-finite state; the trial
-    stops there), ``evaluations`` the plant's ABA evaluations (the work); ``tau_ratio`` (B, 2) peak |τ|/limit commanded and applied; ``traj`` (B, k, 2n)
-    ``q, qd`` after every ``traj_every``-th tick when k > 0."""
-
-    q: np.ndarray
-    qd: np.ndarray
-    qref: np.ndarray
-    qdref: np.ndarray
-    edot: np.ndarray
-    saturated: np.ndarray
-    ticks: np.ndarray
-    velocity: np.ndarray
-    tau_ratio: np.ndarray
-    failed: np.ndarray
-    evaluations: np.ndarray
-    traj: np.ndarray
-    traj_every: int
-
-
 class Lanes(NamedTuple):
     """One group's state, joint-major ``x[i, lane]`` (the scratch of one call, never shared)."""
 
@@ -209,15 +145,49 @@ class Lanes(NamedTuple):
 
 
 @njit(fastmath=_FAST, error_model="numpy", cache=True, inline="always")
-def _lanes(n, L):
-    return Lanes(np.zeros((5 * n + 1, L)), np.zeros((4 * n, L)), np.empty((n, L)), np.empty((n, L)),
-                 np.empty((n, L)), np.empty((n, L)), np.empty((n, L)), np.empty((n, L)), np.empty((n, L)),
-                 np.empty((n, L)), np.empty((n, L)), np.empty((n, L)), np.empty((4, n, L)), np.empty((4, n, L)),
-                 np.zeros((n, L)), np.empty(L), np.empty(L, dtype=np.int64), np.empty(L),
-                 np.empty(L, dtype=np.int64), np.ones(L, dtype=np.bool_), np.zeros(L, dtype=np.bool_),
-                 np.zeros(L, dtype=np.int64), np.zeros(L, dtype=np.int64), np.zeros(L, dtype=np.int64),
-                 np.zeros(L), np.zeros(L), np.zeros(L, dtype=np.bool_), np.zeros((n, L)),
-                 np.zeros(L, dtype=np.int64))
+def _lanes_bytes(n, L):
+    """The bytes of one group's :class:`Lanes`: (29 n + 5) L float64, 6 L int64, 3 L flags."""
+    return 8 * ((29 * n + 5) * L + 6 * L) + 3 * L
+
+
+@njit(fastmath=_FAST, error_model="numpy", cache=True, inline="always")
+def _rows(block, at, rows, L):
+    """The (rows, L) float64 array at word ``at`` of ``block``, and the word after it."""
+    return carray(doubles(block + 8 * at), (rows, L)), at + rows * L
+
+
+@njit(fastmath=_FAST, error_model="numpy", cache=True, inline="always")
+def _lanes(block, n, L):
+    """One group's state in the :func:`_lanes_bytes` bytes at the address ``block`` (memory of
+    the C library's, not numba's: the servo loop needs nothing of numba's at run time), zeroed
+    but for ``live``."""
+    nf, ni = (29 * n + 5) * L, 6 * L
+    F = carray(doubles(block), (nf,))
+    I = carray(ints(block + 8 * nf), (6, L))
+    Z = carray(flags(block + 8 * (nf + ni)), (3, L))
+    F[:] = 0.0
+    I[:] = 0
+    Z[:] = False
+    Z[0] = True
+    Wa, at = _rows(block, 0, 5 * n + 1, L)
+    Wr, at = _rows(block, at, 4 * n, L)
+    q, at = _rows(block, at, n, L)
+    qd, at = _rows(block, at, n, L)
+    q0, at = _rows(block, at, n, L)
+    v0, at = _rows(block, at, n, L)
+    qm, at = _rows(block, at, n, L)
+    qm_prev, at = _rows(block, at, n, L)
+    qdm, at = _rows(block, at, n, L)
+    qr, at = _rows(block, at, n, L)
+    qdr, at = _rows(block, at, n, L)
+    tau, at = _rows(block, at, n, L)
+    rk_q = carray(doubles(block + 8 * at), (4, n, L))
+    rk_v = carray(doubles(block + 8 * (at + 4 * n * L)), (4, n, L))
+    acc_last, at = _rows(block, at + 8 * n * L, n, L)
+    wd, at = _rows(block, at, n, L)
+    S, _ = _rows(block, at, 4, L)  # t_acc, hl, peak, applied
+    return Lanes(Wa, Wr, q, qd, q0, v0, qm, qm_prev, qdm, qr, qdr, tau, rk_q, rk_v, acc_last, S[0], I[0], S[1], I[1],
+                 Z[0], Z[1], I[2], I[3], I[4], S[2], S[3], Z[2], wd, I[5])
 
 
 @njit(fastmath=_FAST, error_model="numpy", cache=True, inline="always")
@@ -412,7 +382,7 @@ def _integrate(aba, s, plant, servo, rob, nmax, L):
                     Wa[n + i, l] = vt
                     Wa[2 * n + i, l] = tau[i, l] - f
                     Wa[3 * n + i, l] = arm[rob, i] + stiff
-            aba(Pa.ctypes, Wa.ctypes)
+            call_kernel(aba, Pa, Wa)
             for l in range(L):
                 if not Wa[5 * n, l] > 0.0 and live[l]:
                     fail[l] = 1
@@ -498,23 +468,26 @@ def _results(s, out, g0, L):
         out.evaluations[b] = s.evals[l]
 
 
-@njit(fastmath=_FAST, error_model="numpy", cache=True, nogil=True)
+@njit(fastmath=_FAST, error_model="numpy", nogil=True)
 def run_groups(aba, rnea, plant, model, servo, tr, out, first, step, L):
     """Every trial of groups ``first, first + step, ...`` (group ``g`` is lanes ``g L .. g L + L - 1``),
-    each until its ``t_stop``.
+    each until its ``t_stop``; returns 0, or :data:`~motorcap.trials.servo_words.NO_MEMORY`.
 
-    ``aba, rnea`` are the lane kernels of the actual robots and of the model (C functions,
-    :class:`motorcap.dynamics.native.NativeKernel`); ``plant`` (:class:`Plant`), ``model``
+    ``aba, rnea`` are the addresses of the lane kernels of the actual robots and of the model
+    (:class:`motorcap.dynamics.native.NativeKernel`); ``plant`` (:class:`Plant`), ``model``
     (:class:`Model`), ``servo`` (:class:`Servo`) and ``trials`` (:class:`Trials`, B a multiple
     of the lane count ``L``) describe the experiment, ``out`` (:class:`Results`) receives it.
     Groups are independent: the caller hands one group to each call (``first = g``, ``step`` the
-    group count) to threads as they free up, longest first (the GIL is released); the loop is
-    one compiled function, typed once.
+    group count) to threads as they free up, longest first.
     """
+    n = tr.q_pre.shape[1]
+    block = allocate(_lanes_bytes(n, L))
+    if block == 0:
+        return NO_MEMORY
     for grp in range(first, tr.q_pre.shape[0] // L, step):
         g0 = grp * L
         rob = plant.group_robot[grp]
-        s = _lanes(tr.q_pre.shape[1], L)
+        s = _lanes(block, n, L)
         most = _start(s, tr, servo, g0, L)
         for k in range(most):
             t = k * servo.period
@@ -522,9 +495,175 @@ def run_groups(aba, rnea, plant, model, servo, tr, out, first, step, L):
                 s.live[l] = s.live[l] and k < s.ticks[l]
             _measure(s, tr, servo, g0, k, t, L)
             if servo.kind != 2:
-                rnea(model.params.ctypes, s.Wr.ctypes)
+                call_kernel(rnea, model.params, s.Wr)
             _torques(s, plant, model, servo, rob, L)
             nmax = _substeps(s, plant, tr, servo, rob, g0, L)
             _integrate(aba, s, plant, servo, rob, nmax, L)
             _after_tick(s, plant, tr, out, servo, rob, g0, k, t, L)
         _results(s, out, g0, L)
+    release(block)
+    return 0
+
+
+# -- the entry point of the compiled servo loop: everything behind one address ----------------
+
+
+@njit
+def _scalar(D, c, code):
+    """The scalar word of ``code`` at ``D[c]`` and the cursor past it (past ``D``'s end when the
+    word there is not one of ``code``: every read after it fails too)."""
+    ok = c + 2 <= D.size and D[c] == code
+    return (D[c + 1] if ok else 0), (c + 2 if ok else D.size + 1)
+
+
+@njit
+def _shape(D, c, code, ndim):
+    """Whether an array of ``code`` and ``ndim`` dimensions is described at ``D[c]``; its address."""
+    ok = c + 2 + ndim <= D.size and D[c] == code
+    return ok, (D[c + 1] if ok else 0)
+
+
+@njit
+def _next(D, c, ok, ndim):
+    return c + 2 + ndim if ok else D.size + 1
+
+
+@njit
+def _floats1(D, c):
+    ok, a = _shape(D, c, FLOATS + 1, 1)
+    return carray(doubles(a), (D[c + 2] if ok else 0,)), _next(D, c, ok, 1)
+
+
+@njit
+def _floats2(D, c):
+    ok, a = _shape(D, c, FLOATS + 2, 2)
+    return carray(doubles(a), (D[c + 2] if ok else 0, D[c + 3] if ok else 0)), _next(D, c, ok, 2)
+
+
+@njit
+def _floats3(D, c):
+    ok, a = _shape(D, c, FLOATS + 3, 3)
+    shape = (D[c + 2] if ok else 0, D[c + 3] if ok else 0, D[c + 4] if ok else 0)
+    return carray(doubles(a), shape), _next(D, c, ok, 3)
+
+
+@njit
+def _ints1(D, c):
+    ok, a = _shape(D, c, INTS + 1, 1)
+    return carray(ints(a), (D[c + 2] if ok else 0,)), _next(D, c, ok, 1)
+
+
+@njit(fastmath=_FAST, error_model="numpy", nogil=True)
+def run_described(address, first, step):
+    """:func:`run_groups` on the experiment described at ``address`` (int64 words, written by
+    :func:`motorcap.trials.servo_words.describe`: the lane count, the two kernels' addresses, then
+    the fields of :class:`Plant`, :class:`Model`, :class:`Servo`, :class:`Trials` and
+    :class:`Results` in order); :data:`~motorcap.trials.servo_words.LAYOUT` when the words are not
+    that description, and nothing is run."""
+    D = carray(ints(address), (ints(address)[0],))
+    L, c = _scalar(D, 1, INT)
+    aba, c = _scalar(D, c, INT)
+    rnea, c = _scalar(D, c, INT)
+    params, c = _floats2(D, c)
+    armature, c = _floats2(D, c)
+    viscous, c = _floats2(D, c)
+    cpos, c = _floats2(D, c)
+    cneg, c = _floats2(D, c)
+    torque_limit, c = _floats2(D, c)
+    velocity_limit, c = _floats2(D, c)
+    group_robot, c = _ints1(D, c)
+    inertia_diag, c = _floats2(D, c)
+    plant = Plant(params, armature, viscous, cpos, cneg, torque_limit, velocity_limit, group_robot, inertia_diag)
+    m_params, c = _floats1(D, c)
+    m_viscous, c = _floats1(D, c)
+    m_cpos, c = _floats1(D, c)
+    m_cneg, c = _floats1(D, c)
+    model = Model(m_params, m_viscous, m_cpos, m_cneg)
+    kind, c = _scalar(D, c, INT)
+    kp, c = _floats1(D, c)
+    kv, c = _floats1(D, c)
+    v_eps, c = _floats1(D, c)
+    quantization, c = _floats1(D, c)
+    noise, c = _floats1(D, c)
+    seed, c = _scalar(D, c, INT)
+    period, c = _scalar(D, c, FLOAT)
+    substeps, c = _scalar(D, c, INT)
+    band_substeps, c = _scalar(D, c, INT)
+    exact, c = _scalar(D, c, INT)
+    servo = Servo(kind, kp, kv, v_eps, quantization, noise, seed, double_of_bits(period), substeps, band_substeps,
+                  exact != 0)
+    trial_id, c = _ints1(D, c)
+    q_pre, c = _floats2(D, c)
+    theta_diff, c = _floats2(D, c)
+    rho, c = _floats1(D, c)
+    accel, c = _floats1(D, c)
+    t_read, c = _floats1(D, c)
+    t_stop, c = _floats1(D, c)
+    q_start, c = _floats2(D, c)
+    qd_start, c = _floats2(D, c)
+    tr = Trials(trial_id, q_pre, theta_diff, rho, accel, t_read, t_stop, q_start, qd_start)
+    q, c = _floats2(D, c)
+    qd, c = _floats2(D, c)
+    qref, c = _floats2(D, c)
+    qdref, c = _floats2(D, c)
+    edot, c = _floats2(D, c)
+    saturated, c = _ints1(D, c)
+    ticks, c = _ints1(D, c)
+    velocity, c = _ints1(D, c)
+    tau_ratio, c = _floats2(D, c)
+    failed, c = _ints1(D, c)
+    evaluations, c = _ints1(D, c)
+    traj, c = _floats3(D, c)
+    traj_every, c = _scalar(D, c, INT)
+    out = Results(q, qd, qref, qdref, edot, saturated, ticks, velocity, tau_ratio, failed, evaluations, traj,
+                  traj_every)
+    if c != D.size:
+        return LAYOUT
+    return run_groups(aba, rnea, plant, model, servo, tr, out, first, step, L)
+
+
+def entry_ir(symbol: str) -> str:
+    """The LLVM IR of :func:`run_described` as the C function ``int64 symbol(int64 address,
+    int64 first, int64 step)`` (:data:`~motorcap.trials.servo_words.RAISED` had it raised, which
+    nothing in it does), everything it calls inlined or internal to the module: what
+    :mod:`motorcap.trials.servo_code` compiles and caches as object code."""
+    signature = (types.int64, types.int64, types.int64)
+    run_described.compile(signature)
+    compiled = run_described.overloads[signature]
+    context, fndesc = compiled.target_context, compiled.fndesc
+    i64 = ir.IntType(64)
+    with global_compiler_lock:
+        library = context.codegen().create_library(symbol)
+        module = context.create_module(symbol)
+        callee = ir.Function(module, context.call_conv.get_function_type(fndesc.restype, fndesc.argtypes),
+                             fndesc.llvm_func_name)
+        entry = ir.Function(module, ir.FunctionType(i64, [i64, i64, i64]), symbol)
+        builder = ir.IRBuilder(entry.append_basic_block("entry"))
+        status, value = context.call_conv.call_function(builder, callee, fndesc.restype, fndesc.argtypes, entry.args)
+        builder.ret(builder.select(status.is_error, ir.Constant(i64, RAISED), value))
+        library.add_ir_module(module)
+        library.add_linking_library(compiled.library)
+        library.finalize()
+        linked = llvm.parse_assembly(library.get_llvm_str())
+    needs = {f.name for f in linked.functions if f.is_declaration and not f.name.startswith("llvm.")}
+    if needs - _RUN_TIME or any(g.is_declaration for g in linked.global_variables):
+        raise MotorcapError(f"the compiled servo loop would need {sorted(needs - _RUN_TIME)} of numba at run time "
+                            "(a motorcap bug with this numba: please report it)")
+    linked.link_in(llvm.parse_assembly(_NO_DESTRUCTOR))
+    for item in (*linked.functions, *linked.global_variables):
+        if not item.is_declaration and item.name != symbol:
+            item.linkage = "internal"
+    return str(linked)
+
+
+# What the loop calls at run time: the C library's, and numba's destructor of reference-counted
+# memory, which it never reaches (every array of the loop is a view of memory it does not own,
+# whose meminfo is null) and which the module therefore defines itself, as a trap.
+_RUN_TIME = {"malloc", "free", "tanh", "sqrt", "NRT_MemInfo_call_dtor"}
+_NO_DESTRUCTOR = """
+declare void @llvm.trap()
+define void @NRT_MemInfo_call_dtor(ptr %0) {
+  call void @llvm.trap()
+  unreachable
+}
+"""

@@ -1,5 +1,6 @@
 """The child process of :mod:`motorcap.trials.warmup`: one short closed-loop trial of a
-one-joint pendulum, which compiles the servo loop into numba's on-disk cache.
+one-joint pendulum, which builds the servo loop into the kernel cache
+(:mod:`motorcap.trials.servo_code`) on the way.
 
 Run as ``python -m motorcap.trials._warmup_child``.
 """

@@ -27,6 +27,7 @@ from motorcap.geometry import along
 from motorcap.robots.model import Robot
 from motorcap.tables import TableLike
 from motorcap.task import ReachingTask
+from motorcap.trials import servo_words as K
 from motorcap.trials.agreement import with_agreement
 from motorcap.trials.quasi_static import quasi_static_trials
 from motorcap.trials.servo import (
@@ -37,6 +38,7 @@ from motorcap.trials.servo import (
     choose_servo,
     servo_time_constant,
 )
+from motorcap.trials.servo_code import servo_loop
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -148,8 +150,6 @@ def _simulate_structure(model: Robot, robots: list[Robot], kernels: list[Kernel]
     the trials' indices in the whole batch (their noise keys)."""
     B, n = trials[0].shape
     zeros = np.zeros(n)
-    from motorcap.trials import _servo_kernel as K  # numba: imported by the commands that run a closed loop
-
     kind = "passive" if controller is None else controller.kind
     kp = zeros if controller is None else np.asarray(controller.kp)
     kv = zeros if controller is None else np.asarray(controller.kv)
@@ -196,10 +196,11 @@ def _simulate_structure(model: Robot, robots: list[Robot], kernels: list[Kernel]
     model_in = K.Model(*ro(km.zeroed(*FRICTION), *frm))  # the servo adds the model's friction itself
     groups = Bp // LANES
     workers = _run_threads(groups)
-    aba, rnea = kernels[0].fn.numba, km.fn.numba
+    loop = servo_loop()
+    words = K.describe(LANES, kernels[0].fn.address, km.fn.address, plant, model_in, servo, ordered, results)
     longest_first = np.argsort(-ticks[order].reshape(groups, LANES).max(axis=1), kind="stable")
-    in_pieces(lambda g: K.run_groups(aba, rnea, plant, model_in, servo, ordered, results, g, groups, LANES),
-              [int(g) for g in longest_first], workers)  # one group each (step = groups), as threads free up
+    in_pieces(lambda g: loop(words, g, groups), [int(g) for g in longest_first], workers)  # one group each
+    # (step = groups), as threads free up
     return {**{name: v[back] for name, v in (out | ints).items()}, "peak_torque_ratio": peak[back, 0],
             "peak_applied_torque_ratio": peak[back, 1], "trajectory": traj[back]}
 

@@ -1,16 +1,15 @@
 """Compile the closed-loop kernels in a second process while the first one computes.
 
-On an empty cache the servo loop is most of a first ``motorcap reproduce``: it takes 6-7 s
-to compile, and everything else the study computes, under 2 s.  Its types do not depend on
-the robot (the plant's kernels are C functions), so :func:`start` compiles it, for a one-joint
-pendulum, in a child process (:mod:`motorcap.trials._warmup_child`) on another core, and
-numba's on-disk cache hands it to this process, which would otherwise compile it itself.
-The closed-loop commands start the child before their own code loads; the study runs the
-closed loop last.  Nothing is started when the cache already holds the servo loop, or when
-no second CPU is free (:func:`threads_deserved`).
+On an empty cache the servo loop is most of a first ``motorcap reproduce``: numba takes 6-20 s
+to compile it, and everything else the study computes, under 2 s.  It does not depend on the
+robot (the plant's kernels are C functions), so :func:`start` builds it, for a one-joint
+pendulum, in a child process (:mod:`motorcap.trials._warmup_child`) on another core, and the
+kernel cache hands it to this process (:mod:`motorcap.trials.servo_code`), which would
+otherwise build it itself.  The closed-loop commands start the child before their own code
+loads; the study runs the closed loop last.  Nothing is started when the cache already holds
+the servo loop, or when no second CPU is free (:func:`threads_deserved`).
 
-This module imports only what :func:`start` and :func:`finish` need, so starting costs a
-quarter of a second.
+This module imports neither numba nor the study's code: starting costs milliseconds.
 """
 
 from __future__ import annotations
@@ -18,22 +17,16 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
-from pathlib import Path
 
 from motorcap.dynamics.chain import HasChain
 from motorcap.dynamics.lanes import lane_kernel
 from motorcap.dynamics.threads import threads_deserved
-from motorcap.trials import _servo_kernel
+from motorcap.trials.servo_code import cached_servo_loop
 
 
 def servo_loop_cached() -> bool:
-    """Whether numba's cache (where ``NUMBA_CACHE_DIR`` or the install puts it) holds a compiled
-    servo loop."""
-    try:
-        folder = Path(_servo_kernel.run_groups._cache._cache_path)
-    except AttributeError:  # another numba: assume nothing is cached (the child then finds it fast)
-        return False
-    return any(folder.glob("_servo_kernel.run_groups-*.nbi"))
+    """Whether the kernel cache holds the compiled servo loop (it is then linked, once)."""
+    return cached_servo_loop() is not None
 
 
 def start() -> subprocess.Popen[bytes] | None:
