@@ -48,7 +48,7 @@ def trial_steps(table) -> int:
 
 def motorcap_run() -> tuple[float, int]:
     robot, task, speeds = grid()
-    closed_loop_trials(robot, task, [-0.01], speeds.iloc[:2])  # compile / load cache
+    closed_loop_trials(robot, task, [-0.01], speeds.take(np.arange(2)))  # compile / load cache
     t0 = time.perf_counter()
     table = closed_loop_trials(robot, task, DELTAS, speeds)
     return time.perf_counter() - t0, trial_steps(table)
@@ -67,11 +67,11 @@ def pinocchio_run(sample: int = 12) -> tuple[float, int]:
     dm, da = model.createData(), actual.createData()
     ctrl = default_controller(robot, task.q_goal)
     kp, kv, lim = np.asarray(ctrl.kp), np.asarray(ctrl.kv), robot.torque_limits
-    rows = speeds.iloc[np.linspace(0, len(speeds) - 1, sample).astype(int)]
+    rows = speeds.take(np.linspace(0, len(speeds) - 1, sample).astype(int))
     steps = 0
     h = 1e-3
     t0 = time.perf_counter()
-    for _, row in rows.iterrows():
+    for row in rows.records():
         k = int(row["distance_index"])
         T = float(row["t_mt_s"])
         rho, m = 1 / T, task.margin

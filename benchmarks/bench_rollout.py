@@ -191,7 +191,7 @@ def compare(threads: int, version: str, competitor: bool, repeat: int) -> None:
     print(f"model agreement at 20 random states (worst relative): mass matrix {m:.1e}, bias forces {b:.1e}, "
           f"end-effector {p:.1e}")
     os.environ["NUMBA_NUM_THREADS"] = str(threads)
-    closed_loop_trials(robot, task, [-0.01], speeds.iloc[:2], controller=ctrl)  # compile / load caches
+    closed_loop_trials(robot, task, [-0.01], speeds.take(np.arange(2)), controller=ctrl)  # compile / load caches
     ours = np.inf
     for _ in range(repeat):
         t0 = time.perf_counter()

@@ -76,7 +76,8 @@ def host() -> str:
 
 
 @cache
-def _emitter() -> Any:
+def target_machine() -> Any:
+    """The LLVM target machine kernels are compiled for (this CPU, ``-O3``), made once."""
     return _machine()
 
 
@@ -89,7 +90,7 @@ def _engine() -> Any:
 def compile_ir(ir: str) -> bytes:
     """The object code of the LLVM IR module ``ir``, optimised at ``-O3`` for this CPU."""
     with _LOCK:
-        tm = _emitter()
+        tm = target_machine()
         try:
             module = llvm.parse_assembly(ir)
             module.verify()

@@ -29,9 +29,9 @@ import llvmlite.binding as llvm
 import numpy as np
 from llvmlite import ir
 from numba import carray, njit, types
-from numba.core.compiler_lock import global_compiler_lock
 
 from motorcap.dynamics._intrinsics import allocate, call_kernel, double_of_bits, doubles, flags, ints, release
+from motorcap.dynamics.native import target_machine
 from motorcap.exceptions import MotorcapError
 from motorcap.trials.servo_words import (
     FLOAT,
@@ -632,34 +632,40 @@ def entry_ir(symbol: str) -> str:
     compiled = run_described.overloads[signature]
     context, fndesc = compiled.target_context, compiled.fndesc
     i64 = ir.IntType(64)
-    with global_compiler_lock:
-        library = context.codegen().create_library(symbol)
-        module = context.create_module(symbol)
-        callee = ir.Function(module, context.call_conv.get_function_type(fndesc.restype, fndesc.argtypes),
-                             fndesc.llvm_func_name)
-        entry = ir.Function(module, ir.FunctionType(i64, [i64, i64, i64]), symbol)
-        builder = ir.IRBuilder(entry.append_basic_block("entry"))
-        status, value = context.call_conv.call_function(builder, callee, fndesc.restype, fndesc.argtypes, entry.args)
-        builder.ret(builder.select(status.is_error, ir.Constant(i64, RAISED), value))
-        library.add_ir_module(module)
-        library.add_linking_library(compiled.library)
-        library.finalize()
-        linked = llvm.parse_assembly(library.get_llvm_str())
-    needs = {f.name for f in linked.functions if f.is_declaration and not f.name.startswith("llvm.")}
-    if needs - _RUN_TIME or any(g.is_declaration for g in linked.global_variables):
-        raise MotorcapError(f"the compiled servo loop would need {sorted(needs - _RUN_TIME)} of numba at run time "
-                            "(a motorcap bug with this numba: please report it)")
+    module = context.create_module(symbol)
+    callee = ir.Function(module, context.call_conv.get_function_type(fndesc.restype, fndesc.argtypes),
+                         fndesc.llvm_func_name)
+    entry = ir.Function(module, ir.FunctionType(i64, [i64, i64, i64]), symbol)
+    builder = ir.IRBuilder(entry.append_basic_block("entry"))
+    status, value = context.call_conv.call_function(builder, callee, fndesc.restype, fndesc.argtypes, entry.args)
+    builder.ret(builder.select(status.is_error, ir.Constant(i64, RAISED), value))
+    linked = llvm.parse_assembly(compiled.library.get_llvm_str())  # the loop, optimised and linked by numba
+    linked.link_in(llvm.parse_assembly(str(module)))
     linked.link_in(llvm.parse_assembly(_NO_DESTRUCTOR))
     for item in (*linked.functions, *linked.global_variables):
         if not item.is_declaration and item.name != symbol:
             item.linkage = "internal"
+    _drop_unused(linked)  # numba's Python wrappers of the loop, and what only they call
+    needs = {f.name for f in linked.functions if f.is_declaration and not f.name.startswith("llvm.")}
+    if needs - _RUN_TIME or any(g.is_declaration for g in linked.global_variables):
+        raise MotorcapError(f"the compiled servo loop would need {sorted(needs - _RUN_TIME)} of numba at run time "
+                            "(a motorcap bug with this numba: please report it)")
     return str(linked)
 
 
-# What the loop calls at run time: the C library's, and numba's destructor of reference-counted
-# memory, which it never reaches (every array of the loop is a view of memory it does not own,
-# whose meminfo is null) and which the module therefore defines itself, as a trap.
-_RUN_TIME = {"malloc", "free", "tanh", "sqrt", "NRT_MemInfo_call_dtor"}
+def _drop_unused(module: llvm.ModuleRef) -> None:
+    """Remove the functions, globals and declarations nothing reachable from the module's
+    external functions uses (LLVM's global dead-code elimination)."""
+    passes = llvm.create_new_module_pass_manager()
+    passes.add_global_dead_code_eliminate_pass()
+    passes.add_strip_dead_prototype_pass()
+    passes.run(module, llvm.create_pass_builder(target_machine(), llvm.create_pipeline_tuning_options()))
+
+
+# What the loop may call at run time: the C library's.  numba's destructor of reference-counted
+# memory, which its reference counting names but never reaches here (every array of the loop
+# is a view of memory it does not own, whose meminfo is null), the module defines itself, as a trap.
+_RUN_TIME = {"malloc", "free", "tanh", "sqrt"}
 _NO_DESTRUCTOR = """
 declare void @llvm.trap()
 define void @NRT_MemInfo_call_dtor(ptr %0) {
