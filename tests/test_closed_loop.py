@@ -115,7 +115,7 @@ def test_the_table_does_not_depend_on_the_threads(puma, task, monkeypatch):
     two = closed_loop_trials(puma, task, [-0.01, -0.002], speeds, settings=s)
     assert one.to_csv(float_format="%.17g") == two.to_csv(float_format="%.17g")
     monkeypatch.undo()
-    monkeypatch.setattr(threads, "idle_cpus", lambda: 1)  # another process holds a core
+    monkeypatch.setattr(threads, "idle_cpus", lambda samples=1: 1)  # another process holds a core
     assert threads.threads_deserved(100, seconds_each=1e-3, pieces=True) == min(2, threads.allowed_threads())
     assert threads.threads_deserved(100, seconds_each=1e-3) == 1
 

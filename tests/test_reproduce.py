@@ -224,7 +224,7 @@ def test_figures_drawn_in_another_process_are_the_same_bytes_and_svg_only_when_a
     figures = dict(list(F.all_figures(quick_result).items())[:5])
     from motorcap.dynamics import threads
 
-    monkeypatch.setattr(threads, "idle_cpus", lambda: 2)
+    monkeypatch.setattr(threads, "idle_cpus", lambda samples=1: 2)
     monkeypatch.setattr(threads, "allowed_threads", lambda: 2)
     probe = threads.forked_worker()
     assert probe is not None
@@ -257,7 +257,7 @@ def test_the_budget_computed_beside_the_closed_loop_is_the_one_computed_here(qui
     from motorcap.study.pipeline import run_study
     from motorcap.study.spec import paper_study
 
-    monkeypatch.setattr(threads, "idle_cpus", lambda: 2)
+    monkeypatch.setattr(threads, "idle_cpus", lambda samples=1: 2)
     monkeypatch.setattr(threads, "allowed_threads", lambda: 2)
     calls = []
     real = threads.handed

@@ -17,9 +17,9 @@ def test_small_batches_run_on_one_thread():
 
 def test_large_batches_use_at_most_the_affinity_and_the_idle_cpus(monkeypatch):
     assert threads.allowed_threads() <= len(os.sched_getaffinity(0))
-    monkeypatch.setattr(threads, "idle_cpus", lambda: 1)  # another process holds the other core
+    monkeypatch.setattr(threads, "idle_cpus", lambda samples=1: 1)  # another process holds the other core
     assert threads.threads_deserved(10**6) == 1
-    monkeypatch.setattr(threads, "idle_cpus", lambda: 64)
+    monkeypatch.setattr(threads, "idle_cpus", lambda samples=1: 64)
     assert threads.threads_deserved(10**6) == threads.allowed_threads()
     assert threads.threads_deserved(2, seconds_each=1.0) == min(2, threads.allowed_threads())
     assert threads.threads_deserved(1000, seconds_each=1e-9) == 1  # too little work to share
@@ -97,7 +97,7 @@ def test_a_forked_child_gets_threads_of_its_own():
 def test_a_call_on_a_pool_thread_runs_on_that_thread(monkeypatch):
     """Work handed to the pool that asks for threads itself gets one: waiting on the pool from one
     of its own threads could wait forever."""
-    monkeypatch.setattr(threads, "idle_cpus", lambda: 2)
+    monkeypatch.setattr(threads, "idle_cpus", lambda samples=1: 2)
     monkeypatch.setattr(threads, "allowed_threads", lambda: 2)
     assert threads.threads_deserved(10**6) == 2  # here, on the caller's thread
     seen: list[int] = []
@@ -131,7 +131,7 @@ def test_handed_calls_run_in_a_forked_worker_in_order_and_end_with_the_block(mon
 
     import pytest
 
-    monkeypatch.setattr(threads, "idle_cpus", lambda: 2)
+    monkeypatch.setattr(threads, "idle_cpus", lambda samples=1: 2)
     monkeypatch.setattr(threads, "allowed_threads", lambda: 2)
     local = {"x": 21}  # a closure over local data: not picklable by reference
 
@@ -155,7 +155,7 @@ def test_handed_calls_run_in_a_forked_worker_in_order_and_end_with_the_block(mon
 
     assert multiprocessing.active_children() == []  # the worker ended with the block
     assert len(list(tmp_path.glob("ran*"))) < 6  # the calls not begun were dropped
-    monkeypatch.setattr(threads, "idle_cpus", lambda: 1)
+    monkeypatch.setattr(threads, "idle_cpus", lambda samples=1: 1)
     with threads.handed([make(0)]) as there:
         assert there is None
 
@@ -167,7 +167,7 @@ def test_an_error_in_the_forked_worker_reaches_the_caller_as_itself(monkeypatch)
 
     from motorcap.exceptions import InvalidParameterError
 
-    monkeypatch.setattr(threads, "idle_cpus", lambda: 2)
+    monkeypatch.setattr(threads, "idle_cpus", lambda samples=1: 2)
     monkeypatch.setattr(threads, "allowed_threads", lambda: 2)
 
     def bad() -> None:
@@ -178,3 +178,22 @@ def test_an_error_in_the_forked_worker_reaches_the_caller_as_itself(monkeypatch)
         with pytest.raises(InvalidParameterError) as caught:
             next(there)
     assert str(caught.value) == "--mass-sd = -1: must be >= 0" and caught.value.reason == "must be >= 0"
+
+
+def test_idle_cpus_takes_the_best_of_its_readings(monkeypatch):
+    """A process that runs for an instant makes one reading of /proc/loadavg busy; the best of
+    three readings sees the core free, and a core taken at every reading stays taken."""
+    import builtins
+    import io
+
+    real_open = builtins.open
+    running = [3, 1, 3, 2, 2, 2]  # this process and others, at each reading
+    readings = iter(f"0.5 0.5 0.5 {r}/100 1\n" for r in running)
+
+    def fake_open(path, *args, **kwargs):
+        return io.StringIO(next(readings)) if path == "/proc/loadavg" else real_open(path, *args, **kwargs)
+
+    monkeypatch.setattr(threads, "allowed_threads", lambda: 2)
+    monkeypatch.setattr(builtins, "open", fake_open)
+    assert threads.idle_cpus(3) == 2  # one of three readings: only this process runs
+    assert threads.idle_cpus(3) == 1  # another process at every reading

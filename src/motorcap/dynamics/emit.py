@@ -69,16 +69,24 @@ _FOLD_CODE: dict[float, int] = {0.0: 0, 1.0: 1, -1.0: 2}
 _FOLDED = (0.0, 1.0, -1.0, None)  # by code
 
 
+def _codes(x: FloatArray, snapped: NDArray[np.bool_], zero_only: NDArray[np.bool_]) -> NDArray[np.uint8]:
+    """The fold codes of the entries ``x`` (see :func:`fold_codes`), with per entry whether it
+    snaps (within 1e-15) and whether it folds only at 0."""
+    codes = np.full(x.shape, 3, dtype=np.uint8)
+    for c in (0.0, 1.0, -1.0):  # at most one matches
+        hit = (x == c) | (snapped & (np.abs(x - c) < _SNAP))
+        if c:
+            hit &= ~zero_only
+        codes[hit] = _FOLD_CODE[c]
+    return codes
+
+
 def fold_codes(name: str, a: FloatArray) -> NDArray[np.uint8]:
     """Where the entries of the parameter array ``name`` fold, as codes: 0, 1, 2 for the
     constants 0, 1, -1, 3 for a slot of ``P``.  Exactly ±1 and 0 fold; rotation and axis entries
     (:data:`_SNAPPED`) within 1e-15 of them too; :data:`_ZERO_ONLY` names only at 0."""
     x = np.ravel(np.asarray(a, dtype=np.float64))
-    codes = np.full(x.shape, 3, dtype=np.uint8)
-    for c in ((0.0,) if name in _ZERO_ONLY else (0.0, 1.0, -1.0)):  # at most one matches
-        hit = (x == c) | (np.abs(x - c) < _SNAP) if name in _SNAPPED else x == c
-        codes[hit] = _FOLD_CODE[c]
-    return codes
+    return _codes(x, np.full(x.shape, name in _SNAPPED), np.full(x.shape, name in _ZERO_ONLY))
 
 
 def folded(name: str, x: float) -> float | None:
@@ -88,11 +96,14 @@ def folded(name: str, x: float) -> float | None:
 
 def structure(ch: Chain, src: dict[str, FloatArray]) -> bytes:
     """What the generated code depends on: the joint kinds, the end-effector's link and where
-    parameters fold."""
-    codes = [np.asarray(ch.kind, dtype=np.int8).tobytes(), np.int64(ch.ee_link).tobytes()]
-    for name, a in src.items():
-        codes.append(fold_codes(name, a).tobytes())
-    return b"|".join(codes)
+    parameters fold (:func:`fold_codes` of every array of ``src``, computed in one pass)."""
+    flat = [np.ravel(np.asarray(a, dtype=np.float64)) for a in src.values()]
+    sizes = [f.size for f in flat]
+    codes = _codes(np.concatenate(flat), np.repeat([name in _SNAPPED for name in src], sizes),
+                   np.repeat([name in _ZERO_ONLY for name in src], sizes))
+    parts = np.split(codes, np.cumsum(sizes)[:-1])
+    return b"|".join([np.asarray(ch.kind, dtype=np.int8).tobytes(), np.int64(ch.ee_link).tobytes(),
+                      *(p.tobytes() for p in parts)])
 
 
 class Params:

@@ -30,6 +30,7 @@ import contextlib
 import os
 import sys
 import threading
+import time
 from collections.abc import Callable, Iterator, Sequence
 from typing import TYPE_CHECKING, Any
 
@@ -141,16 +142,23 @@ def in_parts(fn: Callable[[Any], Any], x: Any, seconds_each: float) -> list[Any]
     return on_threads(fn, [x] if n == 1 else np.array_split(x, n))
 
 
-def idle_cpus() -> int:
+def idle_cpus(samples: int = 1) -> int:
     """CPUs not taken by other runnable processes right now (Linux ``/proc/loadavg``'s running
-    count, this process excluded); the affinity count where that is unknown."""
+    count, this process excluded); the affinity count where that is unknown.  With ``samples``,
+    the most of that many readings a millisecond apart: a process that runs for an instant (a
+    worker exiting, a daemon waking) makes one reading busy, a competitor every one."""
     cpus = allowed_threads()
-    try:
-        with open("/proc/loadavg") as fh:
-            running = int(fh.read().split()[3].split("/")[0]) - 1
-    except (OSError, ValueError, IndexError):
-        return cpus
-    return max(1, cpus - max(0, running))
+    best = 0
+    for k in range(samples):
+        if k:
+            time.sleep(1e-3)
+        try:
+            with open("/proc/loadavg") as fh:
+                running = int(fh.read().split()[3].split("/")[0]) - 1
+        except (OSError, ValueError, IndexError):
+            return cpus
+        best = max(best, cpus - max(0, running))
+    return max(1, best)
 
 
 def threads_deserved(items: int, seconds_each: float = KERNEL_S_PER_STATE, pieces: bool = False) -> int:
@@ -189,7 +197,7 @@ def forked_worker() -> Any:
     GIL (drawing figures, the model budget), which threads would not run side by side."""
     import multiprocessing as mp
 
-    if "fork" not in mp.get_all_start_methods() or _in_dask_worker() or idle_cpus() < 2 or allowed_threads() < 2:
+    if "fork" not in mp.get_all_start_methods() or _in_dask_worker() or allowed_threads() < 2 or idle_cpus(3) < 2:
         return None
     from concurrent.futures import ProcessPoolExecutor
 

@@ -440,54 +440,56 @@ def _run_with_twins(model: Robot, actuals: list[Robot], ctrl: Controller, paths:
 def _table_block(model: Robot, actual: Robot, ctrl: Controller, task: ReachingTask, paths: _Paths,
                  settings: ServoSettings, block: pd.DataFrame, res: dict[str, np.ndarray],
                  twin: dict[str, np.ndarray], q_ref_pos: FloatArray) -> pd.DataFrame:
-    """The trials of one mass error: its quasi-static ``block`` with the closed-loop columns."""
+    """The trials of one mass error: its quasi-static ``block`` with the closed-loop columns (the
+    columns it has keep their places, the new ones follow in order; one frame built at once)."""
+    import pandas as pd
+
     q_act, q_ref = res["q"], res["qref"]
     d = actual.forward_kinematics(q_act).position - q_ref_pos
     d0 = model.with_mass_error(0.0).forward_kinematics(twin["q"]).position - q_ref_pos
     e = q_ref - q_act
     e0 = q_ref - twin["q"]
     _, e_qs = quasi_static_error(model, actual, ctrl, task.q_goal, paths.theta * paths.rho[:, None])
+    B = len(block)
+    cols: dict[str, np.ndarray] = {name: block[name].to_numpy() for name in block.columns}
     for axis, col in zip("xyz", ("dx_m", "dy_m", "dz_m"), strict=True):
-        block[f"qs_d{axis}_m"] = block[col]
-    block["qs_d_along_m"] = block["d_along_m"]
-    block["mode"] = "closed-loop"
-    block["dx_m"], block["dy_m"], block["dz_m"] = d[:, 0], d[:, 1], d[:, 2]
-    block["d_along_m"] = along(d, task.direction)
+        cols[f"qs_d{axis}_m"] = cols[col]
+    cols["qs_d_along_m"] = cols["d_along_m"]
+    cols["mode"] = np.full(B, "closed-loop", dtype=object)
+    cols["dx_m"], cols["dy_m"], cols["dz_m"] = d[:, 0], d[:, 1], d[:, 2]
+    cols["d_along_m"] = along(d, task.direction)
     for name, v in (("servo_own", d0), ("model_part", d - d0)):
         for k, axis in enumerate("xyz"):
-            block[f"{name}_d{axis}_m"] = v[:, k]
-        block[f"{name}_d_along_m"] = along(v, task.direction)
+            cols[f"{name}_d{axis}_m"] = v[:, k]
+        cols[f"{name}_d_along_m"] = along(v, task.direction)
     for i in range(model.dof):
-        block[f"e{i + 1}_rad"] = e[:, i]
-        block[f"qs_e{i + 1}_rad"] = e_qs[:, i]
-        block[f"model_part_e{i + 1}_rad"] = e[:, i] - e0[:, i]
-    _diagnostics(block, res, e, servo_time_constant(model, ctrl, task.q_goal), paths.T, settings)
+        cols[f"e{i + 1}_rad"] = e[:, i]
+        cols[f"qs_e{i + 1}_rad"] = e_qs[:, i]
+        cols[f"model_part_e{i + 1}_rad"] = e[:, i] - e0[:, i]
+    cols |= _diagnostics(res, e, servo_time_constant(model, ctrl, task.q_goal), paths.T, settings)
     bad = (res["failed"] > 0) | (twin["failed"] > 0)
-    block["diverged"] = bad
+    cols["diverged"] = bad
     if bad.any():
-        cols = ["dx_m", "dy_m", "dz_m", "d_along_m", *(f"e{i + 1}_rad" for i in range(model.dof)),
-                *(f"model_part_e{i + 1}_rad" for i in range(model.dof)), "edot_norm_rad_s", "settle_ratio",
-                *(f"{p}_d{a}_m" for p in ("servo_own", "model_part") for a in ("x", "y", "z", "_along"))]
-        block.loc[bad, cols] = np.nan
-    return block
+        for name in ["dx_m", "dy_m", "dz_m", "d_along_m", *(f"e{i + 1}_rad" for i in range(model.dof)),
+                     *(f"model_part_e{i + 1}_rad" for i in range(model.dof)), "edot_norm_rad_s", "settle_ratio",
+                     *(f"{p}_d{a}_m" for p in ("servo_own", "model_part") for a in ("x", "y", "z", "_along"))]:
+            cols[name] = np.where(bad, np.nan, cols[name])
+    return pd.DataFrame(cols, index=block.index)
 
 
-def _diagnostics(block: pd.DataFrame, res: dict[str, np.ndarray], e: FloatArray, tau_servo: float, T: FloatArray,
-                 settings: ServoSettings) -> None:
+def _diagnostics(res: dict[str, np.ndarray], e: FloatArray, tau_servo: float, T: FloatArray,
+                 settings: ServoSettings) -> dict[str, np.ndarray]:
     """The servo's state at G (settling, saturation, limits) and its settings, as columns."""
     edot = np.linalg.norm(res["edot"], axis=-1)
-    block["edot_norm_rad_s"] = edot
     with np.errstate(divide="ignore", invalid="ignore"):
-        block["settle_ratio"] = edot * tau_servo / np.linalg.norm(e, axis=-1)
-    block["cruise_time_constants"] = T / tau_servo
-    block["saturated_ticks"] = res["saturated_ticks"]
-    block["saturated"] = res["saturated_ticks"] > 0
-    block["peak_torque_ratio"] = res["peak_torque_ratio"]
-    block["peak_applied_torque_ratio"] = res["peak_applied_torque_ratio"]
-    block["velocity_limit_exceeded"] = res["velocity_exceeded"] > 0
-    block["servo_rate_hz"] = settings.rate_hz
-    block["substeps"] = settings.substeps
-    block["plant_evaluations"] = res["evaluations"]
+        settle = edot * tau_servo / np.linalg.norm(e, axis=-1)
+    return {"edot_norm_rad_s": edot, "settle_ratio": settle, "cruise_time_constants": T / tau_servo,
+            "saturated_ticks": res["saturated_ticks"], "saturated": res["saturated_ticks"] > 0,
+            "peak_torque_ratio": res["peak_torque_ratio"],
+            "peak_applied_torque_ratio": res["peak_applied_torque_ratio"],
+            "velocity_limit_exceeded": res["velocity_exceeded"] > 0,
+            "servo_rate_hz": np.full(len(edot), settings.rate_hz), "substeps": np.full(len(edot), settings.substeps),
+            "plant_evaluations": res["evaluations"]}
 
 
 def _simulate_in_parts(model: Robot, actuals: list[Robot], ctrl: Controller, tiled: list[FloatArray],
