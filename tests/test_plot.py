@@ -30,6 +30,7 @@ from motorcap.report.plot import (
     message,
     nice_ticks,
     png,
+    png_bytes,
     svg,
     tick_labels,
 )
@@ -340,3 +341,20 @@ def test_a_line_is_cut_to_its_panel_where_it_crosses_the_edges():
     assert _inside([(-5.0, -5.0), (-1.0, 20.0)], box, 0.0) == []
     far = _inside([(5.0, 5.0), (5.0 + 1e300, 5.0 + 1e300)], box, 1.0)
     np.testing.assert_allclose(far, [[(5.0, 5.0), (11.0, 11.0)]])
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(1, 40), st.integers(1, 40), st.sampled_from(["RGB", "RGBA"]), st.integers(0, 2**32 - 1),
+       st.booleans())
+def test_png_bytes_decode_to_the_pixels_in_pillow(width, height, mode, seed, flat):
+    """motorcap's PNG writer (rows filtered Up, wrapping modulo 256) read back by Pillow's decoder:
+    the same pixels, for noise (every byte difference wraps somewhere) and for flat runs."""
+    rng = np.random.default_rng(seed)
+    channels = len(mode)
+    pixels = (np.full((height, width, channels), rng.integers(0, 256), dtype=np.uint8) if flat
+              else rng.integers(0, 256, (height, width, channels), dtype=np.uint8))
+    data = png_bytes(Image.fromarray(pixels))
+    back = Image.open(io.BytesIO(data))
+    back.load()
+    assert back.mode == mode and back.size == (width, height)
+    np.testing.assert_array_equal(np.asarray(back), pixels)

@@ -20,12 +20,14 @@ The function reads the whole experiment from one array of int64 words
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import hashlib
-import importlib.metadata
+import importlib.util
 import threading
 from pathlib import Path
 
+import llvmlite
 import numpy as np
 
 from motorcap.dynamics import kernel_cache, native
@@ -39,11 +41,13 @@ _SOURCES = ("trials/_servo_kernel.py", "trials/servo_words.py", "dynamics/_intri
 
 
 def key() -> str:
-    """The cache index key of the compiled loop: its sources, numba's and llvmlite's versions and
-    this CPU (:func:`motorcap.dynamics.native.host`)."""
-    digest = hashlib.sha256(native.host().encode())
-    for name in ("numba", "llvmlite"):
-        digest.update(f"|{name} {importlib.metadata.version(name)}".encode())
+    """The cache index key of the compiled loop: its sources, numba's version file (numba is not
+    imported for it), llvmlite's version and this CPU (:func:`motorcap.dynamics.native.host`)."""
+    digest = hashlib.sha256(native.host().encode() + f"|llvmlite {llvmlite.__version__}|".encode())
+    spec = importlib.util.find_spec("numba")
+    for folder in (spec.submodule_search_locations or []) if spec is not None else []:
+        with contextlib.suppress(OSError):
+            digest.update((Path(folder) / "_version.py").read_bytes())
     for source in _SOURCES:
         digest.update((_PACKAGE / source).read_bytes())
     return "servo_" + digest.hexdigest()[:26]
