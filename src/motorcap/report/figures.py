@@ -23,9 +23,16 @@ LIMITS = (-3, 4)  # a power of ten taken out of tick labels beyond 10^-3..10^4: 
 MICROINCH = 1e-6 * INCH  # small errors in µin: no power of ten to take out
 
 
+SWEEP_COLUMNS = ["mass_error", "distance_m", "t_mt_s", "rho_per_s", "speed_m_per_s", "d_along_m"]
+CLOSED_LOOP_COLUMNS = [*SWEEP_COLUMNS, "saturated", "qs_holds", "model_part_d_along_m", "servo_own_d_along_m"]
+
+
 def _sweep(r: StudyResult, mode: str = "quasi-static") -> pd.DataFrame:
+    """The sweep's trials of ``mode``, with the columns the figures read (the whole table has
+    a hundred and more, which every boolean selection would copy)."""
     t = r.trials
-    return t[(t["mode"] == mode) & (t["speeds"] == "sweep")]
+    return t.loc[(t["mode"] == mode) & (t["speeds"] == "sweep"),
+                 CLOSED_LOOP_COLUMNS if mode == "closed-loop" else SWEEP_COLUMNS]
 
 
 def _params(r: StudyResult, axis: str = "along") -> pd.DataFrame:
@@ -185,11 +192,11 @@ def fig_robot_fitts(r: StudyResult) -> Figure:
 def fig_closed_loop(r: StudyResult) -> Figure:
     """Per distance: the closed-loop error, its model-error part and the servo's own error
     (the same trial with no model error), against the quasi-static line."""
-    t = r.trials
     delta = r.study.mass_errors[0]
     fig, axes = _panels(len(r.task.distances_m), f"Closed loop against quasi-static (δ = {delta:+.1%}): the "
                         "model-error part is what the theory predicts")
-    cl = t[(t["mode"] == "closed-loop") & (t["mass_error"] == delta)]
+    cl = _sweep(r, "closed-loop")
+    cl = cl[cl["mass_error"] == delta]
     qs = _sweep(r)
     qs = qs[qs["mass_error"] == delta]
     for ax, D in zip(axes, r.task.distances_m, strict=False):

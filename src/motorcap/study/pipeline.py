@@ -44,7 +44,7 @@ from motorcap.trials.quasi_static import fitts_grid, quasi_static_trials, speeds
 from motorcap.trials.schema import validate_trials
 from motorcap.trials.servo import ServoSettings
 
-STEPS = ("task", "quasi-static sweep", "fit", "human data", "Fitts speeds", "feasibility", "robot Fitts law",
+STEPS = ("task", "human data", "quasi-static sweep", "fit", "Fitts speeds", "feasibility", "robot Fitts law",
          "ranking", "closed loop", "model budget", "measured")
 
 
@@ -145,8 +145,8 @@ def _ranking(study: Study, robot: Robot, task: ReachingTask, ctrl: Controller) -
 def _run(study: Study, progress: Callable[[str], Any], compiling: Any, stack: contextlib.ExitStack) -> StudyResult:
     """The steps of :data:`STEPS`, the closed loop last: it is the only one that needs the servo
     loop, which a child process may still be compiling meanwhile (:mod:`motorcap.trials.warmup`).
-    The model budget is computed in a forked worker beside the others where a core is idle (the
-    closed loop's first half second loads numba's code on one thread); ``stack`` ends it."""
+    The model budget is computed in a forked worker beside the others where a core is idle, from
+    as soon as the task and the human conditions are known; ``stack`` ends it."""
     robot = load_robot(study.robot, end_effector=study.end_effector)
     plan = read_plan(study.measured_plan) if study.measured_plan else None
     if plan is not None:  # the experiment's own task, controller and servo
@@ -165,23 +165,30 @@ def _run(study: Study, progress: Callable[[str], Any], compiling: Any, stack: co
                                      study.kv)
     task = choice.task
     progress("task")
+    conditions = _human(study)
+    human = analyse_fitts(conditions, study.human_csv or str(study.human_dataset)) if conditions is not None else None
+    usable = None  # the human conditions whose distance is one of the task's
+    pending_budget: Callable[[], pd.DataFrame] | None = None  # computed beside the steps below
+    if conditions is not None:
+        usable = conditions.take(np.isin(np.round(conditions["distance_m"], 9), np.round(task.distances_m, 9)))
+        if len(usable):
+            def budget_call(usable: Table = usable) -> pd.DataFrame:
+                return model_budget(robot, task, usable, ctrl, mass_error=study.mass_errors[0])
+
+            aside = stack.enter_context(handed([budget_call]))
+            pending_budget = budget_call if aside is None else aside.__next__
+    progress("human data")
     sweep = quasi_static_trials(robot, task, study.mass_errors, speeds_grid(task, tmt_sweep(*study.tmt_s)),
                                 controller=ctrl).assign(speeds="sweep")
     progress("quasi-static sweep")
     fit = fit_speed_accuracy(sweep)
     progress("fit")
-    conditions = _human(study)
-    human = analyse_fitts(conditions, study.human_csv or str(study.human_dataset)) if conditions is not None else None
-    progress("human data")
     parts = [sweep]
     fitts_trials = None
-    usable = None  # the human conditions whose distance is one of the task's
-    if conditions is not None:
-        usable = conditions.take(np.isin(np.round(conditions["distance_m"], 9), np.round(task.distances_m, 9)))
-        if len(usable):
-            fitts_trials = quasi_static_trials(robot, task, study.mass_errors, fitts_grid(task, usable),
-                                               controller=ctrl).assign(speeds="fitts")
-            parts.append(fitts_trials)
+    if usable is not None and len(usable):
+        fitts_trials = quasi_static_trials(robot, task, study.mass_errors, fitts_grid(task, usable),
+                                           controller=ctrl).assign(speeds="fitts")
+        parts.append(fitts_trials)
     progress("Fitts speeds")
     feas = None
     if usable is not None and fitts_trials is not None:
@@ -189,13 +196,6 @@ def _run(study: Study, progress: Callable[[str], Any], compiling: Any, stack: co
         feas = feasibility(robot, usable, mass_error=study.mass_errors[0], task=task, controller=ctrl,
                            trials=first).to_pandas()
     progress("feasibility")
-    pending_budget: Callable[[], pd.DataFrame] | None = None  # computed beside the steps below
-    if usable is not None and len(usable):
-        def budget_call(usable: Table = usable) -> pd.DataFrame:
-            return model_budget(robot, task, usable, ctrl, mass_error=study.mass_errors[0])
-
-        aside = stack.enter_context(handed([budget_call]))
-        pending_budget = budget_call if aside is None else aside.__next__
     rf = None
     if conditions is not None:
         rf = robot_fitts(robot, task, sorted(set(np.round(conditions["width_m"], 12).tolist())),
@@ -213,7 +213,7 @@ def _run(study: Study, progress: Callable[[str], Any], compiling: Any, stack: co
         servo_notes = run.notes
         parts.append(run.table.assign(speeds="sweep"))
     progress("closed loop")
-    # computed meanwhile (the closed loop's set-up left a core idle), or now
+    # computed meanwhile in the forked worker, or now
     budget = pending_budget() if pending_budget is not None else None
     progress("model budget")
     measured = _measured(study, robot, task, ctrl, plan)
