@@ -87,8 +87,9 @@ def _engine() -> Any:
     return llvm.create_mcjit_compiler(llvm.parse_assembly(""), _machine())
 
 
-def compile_ir(ir: str) -> bytes:
-    """The object code of the LLVM IR module ``ir``, optimised at ``-O3`` for this CPU."""
+def compile_ir(ir: str, optimise: bool = True) -> bytes:
+    """The object code of the LLVM IR module ``ir`` for this CPU, optimised at ``-O3`` first
+    unless ``optimise`` is False (IR an optimiser already ran over)."""
     with _LOCK:
         tm = target_machine()
         try:
@@ -98,8 +99,9 @@ def compile_ir(ir: str) -> bytes:
             raise MotorcapError(f"motorcap generated invalid LLVM IR ({exc}); please report it") from None
         module.triple = _target()[0]
         module.data_layout = str(tm.target_data)
-        builder = llvm.create_pass_builder(tm, llvm.create_pipeline_tuning_options(speed_level=3))
-        builder.getModulePassManager().run(module, builder)
+        if optimise:
+            builder = llvm.create_pass_builder(tm, llvm.create_pipeline_tuning_options(speed_level=3))
+            builder.getModulePassManager().run(module, builder)
         return bytes(tm.emit_object(module))
 
 
@@ -136,14 +138,14 @@ def cached_module(path: Path) -> NativeKernel | None:
         return None
 
 
-def cached(ir: str, symbol: str) -> tuple[NativeKernel, Path]:
+def cached(ir: str, symbol: str, optimise: bool = True) -> tuple[NativeKernel, Path]:
     """The kernel of the LLVM IR module ``ir`` (which defines ``symbol``) and the cache file of its
-    IR: the object code for this CPU from the cache (:func:`cached_module`), or compiled and
-    cached first."""
+    IR: the object code for this CPU from the cache (:func:`cached_module`), or compiled
+    (:func:`compile_ir`, ``optimise``) and cached first."""
     path, name, ir = kernel_cache.store(ir, symbol)
     fn = cached_module(path)
     if fn is not None:
         return fn, path
-    code = compile_ir(ir)
+    code = compile_ir(ir, optimise)
     kernel_cache.write_object(path, host(), code)
     return load(code, name), path

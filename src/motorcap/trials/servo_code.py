@@ -37,12 +37,13 @@ from motorcap.trials.servo_words import NO_MEMORY, OK
 
 SYMBOL = "motorcap_servo"
 _PACKAGE = Path(__file__).resolve().parents[1]
-_SOURCES = ("trials/_servo_kernel.py", "trials/servo_words.py", "dynamics/_intrinsics.py")
+_SOURCES = ("trials/_servo_kernel.py", "trials/servo_words.py", "trials/servo_code.py", "dynamics/_intrinsics.py")
 
 
 def key() -> str:
-    """The cache index key of the compiled loop: its sources, numba's version file (numba is not
-    imported for it), llvmlite's version and this CPU (:func:`motorcap.dynamics.native.host`)."""
+    """The cache index key of the compiled loop: its sources (this module's too: it says how the
+    loop is compiled), numba's version file (numba is not imported for it), llvmlite's version and
+    this CPU (:func:`motorcap.dynamics.native.host`)."""
     digest = hashlib.sha256(native.host().encode() + f"|llvmlite {llvmlite.__version__}|".encode())
     spec = importlib.util.find_spec("numba")
     for folder in (spec.submodule_search_locations or []) if spec is not None else []:
@@ -95,7 +96,10 @@ def servo_loop() -> ServoLoop:
         return loop
     from motorcap.trials._servo_kernel import entry_ir  # numba: only to build the loop
 
-    kernel, path = native.cached(HEADER + "\n\n" + entry_ir(SYMBOL), SYMBOL)
+    # numba optimised the loop at -O3 already: a second pass makes it slower (1.9 s against 1.65 s
+    # on the paper's grid, one thread) and costs a second
+    ir = f"{HEADER}\n; the servo loop as numba optimised it, compiled without a second pass\n\n{entry_ir(SYMBOL)}"
+    kernel, path = native.cached(ir, SYMBOL, optimise=False)
     kernel_cache.write_index(key(), path, {"symbol": SYMBOL})
     with _LOCK:
         if not _LOADED:
