@@ -96,8 +96,8 @@ def servo_loop() -> ServoLoop:
         return loop
     from motorcap.trials._servo_kernel import entry_ir  # numba: only to build the loop
 
-    # numba optimised the loop at -O3 already: a second pass makes it slower (1.9 s against 1.65 s
-    # on the paper's grid, one thread) and costs a second
+    # numba optimised the loop at -O3 already: a second pass gains nothing (the paper's grid on one
+    # thread, eight interleaved runs: median 1.46 s with it, 1.36 s without) and costs a second
     ir = f"{HEADER}\n; the servo loop as numba optimised it, compiled without a second pass\n\n{entry_ir(SYMBOL)}"
     kernel, path = native.cached(ir, SYMBOL, optimise=False)
     kernel_cache.write_index(key(), path, {"symbol": SYMBOL})
