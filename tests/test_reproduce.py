@@ -217,8 +217,8 @@ def test_interrupted_report_leaves_nothing(quick_result, tmp_path, monkeypatch):
 
 
 def test_figures_drawn_in_another_process_are_the_same_bytes_and_svg_only_when_asked(quick_result, monkeypatch):
-    """Half the figures drawn in a forked process (beside an idle core) are the bytes this one
-    draws, in report order; SVG only when asked for."""
+    """The figures drawn in a forked process (beside an idle core, each process taking the next
+    one not yet drawn) are the bytes this one draws, each once; SVG only when asked for."""
     import motorcap.report.figures as F
 
     figures = dict(list(F.all_figures(quick_result).items())[:5])
@@ -232,7 +232,8 @@ def test_figures_drawn_in_another_process_are_the_same_bytes_and_svg_only_when_a
     forked = list(F.render_figures(figures))
     monkeypatch.setattr(threads, "forked_worker", lambda: None)
     here = list(F.render_figures(figures))
-    assert [stem for stem, _ in forked] == list(figures) and forked == here
+    assert sorted(stem for stem, _ in forked) == sorted(figures) and dict(forked) == dict(here)
+    assert [stem for stem, _ in here] == list(figures)  # on one core: in report order
     assert all(set(files) == {"png"} for _, files in here)  # SVG only when asked for
     both = dict(F.render_figures(figures, ("png", "svg")))
     assert all(set(files) == {"png", "svg"} for files in both.values())

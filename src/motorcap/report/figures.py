@@ -314,14 +314,37 @@ def figure_bytes(fig: Figure, formats: tuple[str, ...] = ("png",)) -> dict[str, 
 
 def render_figures(figures: dict[str, Callable[[], Figure]],
                    formats: tuple[str, ...] = ("png",)) -> Iterator[tuple[str, dict[str, bytes]]]:
-    """``(stem, {"png": ..., "svg": ...})`` of every figure in ``formats``, in order.  Beside an
-    idle core every other figure is drawn in a forked process (:func:`handed`: drawing holds the
-    GIL); each is drawn exactly as it would be here, so the files are the same bytes."""
+    """``(stem, {"png": ..., "svg": ...})`` of every figure in ``formats``, each as it is drawn
+    (not in report order).  Beside an idle core a forked process (:func:`handed`: drawing holds
+    the GIL) draws figures too: each process claims the next figure not yet taken from a counter
+    they share, so neither waits while the other has more to draw; each figure is drawn exactly
+    as it would be here, so the files are the same bytes."""
+    import multiprocessing as mp
+
     stems = list(figures)
+    taken = mp.get_context("fork").Value("i", 0) if len(stems) >= 2 and "fork" in mp.get_all_start_methods() \
+        else None
 
-    def draw(stem: str) -> Callable[[], dict[str, bytes]]:
-        return lambda: figure_bytes(figures[stem](), formats)
+    def claim() -> str | None:
+        assert taken is not None
+        with taken.get_lock():
+            k = taken.value
+            taken.value = k + 1
+        return stems[k] if k < len(stems) else None
 
-    with handed([draw(stem) for stem in stems[1::2]] if len(stems) >= 4 else []) as there:
-        for k, stem in enumerate(stems):
-            yield stem, (draw(stem)() if there is None or k % 2 == 0 else next(there))
+    def draw(stem: str) -> dict[str, bytes]:
+        return figure_bytes(figures[stem](), formats)
+
+    def theirs() -> dict[str, dict[str, bytes]]:
+        out = {}
+        while (stem := claim()) is not None:
+            out[stem] = draw(stem)
+        return out
+
+    with handed([theirs] if taken is not None else []) as there:
+        if there is None:
+            yield from ((name, draw(name)) for name in stems)
+            return
+        while (stem := claim()) is not None:
+            yield stem, draw(stem)
+        yield from next(there).items()

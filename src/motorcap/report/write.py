@@ -60,14 +60,15 @@ def write_report(result: StudyResult, out: str | Path, *, force: bool = False,
     names the command in the folder's marker.
     """
     with staged_folder(out, force, by) as tmp:
-        pngs: dict[str, bytes] = {}
-        names = []
-        for stem, files in F.render_figures(F.all_figures(result), ("png", "svg") if svg else ("png",)):
+        figures = F.all_figures(result)
+        drawn: dict[str, dict[str, bytes]] = {}
+        for stem, files in F.render_figures(figures, ("png", "svg") if svg else ("png",)):
             for ext, data in files.items():
                 atomic_write_bytes(tmp / f"{stem}.{ext}", data)
-                names.append(f"{stem}.{ext}")
-            pngs[stem] = files["png"]
+            drawn[stem] = files
             progress(f"figure {stem}")
+        names = [f"{stem}.{ext}" for stem in figures for ext in drawn[stem]]  # in report order
+        pngs = {stem: drawn[stem]["png"] for stem in figures}
         # pandas' own bytes in a third of its time (motorcap.tables, tested against pandas)
         atomic_write_text(tmp / "trials.csv", Table.from_pandas(result.trials).to_csv(float_format="%.17g"))
         s = summary(result, names)
