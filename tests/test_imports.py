@@ -44,7 +44,10 @@ LAZY = {"matplotlib", "xarray", "distributed", "dask", "scipy", "pandas", "tqdm"
 # code (0.5 s), so the code that runs them imports them where it runs them, and the commands on one
 # configuration never do
 LAZY_OWN = {"motorcap.trials._servo_kernel", "motorcap.trials.warmup",
-            "motorcap.dynamics._small", "motorcap.dynamics.prepared"}
+            "motorcap.dynamics._small", "motorcap.dynamics.prepared",
+            # a study's spec and set-up: imported by the CLI's early start for a study only (numpy, the
+            # robots), so that ``--help`` and the other commands never load them there
+            "motorcap.study.spec", "motorcap.study.setup"}
 # what ``motorcap --help`` loads (the parser and the dispatcher) imports numpy, and motorcap's modules
 # that import it, only where a value is parsed or a cache cleared: --help never needs numpy (0.15 s)
 NUMPY_FREE = {"motorcap.cli.options", "motorcap.cli.caches"}

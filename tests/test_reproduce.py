@@ -272,3 +272,60 @@ def test_the_budget_computed_beside_the_closed_loop_is_the_one_computed_here(qui
     here = run_study(paper_study(quick=True)).budget
     pd.testing.assert_frame_equal(forked, here, check_exact=True)
     pd.testing.assert_frame_equal(here, quick_result.budget, check_exact=True)
+
+
+def test_the_early_budget_is_taken_when_it_fits_and_computed_again_when_not(quick_result, monkeypatch):
+    """The CLI's early worker (:func:`motorcap.study.setup.budget_aside`, forked before the
+    study's code loads) gives the budget computed here, to the bit, and the pipeline computes no
+    budget of its own then; a worker's budget computed on another set-up, or a worker that died,
+    is not taken: the budget is computed here instead."""
+    import pandas as pd
+
+    import motorcap.study.pipeline as pipeline
+    import motorcap.study.setup as setup
+    from motorcap.dynamics import threads
+    from motorcap.study.spec import paper_study
+
+    monkeypatch.setattr(threads, "idle_cpus", lambda samples=1: 2)
+    monkeypatch.setattr(threads, "allowed_threads", lambda: 2)
+    study = paper_study(quick=True)
+    early = setup.budget_aside(study)
+    assert early is not None
+    here = []
+    real = pipeline.study_budget
+    monkeypatch.setattr(pipeline, "study_budget", lambda s: here.append(1) or real(s))
+    taken = pipeline.run_study(study, budget=early).budget
+    assert here == []  # the early worker's
+    pd.testing.assert_frame_equal(taken, quick_result.budget, check_exact=True)
+
+    class Other:
+        def __init__(self, result=None, fails=None):
+            self._result, self._fails = result, fails
+
+        def result(self):
+            if self._fails:
+                raise self._fails
+            return self._result
+
+        def close(self):
+            pass
+
+    from concurrent.futures.process import BrokenProcessPool
+
+    _, rows = real(setup.setup(study))
+    for wrong in (Other(("another set-up", rows[:3])), Other(fails=BrokenProcessPool("killed"))):
+        again = pipeline.run_study(study, budget=wrong).budget
+        pd.testing.assert_frame_equal(again, quick_result.budget, check_exact=True)
+    assert len(here) == 2  # computed here each time
+
+
+def test_the_study_set_up_loads_no_pandas():
+    """What the CLI imports to start a study's budget early is pandas-free: the worker computes
+    while the command imports pandas (0.3 s), not after."""
+    import subprocess
+    import sys
+
+    code = ("import sys; import motorcap.study.setup, motorcap.cli.early; "
+            "print(sorted({'pandas', 'scipy', 'matplotlib'} & {m.split('.')[0] for m in sys.modules}))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"

@@ -177,11 +177,11 @@ def _mass_errors(s: argparse.ArgumentParser, help_text: str) -> None:
 def _study_commands(sub: Any) -> None:
     s = sub.add_parser("reproduce", help="reproduce the paper's study on the PUMA 560 and write the report")
     report_args(s)
-    s.set_defaults(handler="study:cmd_reproduce", early="servo_loop")
+    s.set_defaults(handler="study:cmd_reproduce", early="study")
     s = sub.add_parser("study", help="run a study file (TOML) and write the same report")
     s.add_argument("file", metavar="FILE.toml", help="the study (schema: motorcap.study)")
     report_args(s)
-    s.set_defaults(handler="study:cmd_study", early="servo_loop")
+    s.set_defaults(handler="study:cmd_study", early="study")
 
 
 def _robot_commands(sub: Any) -> None:

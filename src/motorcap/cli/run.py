@@ -155,6 +155,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     finally:
         if args.started is not None:  # ended if the command failed before using it
             importlib.import_module("motorcap.trials.warmup").stop(args.started)
+        if getattr(args, "aside", None) is not None:  # a study's early model budget
+            args.aside.close()
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
 

@@ -105,6 +105,12 @@ def model_budget(model: Robot, task: ReachingTask, conditions: TableLike, contro
     the robot cannot, whatever the model)."""
     import pandas as pd
 
+    return pd.DataFrame(budget_rows(model, task, conditions, controller, mass_error), columns=COLUMNS)
+
+
+def budget_rows(model: Robot, task: ReachingTask, conditions: TableLike, controller: Controller,
+                mass_error: float = -0.01) -> list[dict[str, Any]]:
+    """The rows of :func:`model_budget` (dicts of its :data:`COLUMNS`), without pandas."""
     u = task.direction
     q = task.q_goal
     J = position_jacobian(model, q)  # (3, n)
@@ -157,7 +163,7 @@ def model_budget(model: Robot, task: ReachingTask, conditions: TableLike, contro
 
         for gain in ("kp", "kv"):
             per_condition[c].append({**bases[c], **_gain_budget(one, controller, actual, gain, W[c])})
-    return pd.DataFrame([row for rows in per_condition for row in rows], columns=COLUMNS)
+    return [row for rows in per_condition for row in rows]
 
 
 LENGTH_RANGE_M = 0.5  # link-length errors are searched within ±0.5 m

@@ -234,3 +234,29 @@ def handed(calls: Sequence[Callable[[], Any]]) -> Iterator[Iterator[Any] | None]
     finally:
         for key in keys:
             _HANDED.pop(key, None)
+
+
+class Aside:
+    """One call computed by a forked worker (:func:`forked_worker`) from when it is made, while
+    this process goes on (:func:`aside` makes one): :meth:`result` waits for it and returns what
+    it returned (or raises what it raised); :meth:`close` lets the worker go, the call dropped
+    if it has not begun."""
+
+    def __init__(self, worker: Any, call: Callable[[], Any]) -> None:
+        self._worker, self._key = worker, id(call)
+        _HANDED[self._key] = call
+        self._future = worker.submit(_call_handed, self._key)
+
+    def result(self) -> Any:
+        return self._future.result()
+
+    def close(self) -> None:
+        self._worker.shutdown(wait=False, cancel_futures=True)
+        _HANDED.pop(self._key, None)
+
+
+def aside(call: Callable[[], Any]) -> Aside | None:
+    """``call`` (a closure: it is not pickled) computed by a worker forked now, where a core is
+    idle (:func:`forked_worker`); None otherwise, and the caller makes the call itself."""
+    worker = forked_worker()
+    return None if worker is None else Aside(worker, call)

@@ -1,6 +1,6 @@
-"""A study: what to run (a TOML file or the paper's) and the pipeline that runs it."""
+"""A study: what to run (a TOML file or the paper's, :mod:`motorcap.study.spec`), what it runs on
+(:mod:`motorcap.study.setup`) and the pipeline that runs it (:mod:`motorcap.study.pipeline`).
 
-from motorcap.study.pipeline import StudyResult, run_study
-from motorcap.study.spec import Study, load_study, paper_study
-
-__all__ = ["Study", "StudyResult", "load_study", "paper_study", "run_study"]
+The package imports none of them: the set-up is imported before pandas is, so that the model
+budget starts computing in a forked worker while a command's own code loads.
+"""

@@ -7,7 +7,6 @@ reported through a callback (``progress(step_name)``), never printed here.
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import subprocess
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -18,25 +17,24 @@ import pandas as pd
 
 from motorcap.arrays import inverse_abs
 from motorcap.capability.fit import SpeedAccuracyFit, fit_speed_accuracy
-from motorcap.compare.budget import model_budget
+from motorcap.compare.budget import COLUMNS as BUDGET_COLUMNS
 from motorcap.compare.ranking import RankEntry, rank_robots
 from motorcap.compare.transfer import feasibility, robot_fitts
 from motorcap.constraint.conditioning import position_condition_number
-from motorcap.control.controller import Controller, controller_with_gains, default_controller
-from motorcap.dynamics.threads import handed
-from motorcap.exceptions import InvalidParameterError
+from motorcap.control.controller import Controller, default_controller
+from motorcap.dynamics.threads import Aside, handed
 from motorcap.experiment.files import read_plan
 from motorcap.experiment.identify import Identification, identify
 from motorcap.experiment.ingest import align, check_alignment, measure
 from motorcap.experiment.log import read_log
 from motorcap.experiment.plan import Plan
-from motorcap.human.datasets import human_conditions
 from motorcap.human.fitts import FittsAnalysis, analyse_fitts
 from motorcap.robots import load_robot
 from motorcap.robots.model import Robot
+from motorcap.study.setup import Setup, budget_key, setup, study_budget
 from motorcap.study.spec import Study
-from motorcap.tables import Table, read_csv
-from motorcap.task import ReachingTask, TaskChoice, choose_task, tmt_sweep
+from motorcap.tables import read_csv
+from motorcap.task import ReachingTask, choose_task, tmt_sweep
 from motorcap.trials import warmup
 from motorcap.trials.closed_loop import run_closed_loop
 from motorcap.trials.measured import normalize_measured
@@ -84,20 +82,15 @@ class StudyResult:
     budget: pd.DataFrame | None = None  # the model-accuracy budget at the human conditions (compare.budget)
 
 
-def _human(study: Study) -> Table | None:
-    """The study's human conditions, or None when it has none."""
-    if not (study.human_csv or study.human_dataset):
-        return None
-    return human_conditions(study.human_csv, study.human_dataset)[0]
-
-
 def run_study(study: Study, progress: Callable[[str], Any] = lambda step: None,
-              compiling: subprocess.Popen[bytes] | None = None) -> StudyResult:
+              compiling: subprocess.Popen[bytes] | None = None, budget: Aside | None = None) -> StudyResult:
     """Run every step of the study (see :data:`STEPS`), calling ``progress`` after each.
 
     ``compiling`` is a servo-loop warm-up already started (:func:`motorcap.trials.warmup.start`;
     the CLI starts it before the study's code loads); otherwise one is started here when the
-    study has a closed loop."""
+    study has a closed loop.  ``budget`` is the study's model budget already computing
+    (:func:`motorcap.study.setup.budget_aside`; the CLI starts it too), taken when it was
+    computed on this set-up; otherwise it is computed here, beside the steps."""
     if not study.closed_loop:
         warmup.stop(compiling)
         compiling = None
@@ -105,18 +98,38 @@ def run_study(study: Study, progress: Callable[[str], Any] = lambda step: None,
         compiling = warmup.start()
     try:
         with contextlib.ExitStack() as stack:  # a worker computing beside the steps ends with them
-            return _run(study, progress, compiling, stack)
+            return _run(study, progress, compiling, budget, stack)
     finally:
         warmup.stop(compiling)  # the study failed or was interrupted: the cache can wait
 
 
-def _task(study: Study, robot: Robot) -> TaskChoice:
-    """The study's reaching task, choosing what it leaves open."""
-    q_goal = (None if study.target is None else np.asarray(robot.configuration(study.target))
-              if isinstance(study.target, str) else np.asarray(study.target, dtype=np.float64))
-    direction = (None if study.direction is None else study.direction if isinstance(study.direction, str)
-                 else np.asarray(study.direction))
-    return choose_task(robot, q_goal, direction, None if study.distances_m is None else np.asarray(study.distances_m))
+def _pending_budget(s: Setup, early: Aside | None, stack: contextlib.ExitStack) -> Callable[[], pd.DataFrame | None]:
+    """The model budget of the set-up study, to be called for when the steps need it: the early
+    worker's (``early``) when it was computed on this set-up (:func:`budget_key`), else one
+    computing from now in a forked worker beside the steps, or computed when called for."""
+    def frame(found: tuple[str, list[dict[str, Any]]] | None) -> pd.DataFrame | None:
+        return None if found is None else pd.DataFrame(found[1], columns=BUDGET_COLUMNS)
+
+    if early is not None:
+        stack.callback(early.close)
+        key = budget_key(s) if s.usable is not None and len(s.usable) else None
+
+        def taken() -> pd.DataFrame | None:
+            from concurrent.futures.process import BrokenProcessPool
+
+            try:
+                found = early.result()
+            except BrokenProcessPool:  # the worker died (killed): computed here
+                found = ("", [])
+            if (found is None and key is None) or (found is not None and found[0] == key):
+                return frame(found)
+            return frame(study_budget(s))  # computed on another set-up than this one
+
+        return taken
+    if s.usable is None or not len(s.usable):
+        return lambda: None
+    aside_ = stack.enter_context(handed([lambda: study_budget(s)]))
+    return (lambda: frame(study_budget(s))) if aside_ is None else (lambda: frame(next(aside_)))
 
 
 def _ranking(study: Study, robot: Robot, task: ReachingTask, ctrl: Controller) -> tuple[pd.DataFrame, list[str]]:
@@ -142,41 +155,19 @@ def _ranking(study: Study, robot: Robot, task: ReachingTask, ctrl: Controller) -
     return rank_robots(entries, rho=1.0 / study.tmt_s[0]).to_pandas(), notes
 
 
-def _run(study: Study, progress: Callable[[str], Any], compiling: Any, stack: contextlib.ExitStack) -> StudyResult:
+def _run(study: Study, progress: Callable[[str], Any], compiling: Any, early: Aside | None,
+         stack: contextlib.ExitStack) -> StudyResult:
     """The steps of :data:`STEPS`, the closed loop last: it is the only one that needs the servo
     loop, which a child process may still be compiling meanwhile (:mod:`motorcap.trials.warmup`).
-    The model budget is computed in a forked worker beside the others where a core is idle, from
-    as soon as the task and the human conditions are known; ``stack`` ends it."""
-    robot = load_robot(study.robot, end_effector=study.end_effector)
-    plan = read_plan(study.measured_plan) if study.measured_plan else None
-    if plan is not None:  # the experiment's own task, controller and servo
-        if plan.joint_names != robot.joint_names:
-            raise InvalidParameterError("[measured] plan", study.measured_plan,
-                                        f"was made for the joints {list(plan.joint_names)}, not {robot.name}'s "
-                                        f"{list(robot.joint_names)}")
-        choice = TaskChoice(plan.task, (), (f"the task, the controller and the {plan.servo_rate_hz:g} Hz servo of "
-                                            f"the experiment's plan in {study.measured_plan}",))
-        ctrl = plan.controller
-        if study.servo_rate_hz is None:
-            study = dataclasses.replace(study, servo_rate_hz=plan.servo_rate_hz)
-    else:
-        choice = _task(study, robot)
-        ctrl = controller_with_gains(robot, choice.task.q_goal, study.controller, study.kp,  # type: ignore[arg-type]
-                                     study.kv)
+    The model budget is the early one when it fits, else computed in a forked worker beside the
+    others where a core is idle, from as soon as the study is set up; ``stack`` ends it."""
+    s = setup(study, read_plan(study.measured_plan) if study.measured_plan else None)
+    study, robot, choice, ctrl, plan, conditions, usable = (s.study, s.robot, s.choice, s.ctrl, s.plan, s.conditions,
+                                                            s.usable)
     task = choice.task
     progress("task")
-    conditions = _human(study)
     human = analyse_fitts(conditions, study.human_csv or str(study.human_dataset)) if conditions is not None else None
-    usable = None  # the human conditions whose distance is one of the task's
-    pending_budget: Callable[[], pd.DataFrame] | None = None  # computed beside the steps below
-    if conditions is not None:
-        usable = conditions.take(np.isin(np.round(conditions["distance_m"], 9), np.round(task.distances_m, 9)))
-        if len(usable):
-            def budget_call(usable: Table = usable) -> pd.DataFrame:
-                return model_budget(robot, task, usable, ctrl, mass_error=study.mass_errors[0])
-
-            aside = stack.enter_context(handed([budget_call]))
-            pending_budget = budget_call if aside is None else aside.__next__
+    pending_budget = _pending_budget(s, early, stack)
     progress("human data")
     sweep = quasi_static_trials(robot, task, study.mass_errors, speeds_grid(task, tmt_sweep(*study.tmt_s)),
                                 controller=ctrl).assign(speeds="sweep")
@@ -213,8 +204,7 @@ def _run(study: Study, progress: Callable[[str], Any], compiling: Any, stack: co
         servo_notes = run.notes
         parts.append(run.table.assign(speeds="sweep"))
     progress("closed loop")
-    # computed meanwhile in the forked worker, or now
-    budget = pending_budget() if pending_budget is not None else None
+    budget = pending_budget()  # computed meanwhile in a forked worker, or now
     progress("model budget")
     measured = _measured(study, robot, task, ctrl, plan)
     if measured is not None:

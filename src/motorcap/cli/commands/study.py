@@ -5,11 +5,12 @@ from __future__ import annotations
 import argparse
 
 from motorcap._io import check_output_folder, claim, written_by
+from motorcap.cli.early import study_of
 from motorcap.cli.output import print_json, say, steps_bar
 from motorcap.report.figures import all_figures
 from motorcap.report.write import write_report
 from motorcap.study.pipeline import STEPS, run_study
-from motorcap.study.spec import Study, load_study, paper_study
+from motorcap.study.spec import Study
 
 
 def run(study: Study, args: argparse.Namespace, by: str = "") -> None:
@@ -22,7 +23,7 @@ def run(study: Study, args: argparse.Namespace, by: str = "") -> None:
             bar.set_postfix_str(name)
             bar.update(1)
 
-        result = run_study(study, progress=step, compiling=args.started)
+        result = run_study(study, progress=step, compiling=args.started, budget=getattr(args, "aside", None))
         for note in result.choices:  # every line names its robot, as the other commands' do
             head, sep, rest = note.partition(": ")
             named = sep and " " not in head and head != "warning"  # "panda: target G = ...": a ranked robot's
@@ -47,9 +48,8 @@ def cmd_reproduce(args: argparse.Namespace) -> None:
     if not args.force and written_by(args.out) == "reproduce":
         args.force = True
         say(f"replacing the report that an earlier `motorcap reproduce` wrote in {args.out}")
-    run(paper_study(quick=args.quick), args, by="reproduce")
+    run(study_of(args), args, by="reproduce")
 
 
 def cmd_study(args: argparse.Namespace) -> None:
-    study = load_study(args.file)
-    run(study.quick() if args.quick else study, args)
+    run(study_of(args), args)
