@@ -13,8 +13,6 @@ import contextlib
 import subprocess
 from typing import TYPE_CHECKING
 
-from motorcap.exceptions import MotorcapError
-
 if TYPE_CHECKING:
     from motorcap.study.spec import Study
 
@@ -39,7 +37,7 @@ def study(args: argparse.Namespace) -> subprocess.Popen[bytes] | None:
     from motorcap.study.setup import budget_aside  # the set-up's modules, none of them pandas
 
     args.aside = None
-    with contextlib.suppress(MotorcapError, OSError):
+    with contextlib.suppress(Exception):  # the command loads the study again, and says what is wrong
         args.aside = budget_aside(study_of(args))
     return started
 

@@ -90,7 +90,7 @@ def cached_servo_loop() -> ServoLoop | None:
 
 
 def servo_loop() -> ServoLoop:
-    """The compiled loop: from the cache, or built with numba (6-7 s) and cached first."""
+    """The compiled loop: from the cache, or built with numba (12-20 s) and cached first."""
     loop = cached_servo_loop()
     if loop is not None:
         return loop
