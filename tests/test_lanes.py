@@ -164,3 +164,31 @@ def test_fold_codes_are_folded_entry_by_entry(puma):
             assert [emit.folded(name, float(x)) for x in np.ravel(a)] == [(0.0, 1.0, -1.0, None)[w] for w in want]
     assert emit.fold_codes("R", np.array([1.0 - 4e-16, -1.0, 1e-16, 0.5])).tolist() == [1, 2, 0, 3]
     assert emit.fold_codes("arm", np.array([1.0, 0.0, -1.0])).tolist() == [3, 0, 3]
+
+
+def test_structure_folds_each_parameter_as_fold_codes_does(puma):
+    """A chain's structure (the kernels' cache key, computed in one pass over every parameter
+    array) says, entry by entry, what :func:`emit.fold_codes` says of each array alone (which the
+    code generator folds by): two chains share a kernel only when every entry folds alike. Tried
+    on the PUMA's parameters with entries set to 0, ±1, within 1e-15 of them and just beyond."""
+    from hypothesis import given, settings
+    from hypothesis import strategies as st
+
+    chain = puma.chain
+    base = emit.sources(chain)
+    values = st.sampled_from([0.0, 1.0, -1.0, 1.0 + 4e-16, -1.0 - 4e-16, 5e-16, -5e-16, 1.0 + 1e-12, 0.3, 2.0])
+
+    @settings(max_examples=60, deadline=None)
+    @given(st.data())
+    def check(data):
+        src = {}
+        for name, a in base.items():
+            flat = np.array(a, dtype=np.float64).ravel()
+            for k in data.draw(st.lists(st.integers(0, flat.size - 1), max_size=3), label=name):
+                flat[k] = data.draw(values)
+            src[name] = flat.reshape(np.shape(a))
+        expected = b"|".join([np.asarray(chain.kind, dtype=np.int8).tobytes(), np.int64(chain.ee_link).tobytes(),
+                              *(emit.fold_codes(name, a).tobytes() for name, a in src.items())])
+        assert emit.structure(chain, src) == expected
+
+    check()
