@@ -310,10 +310,8 @@ def test_the_early_budget_is_taken_when_it_fits_and_computed_again_when_not(quic
         def close(self):
             pass
 
-    from concurrent.futures.process import BrokenProcessPool
-
     _, rows = real(setup.setup(study))
-    for wrong in (Other(("another set-up", rows[:3])), Other(fails=BrokenProcessPool("killed"))):
+    for wrong in (Other(("another set-up", rows[:3])), Other(fails=ChildProcessError("killed"))):
         again = pipeline.run_study(study, budget=wrong).budget
         pd.testing.assert_frame_equal(again, quick_result.budget, check_exact=True)
     assert len(here) == 2  # computed here each time

@@ -6,6 +6,7 @@ from __future__ import annotations
 import os
 
 import numpy as np
+import pytest
 
 from motorcap.dynamics import threads
 
@@ -197,3 +198,38 @@ def test_idle_cpus_takes_the_best_of_its_readings(monkeypatch):
     monkeypatch.setattr(builtins, "open", fake_open)
     assert threads.idle_cpus(3) == 2  # one of three readings: only this process runs
     assert threads.idle_cpus(3) == 1  # another process at every reading
+
+
+def test_aside_computes_in_a_forked_process_and_hands_back_its_result_or_error(monkeypatch):
+    """``aside``: a closure over this process's data computed in a forked process (its pid is
+    not ours); an error raised there reaches ``result`` as itself; a worker that dies without a
+    word is a ChildProcessError; ``close`` ends a worker still computing at once."""
+    import os
+    import time
+
+    from motorcap.exceptions import InvalidParameterError
+
+    monkeypatch.setattr(threads, "idle_cpus", lambda samples=1: 2)
+    monkeypatch.setattr(threads, "allowed_threads", lambda: 2)
+    data = np.arange(5.0)
+    done = threads.aside(lambda: (os.getpid(), float(data.sum())))
+    assert done is not None
+    pid, total = done.result()
+    assert pid != os.getpid() and total == 10.0
+
+    def refuse():
+        raise InvalidParameterError("kp", -1.0, "must be > 0")
+
+    refused = threads.aside(refuse)
+    with pytest.raises(InvalidParameterError, match="must be > 0") as caught:
+        refused.result()
+    assert caught.value.value == -1.0
+    died = threads.aside(lambda: os._exit(3))
+    with pytest.raises(ChildProcessError):
+        died.result()
+    slow = threads.aside(lambda: time.sleep(30))
+    t0 = time.monotonic()
+    slow.close()
+    assert time.monotonic() - t0 < 2.0
+    monkeypatch.setattr(threads, "idle_cpus", lambda samples=1: 1)
+    assert threads.aside(lambda: 1) is None  # no idle core: the caller computes

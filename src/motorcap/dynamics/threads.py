@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import pickle
 import sys
 import threading
 import time
@@ -197,12 +198,35 @@ def forked_worker() -> Any:
     GIL (drawing figures, the model budget), which threads would not run side by side."""
     import multiprocessing as mp
 
-    if "fork" not in mp.get_all_start_methods() or _in_dask_worker() or allowed_threads() < 2 or idle_cpus(3) < 2:
+    if not _may_fork():
         return None
     from concurrent.futures import ProcessPoolExecutor
 
     return ProcessPoolExecutor(1, mp_context=mp.get_context("fork"), initializer=_forked_child,
                                initargs=(os.getpid(),))
+
+
+def _may_fork() -> bool:
+    """Whether a worker may be forked: fork exists, this is not a Dask worker, and a second CPU
+    is allowed and idle."""
+    return hasattr(os, "fork") and not _in_dask_worker() and allowed_threads() >= 2 and idle_cpus(3) >= 2
+
+
+@contextlib.contextmanager
+def _signals_deferred() -> Iterator[None]:
+    """Ctrl-C and SIGTERM held back (on the main thread) until the block ends: a fork that a
+    signal interrupted half-way could leave a worker no one waits for, or one the exit waits for
+    for ever."""
+    import signal
+
+    if threading.current_thread() is not threading.main_thread() or not hasattr(signal, "pthread_sigmask"):
+        yield
+        return
+    held = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, held)
 
 
 _HANDED: dict[int, Callable[[], Any]] = {}  # the calls a forked worker makes, found in its copy of memory
@@ -225,7 +249,9 @@ def handed(calls: Sequence[Callable[[], Any]]) -> Iterator[Iterator[Any] | None]
     keys = [id(call) for call in calls]
     _HANDED.update(zip(keys, calls, strict=True))
     try:
-        yield worker.map(_call_handed, keys)
+        with _signals_deferred():  # the worker is forked on the first call handed
+            results = worker.map(_call_handed, keys)
+        yield results
     except BaseException:
         worker.shutdown(wait=True, cancel_futures=True)  # the calls not begun are dropped
         raise
@@ -237,26 +263,59 @@ def handed(calls: Sequence[Callable[[], Any]]) -> Iterator[Iterator[Any] | None]
 
 
 class Aside:
-    """One call computed by a forked worker (:func:`forked_worker`) from when it is made, while
-    this process goes on (:func:`aside` makes one): :meth:`result` waits for it and returns what
-    it returned (or raises what it raised); :meth:`close` lets the worker go, the call dropped
-    if it has not begun."""
+    """One call computed by a process forked from this one when it is made, while this process
+    goes on (:func:`aside` makes one): :meth:`result` waits for it and returns what it returned
+    (or raises what it raised; :class:`ChildProcessError` when the process died without a word);
+    :meth:`close` ends the process if it still runs.  A plain fork and a pipe, no executor: nothing
+    is left for the interpreter's exit to wait for."""
 
-    def __init__(self, worker: Any, call: Callable[[], Any]) -> None:
-        self._worker, self._key = worker, id(call)
-        _HANDED[self._key] = call
-        self._future = worker.submit(_call_handed, self._key)
+    def __init__(self, call: Callable[[], Any]) -> None:
+        parent = os.getpid()
+        read, write = os.pipe()
+        with _signals_deferred():
+            pid = os.fork()
+            if pid == 0:  # the worker: compute, say it, and go
+                try:
+                    os.close(read)
+                    _forked_child(parent)
+                    try:
+                        said = pickle.dumps((True, call()))
+                    except BaseException as exc:  # handed to the parent, as itself
+                        said = pickle.dumps((False, exc))
+                    with os.fdopen(write, "wb") as fh:
+                        fh.write(said)
+                finally:
+                    os._exit(0)
+        os.close(write)
+        self._pid, self._read = pid, read
 
     def result(self) -> Any:
-        return self._future.result()
+        chunks = []
+        with os.fdopen(self._read, "rb") as fh:
+            while chunk := fh.read(1 << 16):
+                chunks.append(chunk)
+        self._read = -1
+        self.close()
+        if not chunks:
+            raise ChildProcessError("the forked worker ended without a result")
+        ok, value = pickle.loads(b"".join(chunks))
+        if not ok:
+            raise value
+        return value
 
     def close(self) -> None:
-        self._worker.shutdown(wait=False, cancel_futures=True)
-        _HANDED.pop(self._key, None)
+        if self._pid:
+            with contextlib.suppress(ProcessLookupError, ChildProcessError):
+                os.kill(self._pid, 9)  # its result, if any, is no longer wanted
+                os.waitpid(self._pid, 0)
+            self._pid = 0
+        if self._read >= 0:
+            os.close(self._read)
+            self._read = -1
 
 
 def aside(call: Callable[[], Any]) -> Aside | None:
-    """``call`` (a closure: it is not pickled) computed by a worker forked now, where a core is
-    idle (:func:`forked_worker`); None otherwise, and the caller makes the call itself."""
-    worker = forked_worker()
-    return None if worker is None else Aside(worker, call)
+    """``call`` (a closure: it is not pickled, only its result is) computed by a process forked
+    now, where a core is idle (:func:`_may_fork`); None otherwise, and the caller makes the call
+    itself."""
+    return Aside(call) if _may_fork() else None

@@ -115,11 +115,9 @@ def _pending_budget(s: Setup, early: Aside | None, stack: contextlib.ExitStack) 
         key = budget_key(s) if s.usable is not None and len(s.usable) else None
 
         def taken() -> pd.DataFrame | None:
-            from concurrent.futures.process import BrokenProcessPool
-
             try:
                 found = early.result()
-            except BrokenProcessPool:  # the worker died (killed): computed here
+            except ChildProcessError:  # the worker died without a result: computed here
                 found = ("", [])
             if (found is None and key is None) or (found is not None and found[0] == key):
                 return frame(found)
