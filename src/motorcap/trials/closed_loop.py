@@ -199,8 +199,8 @@ def _simulate_structure(model: Robot, robots: list[Robot], kernels: list[Kernel]
     loop = servo_loop()
     words = K.describe(LANES, kernels[0].fn.address, km.fn.address, plant, model_in, servo, ordered, results)
     longest_first = np.argsort(-ticks[order].reshape(groups, LANES).max(axis=1), kind="stable")
-    in_pieces(lambda g: loop(words, g, groups), [int(g) for g in longest_first], workers)  # one group each
-    # (step = groups), as threads free up
+    # one group to each call (step = groups), handed to threads as they free up
+    in_pieces(lambda g: loop(words, g, groups), [int(g) for g in longest_first], workers)
     return {**{name: v[back] for name, v in (out | ints).items()}, "peak_torque_ratio": peak[back, 0],
             "peak_applied_torque_ratio": peak[back, 1], "trajectory": traj[back]}
 
