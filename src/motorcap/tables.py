@@ -359,7 +359,7 @@ def length_values(table: TableLike, stems: tuple[str, ...], source: str,
     col = length_column(table, stems, source, required)
     if col is None:
         return None
-    return numeric_column(table, col, source) * LENGTH_UNITS[col.rsplit("_", 1)[1]]
+    return np.asarray(numeric_column(table, col, source) * LENGTH_UNITS[col.rsplit("_", 1)[1]])
 
 
 def one_unit(table: TableLike, stem: str, source: str, required: bool = True) -> str | None:

@@ -148,7 +148,7 @@ def tmt_sweep(start: float, stop: float, step: float) -> FloatArray:
     if steps + 1 > MAX_SPEEDS:
         raise ResourceLimitError("the T_mt sweep", f"{steps + 1:.3g} movement times", f"{MAX_SPEEDS:,}",
                                  "use a larger STEP in --tmt START:STOP:STEP")
-    return np.round(start + step * np.arange(int(steps) + 1), 12)
+    return np.round(start + step * np.arange(int(steps) + 1, dtype=np.float64), 12)
 
 
 DIRECTIONS = ("x", "-x", "y", "-y", "z", "-z")

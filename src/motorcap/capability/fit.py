@@ -37,7 +37,7 @@ class SpeedAccuracyModel:
         return np.stack(cols, axis=-1)
 
     def evaluate(self, params: dict[str, float], rho: np.ndarray) -> np.ndarray:
-        return params["a"] + params.get("b", 0.0) * rho + params["c"] * rho**2
+        return np.asarray(params["a"] + params.get("b", 0.0) * rho + params["c"] * rho**2)
 
 
 @dataclass(frozen=True)

@@ -41,21 +41,23 @@ def cmd_cache(args: argparse.Namespace) -> None:
         return
     entries = cache_entries()
     folder = cache_dir()
+    size: int = sum(e["bytes"] for e in entries)
+    versions: list[str] = sorted({e["motorcap_version"] for e in entries})
+    compiled = len(package_numba_caches())
     info = {"folder": str(folder), "safe": unsafe_folder(folder) is None if folder.exists() else None,
-            "modules": len(entries), "bytes": sum(e["bytes"] for e in entries),
-            "versions": sorted({e["motorcap_version"] for e in entries}), "entries": entries,
-            "package_compiled_files": len(package_numba_caches())}
+            "modules": len(entries), "bytes": size, "versions": versions, "entries": entries,
+            "package_compiled_files": compiled}
     if args.json:
         print_json(info)
         return
     stale = sum(e["stale"] for e in entries)
-    print(f"generated kernels: {folder} ({len(entries)} modules, {info['bytes'] / 2**20:.1f} MiB with compiled code; "
-          f"written by motorcap {', '.join(info['versions']) or '-'})"
+    print(f"generated kernels: {folder} ({len(entries)} modules, {size / 2**20:.1f} MiB with compiled code; "
+          f"written by motorcap {', '.join(versions) or '-'})"
           + (f"; {stale} of them stale (numba source of an earlier motorcap, unused)" if stale else ""))
     problem = unsafe_folder(folder) if folder.exists() else None
     if problem:
         print(f"warning: not used: {problem}")
-    print(f"motorcap's own compiled kernels: {info['package_compiled_files']} files; `motorcap cache clear` "
+    print(f"motorcap's own compiled kernels: {compiled} files; `motorcap cache clear` "
           "removes both (they are rebuilt on the next run)")
 
 
