@@ -226,11 +226,9 @@ def test_figures_drawn_in_another_process_are_the_same_bytes_and_svg_only_when_a
 
     monkeypatch.setattr(threads, "idle_cpus", lambda samples=1: 2)
     monkeypatch.setattr(threads, "allowed_threads", lambda: 2)
-    probe = threads.forked_worker()
-    assert probe is not None
-    probe.shutdown()
+    assert threads._may_fork()
     forked = list(F.render_figures(figures))
-    monkeypatch.setattr(threads, "forked_worker", lambda: None)
+    monkeypatch.setattr(threads, "_may_fork", lambda: False)
     here = list(F.render_figures(figures))
     assert sorted(stem for stem, _ in forked) == sorted(figures) and dict(forked) == dict(here)
     assert [stem for stem, _ in here] == list(figures)  # on one core: in report order
@@ -261,14 +259,13 @@ def test_the_budget_computed_beside_the_closed_loop_is_the_one_computed_here(qui
     monkeypatch.setattr(threads, "idle_cpus", lambda samples=1: 2)
     monkeypatch.setattr(threads, "allowed_threads", lambda: 2)
     calls = []
-    real = threads.handed
-    monkeypatch.setattr(threads, "handed", lambda c: calls.append(len(c)) or real(c))
+    real = threads.aside
     import motorcap.study.pipeline as pipeline
 
-    monkeypatch.setattr(pipeline, "handed", threads.handed)
+    monkeypatch.setattr(pipeline, "aside", lambda c: calls.append(1) or real(c))
     forked = run_study(paper_study(quick=True)).budget
     assert calls == [1]  # the budget went to the worker
-    monkeypatch.setattr(threads, "forked_worker", lambda: None)
+    monkeypatch.setattr(threads, "_may_fork", lambda: False)
     here = run_study(paper_study(quick=True)).budget
     pd.testing.assert_frame_equal(forked, here, check_exact=True)
     pd.testing.assert_frame_equal(here, quick_result.budget, check_exact=True)

@@ -124,48 +124,9 @@ def test_map_chunks_on_threads_are_the_chunks_in_order(puma, tmp_path):
         np.testing.assert_array_equal(maps[0][name], maps[1][name])
 
 
-def test_handed_calls_run_in_a_forked_worker_in_order_and_end_with_the_block(monkeypatch, tmp_path):
-    """Beside an idle core the closures run in another process (they see this one's memory, are
-    not pickled), their results come back in order; a block that fails drops the calls not begun
-    and leaves no process behind.  With no idle core there is no worker: the caller computes."""
-    import time
-
-    import pytest
-
-    monkeypatch.setattr(threads, "idle_cpus", lambda samples=1: 2)
-    monkeypatch.setattr(threads, "allowed_threads", lambda: 2)
-    local = {"x": 21}  # a closure over local data: not picklable by reference
-
-    def make(k: int):
-        def call() -> tuple[int, int]:
-            time.sleep(0.2)
-            (tmp_path / f"ran{k}").touch()
-            return k * local["x"], os.getpid()
-        return call
-
-    with threads.handed([make(k) for k in range(3)]) as there:
-        assert there is not None
-        results = list(there)
-    assert [r for r, _ in results] == [0, 21, 42] and {p for _, p in results} != {os.getpid()}
-    for k in range(3):
-        (tmp_path / f"ran{k}").unlink()
-    with pytest.raises(RuntimeError), threads.handed([make(k) for k in range(6)]) as there:
-        next(there)
-        raise RuntimeError("the block failed")
-    import multiprocessing
-
-    assert multiprocessing.active_children() == []  # the worker ended with the block
-    assert len(list(tmp_path.glob("ran*"))) < 6  # the calls not begun were dropped
-    monkeypatch.setattr(threads, "idle_cpus", lambda samples=1: 1)
-    with threads.handed([make(0)]) as there:
-        assert there is None
-
-
 def test_an_error_in_the_forked_worker_reaches_the_caller_as_itself(monkeypatch):
-    """A motorcap error raised by a handed call (a bad value found while the budget runs there)
+    """A motorcap error raised by a call aside (a bad value found while the budget runs there)
     comes back with its type, message and values, for the command's one line."""
-    import pytest
-
     from motorcap.exceptions import InvalidParameterError
 
     monkeypatch.setattr(threads, "idle_cpus", lambda samples=1: 2)
@@ -174,10 +135,10 @@ def test_an_error_in_the_forked_worker_reaches_the_caller_as_itself(monkeypatch)
     def bad() -> None:
         raise InvalidParameterError("--mass-sd", -1.0, "must be >= 0")
 
-    with threads.handed([bad]) as there:
-        assert there is not None
-        with pytest.raises(InvalidParameterError) as caught:
-            next(there)
+    there = threads.aside(bad)
+    assert there is not None
+    with pytest.raises(InvalidParameterError) as caught:
+        there.result()
     assert str(caught.value) == "--mass-sd = -1: must be >= 0" and caught.value.reason == "must be >= 0"
 
 
@@ -200,36 +161,31 @@ def test_idle_cpus_takes_the_best_of_its_readings(monkeypatch):
     assert threads.idle_cpus(3) == 1  # another process at every reading
 
 
-def test_aside_computes_in_a_forked_process_and_hands_back_its_result_or_error(monkeypatch):
-    """``aside``: a closure over this process's data computed in a forked process (its pid is
-    not ours); an error raised there reaches ``result`` as itself; a worker that dies without a
-    word is a ChildProcessError; ``close`` ends a worker still computing at once."""
-    import os
+def test_aside_computes_in_a_forked_process_and_leaves_none_behind(monkeypatch, tmp_path):
+    """``aside``: a closure over this process's data (not picklable by reference) computed in a
+    forked process (its pid is not ours); a worker that dies without a word is a
+    ChildProcessError; ``close`` ends a worker still computing at once, and no process is left
+    (it is reaped); with no idle core there is no worker: the caller computes."""
     import time
-
-    from motorcap.exceptions import InvalidParameterError
 
     monkeypatch.setattr(threads, "idle_cpus", lambda samples=1: 2)
     monkeypatch.setattr(threads, "allowed_threads", lambda: 2)
+    local = {"x": 21}
     data = np.arange(5.0)
-    done = threads.aside(lambda: (os.getpid(), float(data.sum())))
+    done = threads.aside(lambda: (os.getpid(), float(data.sum()) * local["x"]))
     assert done is not None
     pid, total = done.result()
-    assert pid != os.getpid() and total == 10.0
-
-    def refuse():
-        raise InvalidParameterError("kp", -1.0, "must be > 0")
-
-    refused = threads.aside(refuse)
-    with pytest.raises(InvalidParameterError, match="must be > 0") as caught:
-        refused.result()
-    assert caught.value.value == -1.0
+    assert pid != os.getpid() and total == 210.0
     died = threads.aside(lambda: os._exit(3))
     with pytest.raises(ChildProcessError):
         died.result()
-    slow = threads.aside(lambda: time.sleep(30))
+    slow = threads.aside(lambda: (time.sleep(30), (tmp_path / "ran").touch()))
+    child = slow._pid
     t0 = time.monotonic()
     slow.close()
     assert time.monotonic() - t0 < 2.0
+    with pytest.raises(ProcessLookupError):
+        os.kill(child, 0)  # ended and reaped
+    assert not (tmp_path / "ran").exists()
     monkeypatch.setattr(threads, "idle_cpus", lambda samples=1: 1)
-    assert threads.aside(lambda: 1) is None  # no idle core: the caller computes
+    assert threads.aside(lambda: 1) is None

@@ -20,8 +20,8 @@ whose idle workers block.  How many threads a call gets:
   slows only the pieces it runs, so the call still gets the machine's share it is due;
 * should anything start an OpenMP pool, its idle workers sleep instead of spinning
   (``OMP_WAIT_POLICY=PASSIVE`` unless the user set it);
-* pure-Python work that holds the GIL (drawing figures, the model budget) goes to one forked
-  worker process (:func:`handed`), and only beside an idle core: otherwise it runs here.
+* pure-Python work that holds the GIL (drawing figures, the model budget) goes to a forked
+  worker process (:func:`aside`), and only beside an idle core: otherwise it runs here.
 """
 
 from __future__ import annotations
@@ -190,22 +190,6 @@ def _forked_child(parent: int) -> None:
         os._exit(0)
 
 
-def forked_worker() -> Any:
-    """A ``ProcessPoolExecutor`` of one process forked from this one when the first call is
-    handed to it (it sees this process's memory as it is then: work is found there, not
-    pickled), or None where fork is
-    unavailable or no second CPU is idle (:func:`idle_cpus`).  For pure-Python work that holds the
-    GIL (drawing figures, the model budget), which threads would not run side by side."""
-    import multiprocessing as mp
-
-    if not _may_fork():
-        return None
-    from concurrent.futures import ProcessPoolExecutor
-
-    return ProcessPoolExecutor(1, mp_context=mp.get_context("fork"), initializer=_forked_child,
-                               initargs=(os.getpid(),))
-
-
 def _may_fork() -> bool:
     """Whether a worker may be forked: fork exists, this is not a Dask worker, and a second CPU
     is allowed and idle."""
@@ -227,39 +211,6 @@ def _signals_deferred() -> Iterator[None]:
         yield
     finally:
         signal.pthread_sigmask(signal.SIG_SETMASK, held)
-
-
-_HANDED: dict[int, Callable[[], Any]] = {}  # the calls a forked worker makes, found in its copy of memory
-
-
-def _call_handed(key: int) -> Any:
-    return _HANDED[key]()
-
-
-@contextlib.contextmanager
-def handed(calls: Sequence[Callable[[], Any]]) -> Iterator[Iterator[Any] | None]:
-    """The results of ``calls`` (closures: they are not pickled), in order, as a forked worker
-    (:func:`forked_worker`, started now) computes them one after another while this process goes
-    on; None where no core is idle, and the caller makes the calls itself.  The worker ends
-    with the block (after its current call, should the block fail)."""
-    worker = forked_worker() if calls else None
-    if worker is None:
-        yield None
-        return
-    keys = [id(call) for call in calls]
-    _HANDED.update(zip(keys, calls, strict=True))
-    try:
-        with _signals_deferred():  # the worker is forked on the first call handed
-            results = worker.map(_call_handed, keys)
-        yield results
-    except BaseException:
-        worker.shutdown(wait=True, cancel_futures=True)  # the calls not begun are dropped
-        raise
-    else:
-        worker.shutdown(wait=True)
-    finally:
-        for key in keys:
-            _HANDED.pop(key, None)
 
 
 class Aside:

@@ -13,7 +13,7 @@ from collections.abc import Callable, Iterator
 import numpy as np
 import pandas as pd
 
-from motorcap.dynamics.threads import handed
+from motorcap.dynamics.threads import aside
 from motorcap.report.plot import Axes, Band, Bars, Figure, Line, Mark, Note, Points, Rule, grid, png, svg
 from motorcap.study.pipeline import StudyResult
 from motorcap.units import INCH
@@ -315,7 +315,7 @@ def figure_bytes(fig: Figure, formats: tuple[str, ...] = ("png",)) -> dict[str, 
 def render_figures(figures: dict[str, Callable[[], Figure]],
                    formats: tuple[str, ...] = ("png",)) -> Iterator[tuple[str, dict[str, bytes]]]:
     """``(stem, {"png": ..., "svg": ...})`` of every figure in ``formats``, each as it is drawn
-    (not in report order).  Beside an idle core a forked process (:func:`handed`: drawing holds
+    (not in report order).  Beside an idle core a forked process (:func:`aside`: drawing holds
     the GIL) draws figures too: each process claims the next figure not yet taken from a counter
     they share, so neither waits while the other has more to draw; each figure is drawn exactly
     as it would be here, so the files are the same bytes."""
@@ -341,10 +341,13 @@ def render_figures(figures: dict[str, Callable[[], Figure]],
             out[stem] = draw(stem)
         return out
 
-    with handed([theirs] if taken is not None else []) as there:
-        if there is None:
-            yield from ((name, draw(name)) for name in stems)
-            return
+    there = aside(theirs) if taken is not None else None
+    if there is None:
+        yield from ((name, draw(name)) for name in stems)
+        return
+    try:
         while (stem := claim()) is not None:
             yield stem, draw(stem)
-        yield from next(there).items()
+        yield from there.result().items()
+    finally:
+        there.close()

@@ -22,7 +22,7 @@ from motorcap.compare.ranking import RankEntry, rank_robots
 from motorcap.compare.transfer import feasibility, robot_fitts
 from motorcap.constraint.conditioning import position_condition_number
 from motorcap.control.controller import Controller, default_controller
-from motorcap.dynamics.threads import Aside, handed
+from motorcap.dynamics.threads import Aside, aside
 from motorcap.experiment.files import read_plan
 from motorcap.experiment.identify import Identification, identify
 from motorcap.experiment.ingest import align, check_alignment, measure
@@ -105,29 +105,24 @@ def run_study(study: Study, progress: Callable[[str], Any] = lambda step: None,
 
 def _pending_budget(s: Setup, early: Aside | None, stack: contextlib.ExitStack) -> Callable[[], pd.DataFrame | None]:
     """The model budget of the set-up study, to be called for when the steps need it: the early
-    worker's (``early``) when it was computed on this set-up (:func:`budget_key`), else one
-    computing from now in a forked worker beside the steps, or computed when called for."""
-    def frame(found: tuple[str, list[dict[str, Any]]] | None) -> pd.DataFrame | None:
-        return None if found is None else pd.DataFrame(found[1], columns=BUDGET_COLUMNS)
-
+    worker's (``early``) when it was computed on this set-up (:func:`budget_key`), else that of a
+    worker forked now to compute beside the steps, else computed when called for."""
+    key = budget_key(s) if s.usable is not None and len(s.usable) else None
+    if early is None and key is not None:
+        early = aside(lambda: study_budget(s))
     if early is not None:
         stack.callback(early.close)
-        key = budget_key(s) if s.usable is not None and len(s.usable) else None
 
-        def taken() -> pd.DataFrame | None:
-            try:
+    def taken() -> pd.DataFrame | None:
+        found: tuple[str, list[dict[str, Any]]] | None = ("", [])  # no worker's: computed here
+        if early is not None:
+            with contextlib.suppress(ChildProcessError):  # the worker died without a result
                 found = early.result()
-            except ChildProcessError:  # the worker died without a result: computed here
-                found = ("", [])
-            if (found is None and key is None) or (found is not None and found[0] == key):
-                return frame(found)
-            return frame(study_budget(s))  # computed on another set-up than this one
+        if not ((found is None and key is None) or (found is not None and found[0] == key)):
+            found = study_budget(s)  # computed on another set-up than this one, or by no worker
+        return None if found is None else pd.DataFrame(found[1], columns=BUDGET_COLUMNS)
 
-        return taken
-    if s.usable is None or not len(s.usable):
-        return lambda: None
-    aside_ = stack.enter_context(handed([lambda: study_budget(s)]))
-    return (lambda: frame(study_budget(s))) if aside_ is None else (lambda: frame(next(aside_)))
+    return taken
 
 
 def _ranking(study: Study, robot: Robot, task: ReachingTask, ctrl: Controller) -> tuple[pd.DataFrame, list[str]]:
