@@ -51,3 +51,27 @@ def test_sigterm_inside_the_compiled_loop_ends_the_run_within_two_seconds(tmp_pa
     assert run.returncode == 143 and err.strip().splitlines()[-1] == "motorcap: terminated; nothing half-written " \
         "was left", err
     assert "Traceback" not in err and not out.exists() and not list(Path(tmp_path).glob(".t.csv*"))
+
+
+def test_a_piece_still_running_after_an_interrupt_writes_into_live_arrays_only(tmp_path):
+    """The servo loop's threads finish their piece after Ctrl-C (the command does not wait for
+    them): the arrays their words point to must outlive the call.  In-process, memory freed by
+    the interrupted call is allocated again at once and filled; a piece writing into freed
+    memory overwrites it (or crashes the process), which the fill shows.  Failed 3 runs in 50
+    before the pieces held their arrays (SIGSEGV; glibc's "free(): corrupted unsorted chunks")."""
+    code = f"""
+import os, signal, threading
+import numpy as np
+from motorcap.cli.run import main
+from motorcap.dynamics import threads
+threading.Timer(3.0, lambda: os.kill(os.getpid(), signal.SIGINT)).start()
+code = main(["trials", "puma560", "--mode", "closed-loop", "--tmt", "0.9:1.0:0.1", "--servo-rate", "400000",
+             "--out", {str(tmp_path / "t.csv")!r}])
+running = [t.name for t in threading.enumerate() if t.name.startswith("motorcap")]
+fills = [np.full(int(s), 7.0) for s in np.geomspace(1, 2**18, 400)]  # memory the call freed, taken again
+threads._pool().shutdown(wait=True)  # the pieces still running finish
+print(code, all(bool((f == 7.0).all()) for f in fills), len(running) > 0)
+"""
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=ENV, timeout=120)
+    assert run.returncode == 0, (run.returncode, run.stderr)
+    assert run.stdout.split() == ["130", "True", "True"], (run.stdout, run.stderr)

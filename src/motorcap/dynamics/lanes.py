@@ -228,7 +228,13 @@ def evaluate(kernel: Kernel, inputs: list[FloatArray], params: FloatArray | None
             bounds[-1] = B
             parts = [(int(a), int(b)) for a, b in pairwise(bounds) if b > a]
         address, pa = kernel.fn.address, _address(P)
-        on_threads(lambda ab: drive(address, pa, xs, out, ab[0], ab[1]), parts)
+
+        def part(ab: tuple[int, int], alive: object = (P, xs, out)) -> None:
+            """Rows ``ab``; holding what the addresses point to (a part still running after an
+            interrupt writes into these arrays, not into freed memory)."""
+            drive(address, pa, xs, out, ab[0], ab[1])
+
+        on_threads(part, parts)
     return out
 
 

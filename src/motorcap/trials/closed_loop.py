@@ -199,8 +199,12 @@ def _simulate_structure(model: Robot, robots: list[Robot], kernels: list[Kernel]
     loop = servo_loop()
     words = K.describe(LANES, kernels[0].fn.address, km.fn.address, plant, model_in, servo, ordered, results)
     longest_first = np.argsort(-ticks[order].reshape(groups, LANES).max(axis=1), kind="stable")
-    # one group to each call (step = groups), handed to threads as they free up
-    in_pieces(lambda g: loop(words, g, groups), [int(g) for g in longest_first], workers)
+    def piece(g: int, alive: object = (kernels, km, plant, model_in, servo, ordered, results)) -> None:
+        """One group (step = groups).  It holds (``alive``) what the words point to: after an
+        interrupt its thread finishes the piece, writing into these arrays, not freed memory."""
+        loop(words, g, groups)
+
+    in_pieces(piece, [int(g) for g in longest_first], workers)  # handed to threads as they free up
     return {**{name: v[back] for name, v in (out | ints).items()}, "peak_torque_ratio": peak[back, 0],
             "peak_applied_torque_ratio": peak[back, 1], "trajectory": traj[back]}
 
