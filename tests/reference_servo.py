@@ -16,12 +16,15 @@ from scipy.integrate import solve_ivp
 from tests.conftest import pin_puma, puma_table
 
 
-def puma_models(delta: float):
-    """(model, actual) Pinocchio PUMA models, the actual one with masses and inertias × (1 + δ)."""
+def puma_models(delta: float, armature: np.ndarray | None = None):
+    """(model, actual) Pinocchio PUMA models, the actual one with masses and inertias × (1 + δ);
+    ``armature`` (n,) in place of the PUMA's rotor inertias."""
     import pinocchio as pin
 
     model, _ = pin_puma()
     actual, _ = pin_puma()
+    if armature is not None:
+        model.armature = actual.armature = np.asarray(armature, dtype=float)
     for i in range(1, actual.njoints):
         I = actual.inertias[i]
         actual.inertias[i] = pin.Inertia(I.mass * (1 + delta), I.lever, I.inertia * (1 + delta))
@@ -50,13 +53,17 @@ def trapezoid(t: float, accel: float, rho: float, t_acc: float, t_dec: float) ->
 
 def run_trial(delta: float, q_pre: np.ndarray, theta: np.ndarray, t_mt: float, kp: np.ndarray, kv: np.ndarray,
               tau_limit: np.ndarray, *, margin: float = 0.3, rate: float = 1000.0, v_eps: float = 1e-4,
-              friction: bool = True, rtol: float = 1e-10) -> np.ndarray:
-    """The actual robot's joint positions (n,) when the reference passes G."""
+              friction: bool = True, rtol: float = 1e-10, viscous: np.ndarray | None = None,
+              armature: np.ndarray | None = None, method: str = "DOP853") -> np.ndarray:
+    """The actual robot's joint positions (n,) when the reference passes G; ``viscous`` and
+    ``armature`` (n,) in place of the PUMA's viscous friction and rotor inertias, ``method``
+    scipy's integrator between ticks (``"Radau"``, implicit, for a stiff plant)."""
     import pinocchio as pin
 
-    model, actual = puma_models(delta)
+    model, actual = puma_models(delta, armature)
     dm, da = model.createData(), actual.createData()
     B, cpos, cneg = puma_friction() if friction else (np.zeros(6), np.zeros(6), np.zeros(6))
+    B = B if viscous is None else np.asarray(viscous, dtype=float)
     rho = 1.0 / t_mt
     accel = rho**2 / (2 * margin)
     t_acc = rho / accel
@@ -86,7 +93,7 @@ def run_trial(delta: float, q_pre: np.ndarray, theta: np.ndarray, t_mt: float, k
         ff = pin.rnea(model, dm, q_r, qd_r, qdd_r) + B * qd_r + np.where(qd_r > 0, cpos, np.where(qd_r < 0, cneg, 0))
         tau = np.clip(ff + kp * (q_r - x[:6]) + kv * (qd_r - x[6:]), -tau_limit, tau_limit)
         t1 = t0 + period
-        sol = solve_ivp(rhs, (t0, t1), x, method="DOP853", rtol=rtol, atol=1e-14, args=(tau,),
+        sol = solve_ivp(rhs, (t0, t1), x, method=method, rtol=rtol, atol=1e-14, args=(tau,),
                         dense_output=t0 <= t_read <= t1)
         if t0 <= t_read <= t1:
             return np.asarray(sol.sol(t_read)[:6])

@@ -302,3 +302,33 @@ def test_robots_lists_installed_arms(capsys):
     out = json.loads(capsys.readouterr().out)
     names = {r["name"] for r in out["robots"]}
     assert "puma560" in names and set(out["not_installed"]).isdisjoint(names)
+
+
+def test_a_plant_too_stiff_for_cheap_rk4_gets_the_rosenbrock_method_on_every_tick():
+    """Where RK4 would need more plant evaluations per tick than a Rosenbrock tick of
+    ``band_substeps`` steps, every tick is one: the note says so, the run counts exactly the
+    evaluations the estimate says, and its errors are RK4's at the substeps it needs (the
+    accuracy against an independent integrator: tests/test_plant_reference.py)."""
+    from motorcap.trials.closed_loop import _paths, closed_loop_work
+
+    robot = motorcap.load_robot(STIFF)
+    task = choose_task(robot).task
+    ctrl = motorcap.control.default_controller(robot, task.q_goal)
+    need = choose_servo(robot, ctrl, task.q_goal, ServoSettings()).settings.substeps
+    assert need > 1
+    band = 2 * need - 1  # a Rosenbrock tick (2 x band evaluations) now costs less than need RK4 steps (4 x need)
+    choice = choose_servo(robot, ctrl, task.q_goal, ServoSettings(band_substeps=band))
+    assert (choice.settings.substeps, choice.settings.stiff_substeps) == (1, band)
+    assert "Rosenbrock" in choice.notes[0] and f"--substeps {need} for RK4" in choice.notes[0]
+    assert choose_servo(robot, ctrl, task.q_goal, ServoSettings(band_substeps=2 * need)).settings.stiff_substeps == 0
+    speeds = speeds_grid(task, [0.5, 1.0])
+    table = closed_loop_trials(robot, task, [-0.01], speeds, controller=ctrl, settings=choice.settings)
+    assert (table["stiff_substeps"] == band).all() and (table["substeps"] == 1).all()
+    ticks = np.ceil(_paths(task, speeds, choice.settings).t_stop * choice.settings.rate_hz)
+    assert table["plant_evaluations"].sum() == 2 * band * ticks.sum()
+    work = closed_loop_work(robot, _paths(task, speeds, choice.settings), 2, choice.settings)
+    assert work.evaluations == 2 * table["plant_evaluations"].sum()  # the trials and their twins
+    assert "Rosenbrock" in work.describe()
+    rk4 = closed_loop_trials(robot, task, [-0.01], speeds, controller=ctrl, settings=ServoSettings(substeps=need))
+    d, d_rk4 = (t[["dx_m", "dy_m", "dz_m"]].to_numpy() for t in (table, rk4))
+    assert np.abs(d - d_rk4).max() < 1e-3 * np.abs(d_rk4).max()

@@ -215,7 +215,8 @@ def _trial_commands(sub: Any) -> None:
     s.add_argument("--servo-rate", type=float, default=None, metavar="HZ",
                    help="closed-loop servo rate (Hz; default 1000, more when the gains need it, said when chosen)")
     s.add_argument("--substeps", type=int, default=None,
-                   help="closed-loop RK4 steps per servo tick (default: what the joints' own damping needs)")
+                   help="closed-loop RK4 steps per servo tick (default: what the joints' own damping needs, or, "
+                        "past 16, an L-stable Rosenbrock method on every tick)")
     s.add_argument("--accel", type=float, default=None, metavar="A",
                    help="closed-loop path acceleration (1/s²; default: reach cruise exactly at S)")
     s.add_argument("--quantization", type=float, default=0.0, metavar="RAD", help="encoder resolution (rad)")

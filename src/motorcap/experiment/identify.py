@@ -148,7 +148,9 @@ def identify(robot: Robot, plan: Plan, measured: pd.DataFrame, *, per_link: bool
         more, friction_robots, steps = _friction_robots(robot, plan, viscous=friction == "viscous")
         names += more
         actuals += friction_robots
-    settings = ServoSettings(rate_hz=plan.servo_rate_hz, substeps=plan.substeps, encoder_velocity=True)
+    # one RK4 step: what motorcap chose for the plan, or it chose the Rosenbrock method (a stiff plant)
+    settings = ServoSettings(rate_hz=plan.servo_rate_hz, substeps=plan.substeps if plan.substeps > 1 else None,
+                             encoder_velocity=True)
     D = errors_at_goal(robot, actuals, plan.controller, plan.task, speeds, settings)  # (1 + 2p, Nc, 3)
     own = D[0][rows]  # (R, 3)
     sens = [(D[1 + 2 * k] - D[2 + 2 * k])[rows] / (2 * epsilon) for k in range(n_mass)]  # each (R, 3)

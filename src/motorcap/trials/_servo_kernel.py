@@ -288,17 +288,20 @@ def _torques(s, plant, model, servo, rob, L):
 
 @njit(fastmath=_FAST, error_model="numpy", cache=True, inline="always")
 def _substeps(s, plant, tr, servo, rob, g0, L):
-    """Each lane's steps this tick (returns the most): ``substeps`` RK4 steps, or, while a moving
-    joint is in (or crosses, at its last acceleration) the stiff band of its Coulomb friction,
-    ``band_substeps`` steps of the L-stable Rosenbrock method (see :func:`_integrate`)."""
+    """Each lane's steps this tick (returns the most): ``substeps`` RK4 steps (or, on a stiff
+    plant, ``stiff_substeps`` steps of the L-stable Rosenbrock method, see :func:`_integrate`),
+    and while a moving joint is in (or crosses, at its last acceleration) the stiff band of its
+    Coulomb friction, ``band_substeps`` Rosenbrock steps."""
     n = s.q.shape[0]
-    nmax = servo.substeps
+    stiff = servo.stiff_substeps > 0
+    nmax = servo.stiff_substeps if stiff else servo.substeps
     for l in range(L):
-        s.nsub[l] = servo.substeps
-        s.band[l] = False
+        s.nsub[l] = servo.stiff_substeps if stiff else servo.substeps
+        s.band[l] = stiff  # a Rosenbrock tick
         if not s.live[l]:
             continue
         b = g0 + l
+        coulomb = False
         for i in range(n):
             if tr.theta_diff[b, i] == 0.0:
                 continue  # a stationary joint rests in the band: its creep is quasi-static
@@ -310,8 +313,9 @@ def _substeps(s, plant, tr, servo, rob, g0, L):
             if x < 20.0:
                 slope = fc * (1.0 - np.tanh(x) ** 2) / servo.v_eps[i]
                 if servo.period * slope > servo.substeps * plant.inertia_diag[rob, i]:
-                    s.band[l] = True  # RK4 with the implicit friction inertia would be inaccurate here
-        if s.band[l]:
+                    coulomb = True  # RK4 with the implicit friction inertia would be inaccurate here
+        if coulomb:
+            s.band[l] = True
             s.nsub[l] = max(s.nsub[l], servo.band_substeps)
         s.evals[l] += s.nsub[l] * (2 if s.band[l] else 4)
         s.hl[l] = servo.period / s.nsub[l]
@@ -589,9 +593,10 @@ def run_described(address, first, step):
     period, c = _scalar(D, c, FLOAT)
     substeps, c = _scalar(D, c, INT)
     band_substeps, c = _scalar(D, c, INT)
+    stiff_substeps, c = _scalar(D, c, INT)
     exact, c = _scalar(D, c, INT)
     servo = Servo(kind, kp, kv, v_eps, quantization, noise, seed, double_of_bits(period), substeps, band_substeps,
-                  exact != 0)
+                  stiff_substeps, exact != 0)
     trial_id, c = _ints1(D, c)
     q_pre, c = _floats2(D, c)
     theta_diff, c = _floats2(D, c)

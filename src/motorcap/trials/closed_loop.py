@@ -187,7 +187,7 @@ def _simulate_structure(model: Robot, robots: list[Robot], kernels: list[Kernel]
     gains_and_sensing = ro(kp, kv, np.full(n, settings.friction_smoothing_rad_s),
                            np.full(n, settings.quantization_rad), np.full(n, settings.noise_rad))
     servo = K.Servo(CONTROLLER_CODE[kind], *gains_and_sensing, int(settings.seed),  # type: ignore[call-arg,arg-type]
-                    1.0 / rate, substeps, int(settings.band_substeps),
+                    1.0 / rate, substeps, int(settings.band_substeps), int(settings.stiff_substeps),
                     not (settings.noise_rad > 0 or settings.quantization_rad > 0 or settings.encoder_velocity))
     ordered = K.Trials(ro(ids[order].astype(np.int64))[0], *ro(*(np.ascontiguousarray(x[order]) for x in trials)))
     results = K.Results(out["q"], out["qd"], out["qref"], out["qdref"], out["edot"], ints["saturated_ticks"],
@@ -221,7 +221,8 @@ def closed_loop_trials(model: Robot, task: ReachingTask, mass_errors: Sequence[f
     (‖ė‖·τ_servo/‖e‖ at G, small = settled); ``cruise_time_constants`` (T_mt / τ_servo);
     ``saturated_ticks``, ``saturated``, ``peak_torque_ratio`` (max commanded |τ|/limit),
     ``peak_applied_torque_ratio`` (after clipping, <= 1),
-    ``velocity_limit_exceeded``, ``servo_rate_hz``, ``substeps``; ``diverged`` flags a trial whose
+    ``velocity_limit_exceeded``, ``servo_rate_hz``, ``substeps`` (RK4), ``stiff_substeps``
+    (Rosenbrock steps on every tick, 0 for RK4); ``diverged`` flags a trial whose
     state blew up (its errors are NaN; the other trials are unaffected).
 
     The servo's own error apart: ``servo_own_d{x,y,z,_along}_m`` is the error of the same trial
@@ -314,13 +315,18 @@ class ClosedLoopWork(NamedTuple):
     seconds: float
     band_joints: tuple[str, ...]
     substeps: int = 1
+    stiff_substeps: int = 0
 
     def describe(self) -> str:
         why = ""
-        if self.band > 0.5 * self.evaluations:
+        if self.stiff_substeps:
+            why = (f"; every servo tick {self.stiff_substeps} steps of the L-stable Rosenbrock method (each two "
+                   f"plant evaluations, {self.stiff_substeps / 2:.3g}x an RK4 tick's), which the joints' own "
+                   "viscous damping needs (a stiff plant: a light joint with a damped axis)")
+        elif self.band > 0.5 * self.evaluations:
             why = (f"; {100 * self.band / self.evaluations:.0f} % of it integrates the Coulomb friction band of "
                    f"{', '.join(self.band_joints)} (joints slow or stuck in their friction in this task)")
-        if self.substeps > 1 and not why:
+        elif self.substeps > 1:
             why = (f"; {self.substeps} RK4 steps per servo tick, which the joints' own viscous damping needs "
                    "(a stiff plant)")
         return f"about {self.seconds:.0f} s ({self.evaluations:.3g} plant evaluations){why}"
@@ -329,10 +335,11 @@ class ClosedLoopWork(NamedTuple):
 def closed_loop_work(model: Robot, paths: _Paths, runs: int, settings: ServoSettings) -> ClosedLoopWork:
     """Estimate :class:`ClosedLoopWork` of ``runs`` copies (mass errors and twins) of ``paths``.
 
-    Each tick costs ``4 × substeps`` evaluations (RK4), or ``2 × band_substeps`` (the Rosenbrock
-    steps of the friction band) while a moving joint's reference speed is below the speed ``v*``
-    at which its Coulomb slope ``Tc sech²(v/v_eps)/v_eps`` stops being stiff for one tick
-    (the kernel's own rule, at the model's joint inertia at G).
+    Each tick costs ``4 × substeps`` evaluations (RK4) or ``2 × stiff_substeps`` (Rosenbrock, on
+    a stiff plant), or ``2 × band_substeps`` (the Rosenbrock steps of the friction band) while a
+    moving joint's reference speed is below the speed ``v*`` at which its Coulomb slope
+    ``Tc sech²(v/v_eps)/v_eps`` stops being stiff for one tick (the kernel's own rule, at the
+    model's joint inertia at G).
     """
     assert settings.rate_hz is not None
     sub = float(settings.substeps or 1)
@@ -350,13 +357,25 @@ def closed_loop_work(model: Robot, paths: _Paths, runs: int, settings: ServoSett
         t_band = np.where(paths.rho[:, None] * theta <= v_star, np.inf, v_star / joint_accel + period)
     t_band = np.where((theta > 0) & (v_star > 0), t_band, 0.0)  # (N, n)
     band_ticks = np.minimum(np.ceil(t_band.max(axis=1, initial=0.0) * settings.rate_hz), ticks)
-    per = 4.0 * sub * (ticks - band_ticks) + 2.0 * max(sub, settings.band_substeps) * band_ticks
+    tick, band_tick = _tick_costs(settings)
+    per = tick * (ticks - band_ticks) + band_tick * band_ticks
     evaluations = runs * float(per.sum())
-    band = runs * float((2.0 * max(sub, settings.band_substeps) * band_ticks).sum())
+    band = runs * float((band_tick * band_ticks).sum())
     cost = np.sum(np.minimum(np.ceil(t_band * settings.rate_hz), ticks[:, None]), axis=0)  # per joint
     names = tuple(model.joint_names[i] for i in np.argsort(-cost) if cost[i] > 0.2 * cost.max(initial=0.0) > 0)[:3]
     threads = _run_threads(len(paths.T) * runs // LANES)
-    return ClosedLoopWork(evaluations, band, _seconds(model, evaluations, band, threads), names, int(sub))
+    if settings.stiff_substeps:  # every evaluation a Rosenbrock stage, as in a band
+        band = evaluations
+    return ClosedLoopWork(evaluations, band, _seconds(model, evaluations, band, threads), names, int(sub),
+                          int(settings.stiff_substeps))
+
+
+def _tick_costs(settings: ServoSettings) -> tuple[float, float]:
+    """Plant evaluations of a servo tick out of a friction band and in one (the kernel's rule)."""
+    sub = float(settings.substeps or 1)
+    stiff = float(settings.stiff_substeps)
+    tick = 2.0 * stiff if stiff else 4.0 * sub
+    return tick, 2.0 * max(sub, stiff, settings.band_substeps)
 
 
 MAX_CLOSED_LOOP_S = 3600.0
@@ -384,16 +403,18 @@ def _pilot(model: Robot, actual: Robot, ctrl: Controller, paths: _Paths, setting
                    paths.t_read[rows], paths.t_stop[rows], settings, start=start)  # one group: one thread
     ticks = np.ceil(paths.t_stop * settings.rate_hz)
     scale = runs * float(ticks.sum()) / float(ticks[rows].sum())
-    per_rk4 = 4.0 * float(settings.substeps or 1) * float(ticks[rows].sum())
+    tick, band_tick = _tick_costs(settings)
     evaluations = float(res["evaluations"].sum()) * scale
-    band = max(0.0, float(res["evaluations"].sum()) - per_rk4) * scale / (1 - 2 * float(settings.substeps or 1) /
-                                                                           max(settings.band_substeps, 2))
+    out_of_band = tick * float(ticks[rows].sum())
+    band = evaluations if settings.stiff_substeps else (
+        max(0.0, float(res["evaluations"].sum()) - out_of_band) * scale / max(1.0 - tick / band_tick, 1e-9))
     threads = _run_threads(len(paths.T) * runs // LANES)
     band = min(band, evaluations)
     seconds = _seconds(model, evaluations, band, threads)
     if seconds <= work.seconds:
         return work
-    return ClosedLoopWork(evaluations, band, seconds, _slowest(model, res), int(settings.substeps or 1))
+    return ClosedLoopWork(evaluations, band, seconds, _slowest(model, res), int(settings.substeps or 1),
+                          int(settings.stiff_substeps))
 
 
 def _slowest(model: Robot, res: dict[str, np.ndarray]) -> tuple[str, ...]:
@@ -411,7 +432,8 @@ def _check_size(model: Robot, actual: Robot, ctrl: Controller, paths: _Paths, ru
     _check_independent(model)
     work = closed_loop_work(model, paths, runs, settings)
     c = model.chain
-    band_factor = max(settings.band_substeps, 2) / (2.0 * float(settings.substeps or 1))  # band tick / RK4 tick
+    tick, band_tick = _tick_costs(settings)
+    band_factor = band_tick / tick  # a band tick against one out of the band
     for pilot in (False, True):
         if work.seconds > MAX_CLOSED_LOOP_S:
             raise ResourceLimitError("the closed-loop run", work.describe(), f"{MAX_CLOSED_LOOP_S:.0f} s",
@@ -493,6 +515,7 @@ def _diagnostics(res: dict[str, np.ndarray], e: FloatArray, tau_servo: float, T:
             "peak_applied_torque_ratio": res["peak_applied_torque_ratio"],
             "velocity_limit_exceeded": res["velocity_exceeded"] > 0,
             "servo_rate_hz": np.full(len(edot), settings.rate_hz), "substeps": np.full(len(edot), settings.substeps),
+            "stiff_substeps": np.full(len(edot), settings.stiff_substeps),
             "plant_evaluations": res["evaluations"]}
 
 

@@ -40,6 +40,7 @@ MAX_SUBSTEPS = 4096
 RK4_REAL_STABILITY = 2.785  # RK4 is stable for real eigenvalues h·λ in [-2.785, 0]
 
 
+
 @dataclass(frozen=True)
 class ServoSettings:
     """The digital servo and the simulation.
@@ -63,6 +64,11 @@ class ServoSettings:
         band_substeps: steps per servo tick of the L-stable Rosenbrock method (ROS2) that
             integrates a tick while a moving joint is in its Coulomb friction's stiff band
             (32: within 1.1e-4 of a DOP853 reference at the PUMA's most friction-sensitive trial).
+        stiff_substeps: Rosenbrock steps per servo tick out of the friction band too, instead of
+            RK4: for a plant whose own viscous damping is too stiff for one RK4 step per tick (a
+            light joint with a damped axis), which L-stability damps at any step instead of
+            resolving it with hundreds of RK4 steps.  0: RK4 out of the band.  Chosen by
+            :func:`choose_servo` (``band_substeps``) when ``substeps`` is left ``None``.
         encoder_velocity: the controller takes the velocity as the backward difference of the
             measured positions over one tick, as a real servo does (always so with noise or
             quantization); False with neither: it reads the true velocity.
@@ -77,6 +83,7 @@ class ServoSettings:
     seed: int = 0
     friction_smoothing_rad_s: float = 1e-4
     band_substeps: int = 32
+    stiff_substeps: int = 0
     encoder_velocity: bool = False
 
     def __post_init__(self) -> None:
@@ -94,6 +101,9 @@ class ServoSettings:
         if int(self.band_substeps) != self.band_substeps or not 1 <= self.band_substeps <= MAX_SUBSTEPS:
             raise InvalidParameterError("band substeps", self.band_substeps,
                                         f"must be a whole number in [1, {MAX_SUBSTEPS}]")
+        if int(self.stiff_substeps) != self.stiff_substeps or not 0 <= self.stiff_substeps <= MAX_SUBSTEPS:
+            raise InvalidParameterError("stiff substeps", self.stiff_substeps,
+                                        f"must be a whole number in [0, {MAX_SUBSTEPS}] (0: RK4)")
         if not (np.isfinite(self.friction_smoothing_rad_s) and self.friction_smoothing_rad_s > 0):
             raise InvalidParameterError("friction smoothing", self.friction_smoothing_rad_s, "must be > 0 rad/s")
         if self.accel_per_s2 is not None and not (np.isfinite(self.accel_per_s2) and self.accel_per_s2 > 0):
@@ -164,7 +174,9 @@ def choose_servo(model: Robot, controller: Controller, q: ArrayLike, settings: S
 
     The rate: 1 kHz unless the sampled loop (:func:`minimum_servo_rate`) needs more, then the
     next multiple of 250 Hz above 1.2 × that.  Substeps: enough RK4 steps per tick for the
-    stiffest plant among ``model`` and ``actuals`` (:func:`plant_stiffness`, 20 % margin).
+    stiffest plant among ``model`` and ``actuals`` (:func:`plant_stiffness`, 20 % margin), or,
+    where those would cost more plant evaluations than a Rosenbrock tick of ``band_substeps``
+    steps, that L-stable method on every tick (``stiff_substeps``).
     """
     notes = []
     need = minimum_servo_rate(model, controller, q)
@@ -185,22 +197,31 @@ def choose_servo(model: Robot, controller: Controller, q: ArrayLike, settings: S
             f"{250.0 * np.ceil(1.2 * need / 250.0):g} or more for a 20 % margin) or lower --kp/--kv")
     lam = max(plant_stiffness(r, q) for r in (model, *actuals))
     sub_need = max(1, int(np.ceil(1.2 * lam / (RK4_REAL_STABILITY * rate))))
-    substeps = settings.substeps
-    if substeps is None:
+    substeps, stiff = settings.substeps, settings.stiff_substeps
+    if stiff:
+        substeps = substeps or 1
+    elif substeps is None:
         substeps = sub_need
-        if sub_need > 1:
+        if 4 * sub_need > 2 * settings.band_substeps:  # a Rosenbrock tick is cheaper than the RK4 one
+            substeps, stiff = 1, settings.band_substeps  # every tick a band tick
+            notes.append(f"the L-stable Rosenbrock method ({stiff} steps per servo tick) for every tick: the "
+                         f"joints' own viscous damping decays in {1 / lam:.3g} s, which RK4 would need "
+                         f"{sub_need} steps per {1 / rate:.3g} s tick to follow; --substeps {sub_need} for RK4")
+        elif sub_need > 1:
             notes.append(f"{substeps} RK4 substeps per servo tick: the joints' own viscous damping decays in "
                          f"{1 / lam:.3g} s, faster than one {1 / rate:.3g} s step can follow; set --substeps")
     elif substeps < sub_need:
         raise InvalidParameterError(
             "substeps", substeps,
             f"too few: the joints' own viscous damping (time constant {1 / lam:.3g} s) needs --substeps {sub_need} "
-            f"or more at {rate:g} Hz")
-    if substeps > MAX_SUBSTEPS or rate * substeps > 1e8:
+            f"or more at {rate:g} Hz (or leave --substeps out: the stiff plant is then integrated by an L-stable "
+            "Rosenbrock method)")
+    if substeps > MAX_SUBSTEPS or rate * max(substeps, stiff) > 1e8:
         raise InvalidParameterError("integration rate", rate * substeps,
                                     "above 1e8 steps per second of motion: the model is too stiff to simulate; "
                                     "check the URDF <dynamics damping> against the link inertias")
-    return ServoChoice(dataclasses.replace(settings, rate_hz=float(rate), substeps=int(substeps)), tuple(notes))
+    return ServoChoice(dataclasses.replace(settings, rate_hz=float(rate), substeps=int(substeps),
+                                           stiff_substeps=int(stiff)), tuple(notes))
 
 
 def servo_time_constant(model: Robot, controller: Controller, q: ArrayLike) -> float:

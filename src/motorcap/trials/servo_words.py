@@ -52,8 +52,10 @@ class Servo(NamedTuple):
     """The digital servo: ``kind`` (0 PD + feedforward, 1 computed torque, 2 passive), gains
     ``kp, kv`` (n,), friction smoothing ``v_eps``, quantisation and noise (n,, rad), the noise
     ``seed``, the tick ``period`` (s), RK4 ``substeps`` per tick, ``band_substeps`` Rosenbrock
-    steps per tick in the friction band; ``exact`` when there is neither noise nor
-    quantisation (the controller reads the true velocity)."""
+    steps per tick in the friction band, ``stiff_substeps`` Rosenbrock steps per tick out of it
+    (0: RK4 there; else every tick is a Rosenbrock tick, for a plant whose own viscous damping
+    is too stiff for RK4); ``exact`` when there is neither noise nor quantisation (the
+    controller reads the true velocity)."""
 
     kind: int
     kp: np.ndarray
@@ -65,6 +67,7 @@ class Servo(NamedTuple):
     period: float
     substeps: int
     band_substeps: int
+    stiff_substeps: int
     exact: bool  # no noise, no quantisation: the controller reads the true state
 
 
