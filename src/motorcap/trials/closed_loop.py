@@ -320,9 +320,9 @@ class ClosedLoopWork(NamedTuple):
     def describe(self) -> str:
         why = ""
         if self.stiff_substeps:
-            why = (f"; every servo tick {self.stiff_substeps} steps of the L-stable Rosenbrock method (each two "
-                   f"plant evaluations, {self.stiff_substeps / 2:.3g}x an RK4 tick's), which the joints' own "
-                   "viscous damping needs (a stiff plant: a light joint with a damped axis)")
+            why = (f"; every servo tick {self.stiff_substeps} steps of the L-stable Rosenbrock method "
+                   f"({2 * self.stiff_substeps} plant evaluations, {self.stiff_substeps / 2:.3g}x an RK4 tick), "
+                   "which the joints' own viscous damping needs (a stiff plant: a light joint with a damped axis)")
         elif self.band > 0.5 * self.evaluations:
             why = (f"; {100 * self.band / self.evaluations:.0f} % of it integrates the Coulomb friction band of "
                    f"{', '.join(self.band_joints)} (joints slow or stuck in their friction in this task)")
