@@ -40,7 +40,6 @@ MAX_SUBSTEPS = 4096
 RK4_REAL_STABILITY = 2.785  # RK4 is stable for real eigenvalues h·λ in [-2.785, 0]
 
 
-
 @dataclass(frozen=True)
 class ServoSettings:
     """The digital servo and the simulation.
@@ -214,10 +213,11 @@ def choose_servo(model: Robot, controller: Controller, q: ArrayLike, settings: S
         raise InvalidParameterError(
             "substeps", substeps,
             f"too few: the joints' own viscous damping (time constant {1 / lam:.3g} s) needs --substeps {sub_need} "
-            f"or more at {rate:g} Hz (or leave --substeps out: the stiff plant is then integrated by an L-stable "
-            "Rosenbrock method)")
+            f"or more at {rate:g} Hz" + (" (or leave --substeps out: so stiff a plant is then integrated by an "
+                                          "L-stable Rosenbrock method)" if 4 * sub_need > 2 * settings.band_substeps
+                                         else ""))
     if substeps > MAX_SUBSTEPS or rate * max(substeps, stiff) > 1e8:
-        raise InvalidParameterError("integration rate", rate * substeps,
+        raise InvalidParameterError("integration rate", rate * max(substeps, stiff),
                                     "above 1e8 steps per second of motion: the model is too stiff to simulate; "
                                     "check the URDF <dynamics damping> against the link inertias")
     return ServoChoice(dataclasses.replace(settings, rate_hz=float(rate), substeps=int(substeps),
