@@ -196,12 +196,13 @@ def choose_servo(model: Robot, controller: Controller, q: ArrayLike, settings: S
             f"{250.0 * np.ceil(1.2 * need / 250.0):g} or more for a 20 % margin) or lower --kp/--kv")
     lam = max(plant_stiffness(r, q) for r in (model, *actuals))
     sub_need = max(1, int(np.ceil(1.2 * lam / (RK4_REAL_STABILITY * rate))))
+    rosenbrock_cheaper = 4 * sub_need > 2 * settings.band_substeps  # RK4 steps: 4 evaluations; ROS2: 2
     substeps, stiff = settings.substeps, settings.stiff_substeps
     if stiff:
         substeps = substeps or 1
     elif substeps is None:
         substeps = sub_need
-        if 4 * sub_need > 2 * settings.band_substeps:  # a Rosenbrock tick is cheaper than the RK4 one
+        if rosenbrock_cheaper:
             substeps, stiff = 1, settings.band_substeps  # every tick a band tick
             notes.append(f"the L-stable Rosenbrock method ({stiff} steps per servo tick) for every tick: the "
                          f"joints' own viscous damping decays in {1 / lam:.3g} s, which RK4 would need "
@@ -214,8 +215,7 @@ def choose_servo(model: Robot, controller: Controller, q: ArrayLike, settings: S
             "substeps", substeps,
             f"too few: the joints' own viscous damping (time constant {1 / lam:.3g} s) needs --substeps {sub_need} "
             f"or more at {rate:g} Hz" + (" (or leave --substeps out: so stiff a plant is then integrated by an "
-                                          "L-stable Rosenbrock method)" if 4 * sub_need > 2 * settings.band_substeps
-                                         else ""))
+                                          "L-stable Rosenbrock method)" if rosenbrock_cheaper else ""))
     if substeps > MAX_SUBSTEPS or rate * max(substeps, stiff) > 1e8:
         raise InvalidParameterError("integration rate", rate * max(substeps, stiff),
                                     "above 1e8 steps per second of motion: the model is too stiff to simulate; "
